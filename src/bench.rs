@@ -168,38 +168,41 @@ pub fn closed_loop_abi(a: &Loaded, b: &Loaded, steps: usize) -> Result<f64, Stri
 /// The same with parameters of `a` set before initialization; also returns the first
 /// output of `a` wired to `b` at every communication point.
 pub fn closed_loop_abi_with(a: &Loaded, b: &Loaded, steps: usize, a_params: &[(&str, f64)]) -> Result<(f64, Vec<f64>), String> {
-    let ab = wires(a, b);
-    let ba = wires(b, a);
-    let (ao, bi): (Vec<u32>, Vec<u32>) = ab.iter().copied().unzip();
-    let (bo, ai): (Vec<u32>, Vec<u32>) = ba.iter().copied().unzip();
     let mut traj = vec![0.0; steps];
-    let d = best(3, || {
-        let sa = Slave::new(a, "bench-a", false)?;
-        let sb = Slave::new(b, "bench-b", false)?;
-        for &(n, x) in a_params {
-            sa.set(n, x)?;
-        }
-        sa.initialize(0.0)?;
-        sb.initialize(0.0)?;
-        let mut xa = vec![0.0; ao.len()];
-        let mut xb = vec![0.0; bo.len()];
-        let t0 = Instant::now();
-        for k in 0..steps {
-            let t = k as f64 * H;
-            let ok = sa.get_real(&ao, &mut xa) == abi::OK
-                && sb.get_real(&bo, &mut xb) == abi::OK
-                && sb.set_real(&bi, &xa) == abi::OK
-                && sa.set_real(&ai, &xb) == abi::OK
-                && sa.do_step(t, H) == abi::OK
-                && sb.do_step(t, H) == abi::OK;
-            if !ok {
-                return Err(format!("closed loop {} + {} failed at step {k}", a.id(), b.id()));
-            }
-            traj[k] = xa.first().copied().unwrap_or(0.0);
-        }
-        Ok(t0.elapsed())
-    })?;
+    let d = best(3, || closed_loop_run(a, b, a_params, &mut traj))?;
     Ok((d.as_nanos() as f64 / steps as f64, traj))
+}
+
+/// One run of the Jacobi closed loop through the C ABI for `traj.len()` steps of `H`: per
+/// step the outputs of each wired to the other's inputs (by name), then both steps. Writes
+/// the first wired output of `a` into `traj`; returns the time of the loop alone.
+pub fn closed_loop_run(a: &Loaded, b: &Loaded, a_params: &[(&str, f64)], traj: &mut [f64]) -> Result<Duration, String> {
+    let (ao, bi): (Vec<u32>, Vec<u32>) = wires(a, b).into_iter().unzip();
+    let (bo, ai): (Vec<u32>, Vec<u32>) = wires(b, a).into_iter().unzip();
+    let sa = Slave::new(a, "bench-a", false)?;
+    let sb = Slave::new(b, "bench-b", false)?;
+    for &(n, x) in a_params {
+        sa.set(n, x)?;
+    }
+    sa.initialize(0.0)?;
+    sb.initialize(0.0)?;
+    let mut xa = vec![0.0; ao.len()];
+    let mut xb = vec![0.0; bo.len()];
+    let t0 = Instant::now();
+    for (k, out) in traj.iter_mut().enumerate() {
+        let t = k as f64 * H;
+        let ok = sa.get_real(&ao, &mut xa) == abi::OK
+            && sb.get_real(&bo, &mut xb) == abi::OK
+            && sb.set_real(&bi, &xa) == abi::OK
+            && sa.set_real(&ai, &xb) == abi::OK
+            && sa.do_step(t, H) == abi::OK
+            && sb.do_step(t, H) == abi::OK;
+        if !ok {
+            return Err(format!("closed loop {} + {} failed at step {k}", a.id(), b.id()));
+        }
+        *out = xa.first().copied().unwrap_or(0.0);
+    }
+    Ok(t0.elapsed())
 }
 
 /// The same pair in the built-in master (`System`, auto-connected, recording every output
@@ -260,6 +263,29 @@ pub fn instructions_per_step(driver: &Path, fmu: &Path) -> Result<f64, String> {
             .output()
             .map_err(|e| format!("valgrind: {e}"))?;
         let err = String::from_utf8_lossy(&out.stderr);
+        let line = err.lines().find(|l| l.contains("Collected :")).ok_or("no callgrind summary")?;
+        line.rsplit(':').next().and_then(|x| x.trim().replace(',', "").parse().ok()).ok_or_else(|| format!("cannot parse '{line}'"))
+    };
+    let (a, b) = (count(2_000)?, count(12_000)?);
+    Ok((b - a) / 10_000.0)
+}
+
+/// Instructions per communication step of the closed loop of two FMUs through the C ABI
+/// (`fmu_driver loop N A B`: 2 × GetReal, 2 × SetReal, 2 × DoStep), counted like
+/// [`instructions_per_step`].
+pub fn instructions_per_loop_step(driver: &Path, a: &Path, b: &Path) -> Result<f64, String> {
+    let count = |n: u32| -> Result<f64, String> {
+        let out = Command::new("valgrind")
+            .args(["--tool=callgrind", "--callgrind-out-file=/dev/null"])
+            .arg(driver)
+            .args(["loop", &n.to_string()])
+            .args([a, b])
+            .output()
+            .map_err(|e| format!("valgrind: {e}"))?;
+        let err = String::from_utf8_lossy(&out.stderr);
+        if !out.status.success() {
+            return Err(format!("fmu_driver loop failed: {}", err.lines().last().unwrap_or("")));
+        }
         let line = err.lines().find(|l| l.contains("Collected :")).ok_or("no callgrind summary")?;
         line.rsplit(':').next().and_then(|x| x.trim().replace(',', "").parse().ok()).ok_or_else(|| format!("cannot parse '{line}'"))
     };

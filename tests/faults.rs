@@ -222,7 +222,8 @@ fn an_input_stuck_at_nan_is_an_error_with_a_message_and_reset_recovers() {
 
 #[test]
 fn enormous_steps_are_refused_at_once_and_the_instance_recovers() {
-    for (id, h) in [("MaglevPlant", 1e3), ("MaglevPlant", 1e300), ("LevitationController", 1e4), ("LevitationController", 1e300), ("LevitationController", f64::MAX)] {
+    // 1e4 s at h_max = 1e-4 s: 1e8 substeps, above the limit of 2e7.
+    for (id, h) in [("MaglevPlant", 1e4), ("MaglevPlant", 1e300), ("LevitationController", 1e4), ("LevitationController", 1e300), ("LevitationController", f64::MAX)] {
         let l = lib(id);
         let s = Slave::new(l, &format!("huge-{id}-{h}"), false).unwrap();
         s.initialize(0.0).unwrap();

@@ -6,6 +6,8 @@
 //!                                       FMU state get-set-serialize-deserialize-free /
 //!                                       bad calls / reset / terminate / free, ROUNDS times
 //! fmu_driver steps N [FMU...]           N communication steps of 1e-4 s (profiling)
+//! fmu_driver loop N A.fmu B.fmu         N steps of the closed loop of A and B, wired by
+//!                                       name (profiling)
 //! ```
 //!
 //! Without FMU paths: every `.fmu` in `target/fmu`. Exit status 1 on any unexpected status.
@@ -121,6 +123,17 @@ fn steps(lib: &Loaded, n: usize) -> Result<(), String> {
 
 fn run(args: &[String]) -> Result<(), String> {
     let mode = args.first().map(String::as_str).unwrap_or("cycle");
+    if mode == "loop" {
+        let n: usize = args.get(1).and_then(|s| s.parse().ok()).ok_or("usage: fmu_driver loop N A.fmu B.fmu")?;
+        let (Some(a), Some(b)) = (args.get(2), args.get(3)) else {
+            return Err("usage: fmu_driver loop N A.fmu B.fmu".into());
+        };
+        let (a, b) = (abi::load(std::path::Path::new(a))?, abi::load(std::path::Path::new(b))?);
+        let mut traj = vec![0.0; n];
+        maglev_fmu::bench::closed_loop_run(&a, &b, &[], &mut traj)?;
+        println!("{} + {}: {n} closed-loop steps ok", a.id(), b.id());
+        return Ok(());
+    }
     let n: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(if mode == "steps" { 100_000 } else { 20 });
     let mut paths: Vec<PathBuf> = args.iter().skip(2).map(PathBuf::from).collect();
     if paths.is_empty() {
@@ -143,7 +156,7 @@ fn run(args: &[String]) -> Result<(), String> {
                 steps(&lib, n)?;
                 println!("{}: {n} steps ok", lib.id());
             }
-            m => return Err(format!("unknown mode '{m}' (cycle or steps)")),
+            m => return Err(format!("unknown mode '{m}' (cycle, steps or loop)")),
         }
     }
     // Load the same FMU twice more (a fresh dlopen each) and free everything again.

@@ -81,17 +81,23 @@ impl Observer {
         Matrix5::from_fn(|i, j| self.a[i][j] - self.l[i] * self.c[j])
     }
 
-    /// One forward-Euler update over `dt` with measurement `y` and inputs `[a_m, F̂]`.
+    /// One forward-Euler update over `dt` with measurement `y` and inputs `[a_m, F̂]`:
+    /// `x += dt (A x + B u + L (y − C x))`, written out on the entries both constructors can
+    /// make non-zero (the kinematics of the module doc), in the order of the dense product
+    /// (which the tests keep as the reference), so the result is the same to the bit.
     #[inline]
     pub fn update(&mut self, y: f64, inputs: [f64; 2], dt: f64) {
-        let x = self.x;
-        let e = y - (0..5).map(|j| self.c[j] * x[j]).sum::<f64>();
+        let (x, a, bu, l) = (self.x, &self.a, &self.bu, &self.l);
+        let e = y - (self.c[Z_M] * x[Z_M] + self.c[W] * x[W]);
+        let d = [
+            l[Z_M] * e + a[Z_M][V_M] * x[V_M],
+            bu[V_M][0] * inputs[0] + l[V_M] * e + a[V_M][BIAS] * x[BIAS],
+            l[W] * e + a[W][W_DOT] * x[W_DOT],
+            bu[W_DOT][1] * inputs[1] + l[W_DOT] * e + a[W_DOT][W] * x[W] + a[W_DOT][W_DOT] * x[W_DOT],
+            l[BIAS] * e,
+        ];
         for i in 0..5 {
-            let mut d = self.bu[i][0] * inputs[0] + self.bu[i][1] * inputs[1] + self.l[i] * e;
-            for j in 0..5 {
-                d += self.a[i][j] * x[j];
-            }
-            self.x[i] = x[i] + dt * d;
+            self.x[i] = x[i] + dt * d[i];
         }
     }
 }
@@ -132,6 +138,47 @@ mod tests {
         assert!((m.trace() + 1500.0).abs() < 1e-6 * 1500.0, "trace {}", m.trace());
         assert!((m.determinant() + 300f64.powi(5)).abs() < 1e-6 * 300f64.powi(5), "det {}", m.determinant());
         assert!(max_real_eig(m) < 0.0);
+    }
+
+    /// The dense update `x += dt (A x + B u + L (y − C x))` over all 25 + 10 + 5 entries.
+    fn update_dense(o: &mut Observer, y: f64, inputs: [f64; 2], dt: f64) {
+        let x = o.x;
+        let e = y - (0..5).map(|j| o.c[j] * x[j]).sum::<f64>();
+        for i in 0..5 {
+            let mut d = o.bu[i][0] * inputs[0] + o.bu[i][1] * inputs[1] + o.l[i] * e;
+            for j in 0..5 {
+                d += o.a[i][j] * x[j];
+            }
+            o.x[i] = x[i] + dt * d;
+        }
+    }
+
+    #[test]
+    fn structured_update_equals_the_dense_product() {
+        let mut seed = 11u64;
+        let mut r = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for mut o in [Observer::magnet(120.0), Observer::magnet_and_track(100.0, 2.66, 86.7, 0.02).unwrap()] {
+            // No other entries are non-zero (the structured update reads only these).
+            for i in 0..5 {
+                for j in 0..5 {
+                    let used = matches!((i, j), (Z_M, V_M) | (V_M, BIAS) | (W, W_DOT) | (W_DOT, W) | (W_DOT, W_DOT));
+                    assert!(used || o.a[i][j] == 0.0, "A[{i}][{j}]");
+                }
+                assert!((i == V_M || o.bu[i][0] == 0.0) && (i == W_DOT || o.bu[i][1] == 0.0));
+                assert!(i == Z_M || i == W || o.c[i] == 0.0);
+            }
+            for _ in 0..1000 {
+                o.x = [r() * 1e-2, r(), r() * 1e-3, r() * 0.1, r()];
+                let (y, u) = (r() * 1e-2, [r() * 10.0, 50.0 + r() * 10.0]);
+                let mut dense = o.clone();
+                update_dense(&mut dense, y, u, 1e-4);
+                o.update(y, u, 1e-4);
+                assert_eq!(o.x, dense.x);
+            }
+        }
     }
 
     #[test]

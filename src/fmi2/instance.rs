@@ -102,7 +102,17 @@ impl<M: Model> Instance<M> {
     /// Every Real output must be a finite number after a step or an initialization that
     /// reports success: a model driven outside its domain by extreme (finite) inputs or
     /// parameters fails with fmi2Error instead of handing inf or NaN to the master.
+    #[inline]
     fn check_outputs(&self, call: &str) -> R {
+        if self.vars.real_outputs_finite() {
+            return Ok(());
+        }
+        self.name_non_finite_output(call)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn name_non_finite_output(&self, call: &str) -> R {
         for &vr in &self.real_outputs {
             let v = self.vars.get_real(vr).unwrap_or(0.0);
             if !v.is_finite() {
@@ -388,12 +398,11 @@ impl<M: Model> Instance<M> {
                 return Err(format!("fmi2DoStep: step to {} goes past stopTime {stop}", t + h));
             }
         }
-        if self.dirty {
-            self.model.update_outputs(&mut self.vars);
-            self.dirty = false;
-        }
+        // No output refresh before the step: `do_step` reads the inputs and leaves every
+        // output at t + h.
         match self.model.do_step(&mut self.vars, self.time, h, &self.log) {
             Ok(()) => {
+                self.dirty = false;
                 self.check_outputs("fmi2DoStep").map_err(|e| format!("{e} at t = {t}, h = {h}"))?;
                 self.time = t + h;
                 self.last_successful_time = self.time;

@@ -75,6 +75,9 @@ pub trait Variables: Clone + Default + Send + serde::Serialize + serde::de::Dese
     fn set_boolean(&mut self, vr: u32, value: bool) -> bool;
     fn get_string(&self, vr: u32) -> Option<&str>;
     fn set_string(&mut self, vr: u32, value: &str) -> bool;
+    /// True when every Real output is finite (the cheap check after each step; the generic
+    /// layer names the offending variable only when it fails).
+    fn real_outputs_finite(&self) -> bool;
 }
 
 /// What a model tells the master after a step it could not complete.

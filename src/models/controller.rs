@@ -266,6 +266,10 @@ impl LevitationController {
 
     /// Push the current measurement into the delay line and return the delayed one.
     fn delayed(&mut self, cfg: &Config, m: Measurement) -> Measurement {
+        if cfg.delay_samples == 0 {
+            self.delay_pushed += 1;
+            return m;
+        }
         let cap = cfg.delay_samples + 1;
         let k = self.delay_pushed as usize;
         self.delay_pushed += 1;
@@ -323,7 +327,7 @@ impl Model for LevitationController {
         let end = t + h - 1e-9 * cfg.ts;
         // In f64, so that an enormous step (1e300 s) cannot overflow the count and then run
         // forever: refused before any work, like the plant's substep limit.
-        let samples = (h / cfg.ts).ceil();
+        let samples = if h <= cfg.ts { 1.0 } else { (h / cfg.ts).ceil() };
         if !(samples <= MAX_SAMPLES_PER_STEP as f64) {
             return Err(StepError::Error(format!(
                 "communication step {h} s holds {samples:e} samples of Ts = {} s (limit {MAX_SAMPLES_PER_STEP}); use a shorter step",

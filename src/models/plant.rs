@@ -4,6 +4,7 @@
 use crate::fmi2::{Logger, Model, StepError};
 use crate::physics::force::ForceLaw;
 use crate::physics::rig::{self, Contact, RigInputs, RigParams, RigState};
+use crate::physics::rig_kernel::RigKernel;
 use crate::physics::sensor::{DelayLine, GapSensor};
 use crate::physics::track::{Track, TrackMode};
 use serde::{Deserialize, Serialize};
@@ -20,7 +21,8 @@ pub const MODEL_DESCRIPTION_XML: &str = include_str!(concat!(env!("OUT_DIR"), "/
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MaglevPlant {
-    params: Option<RigParams>,
+    /// The parameters compiled for the step path (set on initialization).
+    kernel: Option<RigKernel>,
     state: RigState,
     sensor: GapSensor,
     /// History of the true gap at communication points (only with a sensor delay).
@@ -65,26 +67,26 @@ impl MaglevPlant {
         RigInputs { u: v.u, f_track: v.F_track, f_magnet: v.F_magnet, z_track_in: v.z_track_in, v_track_in: v.v_track_in, a_track_in: v.a_track_in }
     }
 
-    fn write_outputs(&self, p: &RigParams, v: &mut Vars) {
+    fn write_outputs(&self, k: &RigKernel, v: &mut Vars) {
+        let p = &k.p;
         let s = &self.state;
         let inp = Self::inputs(v);
         let x = &s.x;
-        let f = p.force(x);
-        let (a_m, _, _) = p.accelerations(x, &inp, s.contact, f);
+        let o = k.outputs(x, &inp, s.contact);
         let gap = p.gap(x);
         let delayed = if self.sensor.delay > 0.0 { self.gap_history.value_at(self.time - self.sensor.delay).unwrap_or(gap) } else { gap };
         v.gap = self.sensor.reading(delayed);
         v.gap_true = gap;
         v.B = x[rig::B];
-        v.i = p.terminal_current(x, inp.u);
-        v.a_magnet = a_m + v.accel_bias;
+        v.i = o.current;
+        v.a_magnet = o.a_magnet + v.accel_bias;
         v.z_track = p.track_displacement(x);
         v.v_track = p.track_velocity(x);
-        v.F_em = f;
+        v.F_em = o.force;
         v.z_magnet = x[rig::Z_M];
         v.v_magnet = if s.contact == Contact::Clamped { 0.0 } else { x[rig::V_M] };
         v.contact = s.contact as i32;
-        v.F_load = p.load_on_track(x, &inp, s.contact, f);
+        v.F_load = o.load;
     }
 }
 
@@ -96,7 +98,7 @@ impl Model for MaglevPlant {
 
     fn new(_vars: &Vars) -> Self {
         MaglevPlant {
-            params: None,
+            kernel: None,
             state: RigState { x: [0.0; rig::NX], contact: Contact::Free },
             sensor: GapSensor::default(),
             gap_history: DelayLine::new(),
@@ -109,28 +111,30 @@ impl Model for MaglevPlant {
         let p = Self::params_from(v).map_err(|e| format!("MaglevPlant parameters: {e}"))?;
         self.sensor = Self::sensor_from(v).map_err(|e| format!("MaglevPlant parameters: {e}"))?;
         self.state = p.initial_state(v.gap0, v.start_in_equilibrium, &Self::inputs(v))?;
-        self.params = Some(p);
+        let k = p.compile();
+        self.kernel = Some(k);
         self.gap_history.clear();
         self.saturation_reported = false;
-        self.write_outputs(&p, v);
+        self.write_outputs(&k, v);
         Ok(())
     }
 
     fn update_outputs(&mut self, v: &mut Vars) {
-        if let Some(p) = self.params {
-            self.write_outputs(&p, v);
+        if let Some(k) = &self.kernel {
+            self.write_outputs(k, v);
         }
     }
 
     fn do_step(&mut self, v: &mut Vars, t: f64, h: f64, log: &Logger) -> Result<(), StepError> {
-        let p = self.params.ok_or_else(|| StepError::Error("not initialized".into()))?;
+        let k = self.kernel.ok_or_else(|| StepError::Error("not initialized".into()))?;
+        let p = &k.p;
         let before = self.state.contact;
         let inp = Self::inputs(v);
         let mut s = self.state;
         if self.sensor.delay > 0.0 && self.gap_history.is_empty() {
             self.gap_history.push(t, p.gap(&s.x), self.sensor.delay);
         }
-        p.step(&mut s, &inp, h).map_err(StepError::Error)?;
+        k.step(&mut s, &inp, h).map_err(StepError::Error)?;
         self.state = s;
         self.time = t + h;
         if self.sensor.delay > 0.0 {
@@ -146,7 +150,7 @@ impl Model for MaglevPlant {
                 self.time, s.x[rig::B], p.b_sat
             ));
         }
-        self.write_outputs(&p, v);
+        self.write_outputs(&k, v);
         Ok(())
     }
 }

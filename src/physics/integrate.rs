@@ -2,16 +2,21 @@
 //!
 //! A communication step `h` is split into `n = ceil(h / h_max)` equal substeps of `h / n`
 //! (so any step the master sends, 0.10000000000000003 included, ends exactly at `t + h`).
-//! The local error is O((h/n)⁵), the global error O((h/n)⁴): with `h_max = 1e-5 s` and the
-//! rig's fastest time scale (the track, 1/ω1 = 12 ms) the relative error per second is below
-//! 1e-9 (measured in the coil-rise test against the analytic solution).
+//! The local error is O((h/n)⁵), the global error O((h/n)⁴). The rig's fastest time scales
+//! are the flux loop in closed loop (~0.8 ms) and the track (1/ω1 = 12 ms): at the plant's
+//! default `h_max = 1e-4 s` the coil rise is within 1e-6 of the analytic solution and a
+//! closed-loop gap within 2e-11 m of `h_max = 1e-6 s` (tests plant_physics, closed_loop).
 
 /// Largest number of substeps a single communication step may take: bounds the time an
 /// enormous step can hang the master (it is refused instead).
 pub const MAX_SUBSTEPS: u64 = 20_000_000;
 
 /// Number of equal substeps for a communication step `h` with at most `h_max` each.
+#[inline]
 pub fn substeps(h: f64, h_max: f64) -> Result<u64, String> {
+    if h <= h_max {
+        return Ok(1);
+    }
     let n = (h / h_max).ceil();
     // Guard against 0.1/1e-5 = 10000.000000000002 → 10001 substeps.
     let n = if n > 1.0 && (h / (n - 1.0)) <= h_max * (1.0 + 1e-12) { n - 1.0 } else { n };

@@ -11,6 +11,7 @@ pub mod dem;
 pub mod force;
 pub mod integrate;
 pub mod rig;
+pub mod rig_kernel;
 pub mod sensor;
 pub mod track;
 

@@ -40,7 +40,9 @@ pub const W2_DOT: usize = 6;
 pub const NX: usize = 7;
 
 /// Smallest gap [m] used inside the force and current relations (guards δ → 0).
-const GAP_FLOOR: f64 = 1e-6;
+pub(crate) const GAP_FLOOR: f64 = 1e-6;
+/// Tolerance [m, m/s] of the contact tests.
+pub(crate) const CONTACT_EPS: f64 = 1e-12;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RigParams {
@@ -294,12 +296,12 @@ impl RigParams {
     }
 
     /// Contact mode that holds at the start of a substep.
-    fn contact_mode(&self, x: &[f64; NX], inp: &RigInputs) -> Contact {
+    pub(crate) fn contact_mode(&self, x: &[f64; NX], inp: &RigInputs) -> Contact {
         if self.fix_magnet {
             return Contact::Clamped;
         }
         let gap = self.gap(x);
-        let eps = 1e-12;
+        let eps = CONTACT_EPS;
         let f = self.force(x);
         let (a_m, a_w, a_w2) = self.free_accelerations(x, inp, f);
         let v_rel = x[V_M] - x[W_DOT] - x[W2_DOT];
@@ -314,7 +316,7 @@ impl RigParams {
     }
 
     /// Plastic impact and position projection after a substep that crossed a stop.
-    fn enforce_stops(&self, x: &mut [f64; NX]) {
+    pub(crate) fn enforce_stops(&self, x: &mut [f64; NX]) {
         if self.fix_magnet {
             return;
         }
@@ -365,7 +367,8 @@ impl RigParams {
     }
 
     /// Advance the state over a communication step `h` [s] with inputs held constant
-    /// (external track: starting from `z_track_in`, `v_track_in`, moving with `a_track_in`:
+    /// (the reference; the FMU steps with the compiled [`super::rig_kernel::RigKernel`]);
+    /// an external track starts from `z_track_in`, `v_track_in`, moving with `a_track_in`:
     /// its displacement extrapolated quadratically over the step).
     pub fn step(&self, s: &mut RigState, inp: &RigInputs, h: f64) -> Result<(), String> {
         let n = substeps(h, self.h_max)?;
@@ -381,7 +384,7 @@ impl RigParams {
         }
         s.contact = self.contact_mode(&s.x, inp);
         if s.x.iter().any(|v| !v.is_finite()) {
-            return Err(format!("the state became non-finite ({:?}); the step is too large for h_max or the inputs are extreme", s.x));
+            return Err(non_finite(&s.x));
         }
         Ok(())
     }
@@ -427,6 +430,12 @@ impl RigParams {
         s.contact = self.contact_mode(&s.x, inp);
         Ok(s)
     }
+}
+
+/// The error of a step whose state became non-finite.
+#[cold]
+pub(crate) fn non_finite(x: &[f64; NX]) -> String {
+    format!("the state became non-finite ({x:?}); the step is too large for h_max or the inputs are extreme")
 }
 
 #[cfg(test)]

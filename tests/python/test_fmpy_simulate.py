@@ -98,13 +98,15 @@ def test_plant_output_interval_one_thirtieth(plant_fmu):
     assert r["gap"][0] == pytest.approx(GAP_EQ, abs=1e-15)  # gap = z_magnet - z_track: rounding
     assert r["gap"][-1] == pytest.approx(GAP_LAND, abs=1e-12)
     assert r["contact"][-1] == 2
-    # the same physics as with small steps (the FMU substeps internally with h_max = 1e-5)
+    # the same physics as with small steps (the FMU substeps internally with h_max = 1e-4;
+    # the landing on the skids is resolved to a substep, so the two grids see it up to
+    # 1e-4 s apart: 2e-6 of the current)
     fine = fmpy.simulate_fmu(str(plant_fmu), stop_time=0.2, output_interval=1e-3, output=["gap", "i"])
     for k in (3, 6):  # t = 0.1, 0.2 are on both grids
         j = int(np.argmin(np.abs(fine["time"] - t[k])))
         assert abs(fine["time"][j] - t[k]) < 1e-12
         assert r["gap"][k] == pytest.approx(fine["gap"][j], abs=1e-9)
-        assert r["i"][k] == pytest.approx(fine["i"][j], rel=1e-6, abs=1e-9)
+        assert r["i"][k] == pytest.approx(fine["i"][j], rel=5e-6, abs=1e-9)
 
 
 @pytest.mark.parametrize("track_model", [0, 1], ids=["rigid", "elastic"])

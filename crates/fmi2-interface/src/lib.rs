@@ -560,7 +560,7 @@ impl Interface {
             let vars: Vec<(usize, &Variable)> =
                 self.variables.iter().enumerate().filter(|(_, v)| v.ty == ty).collect();
             let ret = if by_ref { "Option<&str>".to_string() } else { format!("Option<{rty}>") };
-            let _ = writeln!(s, "    #[allow(unused_variables)]\n    fn get_{fname}(&self, vr: u32) -> {ret} {{\n        match vr {{");
+            let _ = writeln!(s, "    #[inline]\n    #[allow(unused_variables)]\n    fn get_{fname}(&self, vr: u32) -> {ret} {{\n        match vr {{");
             for (i, v) in &vars {
                 if by_ref {
                     let _ = writeln!(s, "            {i} => Some(self.{}.as_str()),", v.name);
@@ -569,7 +569,7 @@ impl Interface {
                 }
             }
             let _ = writeln!(s, "            _ => None,\n        }}\n    }}");
-            let _ = writeln!(s, "    #[allow(unused_variables)]\n    fn set_{fname}(&mut self, vr: u32, value: {rty}) -> bool {{\n        match vr {{");
+            let _ = writeln!(s, "    #[inline]\n    #[allow(unused_variables)]\n    fn set_{fname}(&mut self, vr: u32, value: {rty}) -> bool {{\n        match vr {{");
             for (i, v) in &vars {
                 if by_ref {
                     let _ = writeln!(s, "            {i} => {{ self.{} = value.to_owned(); true }}", v.name);
@@ -579,6 +579,15 @@ impl Interface {
             }
             let _ = writeln!(s, "            _ => false,\n        }}\n    }}");
         }
+        // Every Real output finite, straight-line on the fields (x * 0 is 0 for finite x,
+        // NaN for ±inf and NaN).
+        let outs: Vec<String> = self
+            .variables
+            .iter()
+            .filter(|v| v.ty == VarType::Real && v.causality == Causality::Output)
+            .map(|v| format!(" + self.{} * 0.0", v.name))
+            .collect();
+        let _ = writeln!(s, "    #[inline]\n    fn real_outputs_finite(&self) -> bool {{\n        (0.0{}) == 0.0\n    }}", outs.concat());
         let _ = writeln!(s, "}}");
         s
     }
