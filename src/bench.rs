@@ -224,30 +224,36 @@ pub fn closed_loop_master(a: &Loaded, b: &Loaded, seconds: f64) -> Result<f64, S
     Ok(d.as_secs_f64() / seconds)
 }
 
-/// MaglevPlant: ns per right-hand-side evaluation and RHS evaluations per communication step.
-pub fn plant_rhs_cost() -> Result<(f64, u64), String> {
+/// MaglevPlant: ns per right-hand-side evaluation of the compiled kernel (what the FMU
+/// steps with) and of the reference [`crate::physics::rig::RigParams::rhs`], and RHS
+/// evaluations per communication step.
+pub fn plant_rhs_cost() -> Result<(f64, f64, u64), String> {
     use crate::models::plant::{MaglevPlant, Vars};
-    use crate::physics::rig::{Contact, RigInputs};
+    use crate::physics::rig::{Contact, RigInputs, NX};
     let v = Vars::default();
     let p = MaglevPlant::params_from(&v)?;
+    let k = p.compile();
     let s = p.initial_state(v.gap0, true, &RigInputs::default())?;
     let inp = RigInputs { u: p.r_ohm * p.current(&s.x), ..Default::default() };
     let n = 20_000_000u64;
-    let r = &p;
-    let d = best(3, || {
-        let mut x = s.x;
-        let t0 = Instant::now();
-        for _ in 0..n {
-            let d = r.rhs(black_box(&x), black_box(&inp), Contact::Free);
-            // Feed the result back so the evaluations cannot be hoisted or merged.
-            x[4] += 1e-300 * d[4];
-        }
-        let e = t0.elapsed();
-        black_box(x);
-        Ok(e)
-    })?;
+    let time = |f: &dyn Fn(&[f64; NX]) -> [f64; NX]| {
+        best(3, || {
+            let mut x = s.x;
+            let t0 = Instant::now();
+            for _ in 0..n {
+                let d = f(black_box(&x));
+                // Feed the result back so the evaluations cannot be hoisted or merged.
+                x[4] += 1e-300 * d[4];
+            }
+            let e = t0.elapsed();
+            black_box(x);
+            Ok(e)
+        })
+    };
+    let compiled = time(&|x| k.rhs(x, black_box(&inp), Contact::Free))?;
+    let reference = time(&|x| p.rhs(x, black_box(&inp), Contact::Free))?;
     let per_step = 4 * crate::physics::integrate::substeps(H, v.h_max)?;
-    Ok((d.as_nanos() as f64 / n as f64, per_step))
+    Ok((compiled.as_nanos() as f64 / n as f64, reference.as_nanos() as f64 / n as f64, per_step))
 }
 
 /// Instructions per communication step (SetReal + DoStep + GetReal) of one FMU, counted by
@@ -443,11 +449,11 @@ pub fn run(o: &Options) -> Result<String, String> {
 
     // 3. Plant RHS cost.
     if let Some(c) = costs.iter().find(|c| c.id == "MaglevPlant") {
-        let (rhs, n) = plant_rhs_cost()?;
+        let (rhs, rhs_ref, n) = plant_rhs_cost()?;
         row(
             &mut md,
-            &format!("MaglevPlant: one RHS evaluation; {n} per DoStep (RK4, 4 × {} substeps)", n / 4),
-            format!("{rhs:.1} ns; {n} × = {}", fmt_ns(rhs * n as f64)),
+            &format!("MaglevPlant: one RHS evaluation, compiled kernel (reference RigParams::rhs beside it); {n} per DoStep (RK4, 4 × {} substeps)", n / 4),
+            format!("{rhs:.1} ns ({rhs_ref:.1} ns); {n} × = {}", fmt_ns(rhs * n as f64)),
             "—".into(),
             format!("DoStep ÷ RHS work = {:.2}", c.ns_do_step / (rhs * n as f64)),
         );
@@ -482,22 +488,29 @@ pub fn run(o: &Options) -> Result<String, String> {
         if a.id() == "MaglevPlant" {
             loop_ns = Some(ns);
         }
-        // The plant's internal step h_max is the accuracy/speed knob: one RK4 substep per
-        // communication step instead of ten, and what it costs in accuracy on a transient
-        // (levitating at 6 mm, controller set-point 5 mm).
-        if a.id() == "MaglevPlant" && a.md.var("h_max").is_some() && a.md.var("gap0").is_some() {
-            let fine = closed_loop_abi_with(a, b, o.steps, &[("gap0", 0.006)])?;
-            if a.id() == "MaglevPlant" {
-                transient = Some(fine.clone());
+        // Instructions of the closed loop (callgrind), independent of the machine's load.
+        if let (Some(driver), true, true) = (driver.as_ref(), have_valgrind, o.instructions) {
+            if driver.exists() {
+                match instructions_per_loop_step(driver, &a.path, &b.path) {
+                    Ok(n) => row(&mut md, &format!("{} + {} closed loop: instructions per step (callgrind)", a.id(), b.id()), format!("{n:.0}"), "—".into(), "—".into()),
+                    Err(e) => row(&mut md, &format!("{} + {} closed loop: instructions per step", a.id(), b.id()), format!("failed: {e}"), "—".into(), "—".into()),
+                }
             }
-            let coarse = closed_loop_abi_with(a, b, o.steps, &[("gap0", 0.006), ("h_max", H)])?;
+        }
+        // The plant's internal step h_max is the accuracy/speed knob: the default (one RK4
+        // substep per 1e-4 s communication step) against ten substeps (the old default
+        // 1e-5 s) on a transient (levitating at 6 mm, controller set-point 5 mm).
+        if a.id() == "MaglevPlant" && a.md.var("h_max").is_some() && a.md.var("gap0").is_some() {
+            let coarse = closed_loop_abi_with(a, b, o.steps, &[("gap0", 0.006)])?;
+            transient = Some(coarse.clone());
+            let fine = closed_loop_abi_with(a, b, o.steps, &[("gap0", 0.006), ("h_max", H / 10.0)])?;
             let name = &a.md.select(Ty::Real, Causality::Output)[0].name;
             let err = fine.1.iter().zip(&coarse.1).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
             let span = fine.1.iter().fold(f64::MIN, |m, &x| m.max(x)) - fine.1.iter().fold(f64::MAX, |m, &x| m.min(x));
             row(
                 &mut md,
-                &format!("same, plant h_max = 1e-4 s (1 RK4 substep instead of 10); max |Δ{name}| over a {:.0} mm transient", span * 1e3),
-                format!("{} /step = {:.0}× real time", fmt_ns(coarse.0), H / (coarse.0 * 1e-9)),
+                &format!("same, plant h_max = 1e-5 s (10 RK4 substeps instead of the default 1); max |Δ{name}| over a {:.0} mm transient", span * 1e3),
+                format!("{} /step = {:.0}× real time", fmt_ns(fine.0), H / (fine.0 * 1e-9)),
                 "—".into(),
                 format!("Δ{name} ≤ {err:.1e} m"),
             );

@@ -311,3 +311,24 @@ fn contact_keeps_the_magnet_gaps_between_rail_and_skids() {
     assert_eq!(pulled.col("plant.contact1")[end], 1.0, "magnet 1 on the rail");
     assert!((pulled.col("plant.delta1")[end] - 0.0005).abs() < 1e-12);
 }
+
+/// The plant's default internal step (`h_max = 1e-4 s`, one RK4 substep per communication
+/// step) against a 100× finer one: both scenarios, decoupling and PID, with the 1 ms current
+/// loop (the fastest time scale), agree to within 10 pm at both sensors (measured 2e-13 m).
+#[test]
+fn default_internal_step_is_within_10pm_of_a_100x_finer_one() {
+    let (p, c) = plant_and_controller();
+    for name in ["dem-load", "dem-gap"] {
+        let s = ds::find(name).unwrap();
+        for mode in [2.0, 3.0] {
+            let coarse = ds::simulate(s, &p, &c, mode, &[]).unwrap();
+            let fine = ds::simulate(s, &p, &c, mode, &extra(&[("plant.h_max", 1e-6)])).unwrap();
+            for col in ["plant.d1", "plant.d2"] {
+                let (a, b) = (coarse.col(col), fine.col(col));
+                let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+                println!("{name}, mode {mode}: max |{col}(h_max 1e-4) - {col}(h_max 1e-6)| = {worst:.3e} m");
+                assert!(worst < 1e-11, "{name}, mode {mode}, {col}: {worst:e} m off the fine reference");
+            }
+        }
+    }
+}

@@ -9,7 +9,7 @@
 //! mode (plant `F_load` → girder `F`) starts the coupled system in equilibrium.
 
 use crate::fmi2::{Logger, Model, StepError};
-use crate::physics::beam::{BeamParams, BeamState, LoadHold};
+use crate::physics::beam::{BeamParams, BeamState, LoadHold, StepCache};
 use serde::{Deserialize, Serialize};
 
 #[allow(clippy::all)]
@@ -26,6 +26,14 @@ pub const MODEL_DESCRIPTION_XML: &str = include_str!(concat!(env!("OUT_DIR"), "/
 pub struct GuidewayBeam {
     params: Option<BeamParams>,
     state: BeamState,
+    /// Transition matrices reused while the step length stays the same (rebuilt on demand,
+    /// so not part of the FMU state).
+    #[serde(skip)]
+    cache: StepCache,
+    /// The state being stepped (kept so that a step allocates nothing; the committed state
+    /// is only replaced when the step succeeds).
+    #[serde(skip)]
+    scratch: BeamState,
 }
 
 impl GuidewayBeam {
@@ -46,13 +54,13 @@ impl GuidewayBeam {
     }
 
     fn write_outputs(p: &BeamParams, s: &BeamState, v: &mut Vars) {
-        let x = p.load_position(s.t);
-        v.x_load = x;
-        v.z_load = p.deflection(s, x);
-        v.v_load = p.load_point_rate(s);
-        v.z_mid = p.deflection(s, 0.5 * p.span);
-        v.v_mid = p.velocity(s, 0.5 * p.span);
-        v.a_load = p.load_point_acceleration(s);
+        let o = p.outputs(s);
+        v.x_load = o.x_load;
+        v.z_load = o.z_load;
+        v.v_load = o.v_load;
+        v.z_mid = o.z_mid;
+        v.v_mid = o.v_mid;
+        v.a_load = o.a_load;
     }
 }
 
@@ -63,7 +71,7 @@ impl Model for GuidewayBeam {
     const LOG_CATEGORIES: &'static [&'static str] = iface::LOG_CATEGORIES;
 
     fn new(_vars: &Vars) -> Self {
-        GuidewayBeam { params: None, state: BeamState { q: Vec::new(), qd: Vec::new(), t: 0.0, f_prev: 0.0, h_prev: 0.0, f_end: 0.0 } }
+        GuidewayBeam { params: None, state: BeamState::default(), cache: StepCache::default(), scratch: BeamState::default() }
     }
 
     fn initialize(&mut self, v: &mut Vars, _log: &Logger) -> Result<(), String> {
@@ -77,9 +85,9 @@ impl Model for GuidewayBeam {
     fn do_step(&mut self, v: &mut Vars, _t: f64, h: f64, log: &Logger) -> Result<(), StepError> {
         let p = self.params.ok_or_else(|| StepError::Error("not initialized".into()))?;
         let was_on = p.on_span(self.state.t);
-        let mut s = self.state.clone();
-        p.step(&mut s, v.F, v.F_ext, h).map_err(StepError::Error)?;
-        self.state = s;
+        self.scratch.clone_from(&self.state);
+        p.step_cached(&mut self.scratch, v.F, v.F_ext, h, &mut self.cache).map_err(StepError::Error)?;
+        std::mem::swap(&mut self.state, &mut self.scratch);
         let on = p.on_span(self.state.t);
         if on != was_on && log.enabled("logEvents") {
             log.info("logEvents", &format!("load {} the span at x = {:.6} m", if on { "entered" } else { "left" }, p.load_position(self.state.t)));

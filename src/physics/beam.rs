@@ -53,6 +53,24 @@ pub fn mode_slope_on_span(i: u32, x_m: f64, span_m: f64) -> f64 {
     }
 }
 
+/// Eq (11) and its slope for every mode at once: `(φ_i(x), φ_i'(x))` for `i = 1..=n` on the
+/// span (zeros off it), from one `sin_cos` and the rotation `e^{i(k+1)θ} = e^{ikθ} e^{iθ}`
+/// (`θ = πx/L`; rounding grows like `k ε`, as the rounding of `sin(iπx/L)`'s argument does, tested).
+#[inline]
+pub fn mode_basis(x_m: f64, span_m: f64, n: usize) -> ([f64; MAX_MODES], [f64; MAX_MODES]) {
+    let (mut shape, mut slope) = ([0.0; MAX_MODES], [0.0; MAX_MODES]);
+    if (0.0..=span_m).contains(&x_m) {
+        let (s1, c1) = (PI * x_m / span_m).sin_cos();
+        let (mut s, mut c) = (s1, c1);
+        for k in 0..n.min(MAX_MODES) {
+            shape[k] = s;
+            slope[k] = (k + 1) as f64 * PI / span_m * c;
+            (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
+        }
+    }
+    (shape, slope)
+}
+
 /// Eq (12)–(13): modal mass of a sine mode, `M_i = ∫ ρA φ_i² dx = ρA L / 2` [kg].
 #[inline]
 pub fn modal_mass(rho_a_kg_per_m: f64, span_m: f64) -> f64 {
@@ -89,8 +107,9 @@ pub fn modal_acceleration(q_force_n: f64, modal_mass_kg: f64, omega: f64, zeta: 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Oscillator {
     a: [[f64; 2]; 2],
-    omega: f64,
-    zeta: f64,
+    /// `1/ω²` [s²] and `2ζ/ω³` [s³] of the ramp's particular solution.
+    inv_w2: f64,
+    ramp_lag: f64,
     dt: f64,
 }
 
@@ -100,7 +119,8 @@ impl Oscillator {
         let e = (-zeta * omega * dt).exp();
         let (s, c) = (wd * dt).sin_cos();
         let r = zeta * omega / wd;
-        Oscillator { a: [[e * (c + r * s), e * s / wd], [-e * omega * omega * s / wd, e * (c - r * s)]], omega, zeta, dt }
+        let w2 = omega * omega;
+        Oscillator { a: [[e * (c + r * s), e * s / wd], [-e * w2 * s / wd, e * (c - r * s)]], inv_w2: 1.0 / w2, ramp_lag: 2.0 * zeta / (w2 * omega), dt }
     }
 
     /// Advance `(q, q̇)` over `dt` under the modal force per modal mass `f0 + f1 τ`
@@ -108,9 +128,8 @@ impl Oscillator {
     /// `q̇_p = f1/ω²`, and the deviation from it oscillates freely.
     #[inline]
     pub fn advance_ramp(&self, q: &mut f64, qd: &mut f64, f0: f64, f1: f64) {
-        let w2 = self.omega * self.omega;
-        let a0 = f0 / w2 - 2.0 * self.zeta * f1 / (w2 * self.omega);
-        let b = f1 / w2;
+        let a0 = f0 * self.inv_w2 - self.ramp_lag * f1;
+        let b = f1 * self.inv_w2;
         let y = *q - a0;
         let yd = *qd - b;
         *q = a0 + b * self.dt + self.a[0][0] * y + self.a[0][1] * yd;
@@ -125,6 +144,27 @@ impl Oscillator {
         let yd = *qd;
         *q = q_static + self.a[0][0] * y + self.a[0][1] * yd;
         *qd = self.a[1][0] * y + self.a[1][1] * yd;
+    }
+}
+
+/// What a girder reuses from step to step while the step length stays the same: every
+/// mode's transition matrix over a substep (an `exp` and a `sin_cos` per mode otherwise).
+#[derive(Debug, Clone, Default)]
+pub struct StepCache {
+    dt: f64,
+    omega1: f64,
+    zeta: f64,
+    osc: Vec<Oscillator>,
+}
+
+impl StepCache {
+    fn oscillators(&mut self, p: &BeamParams, dt: f64) -> &[Oscillator] {
+        if self.dt != dt || self.osc.len() != p.n_modes || self.omega1 != p.omega(1) || self.zeta != p.zeta {
+            self.osc.clear();
+            self.osc.extend((1..=p.n_modes).map(|i| Oscillator::new(p.omega(i), p.zeta, dt)));
+            (self.dt, self.omega1, self.zeta) = (dt, p.omega(1), p.zeta);
+        }
+        &self.osc
     }
 }
 
@@ -174,8 +214,22 @@ pub struct BeamParams {
     pub hold: LoadHold,
 }
 
+/// The girder's outputs at a communication point ([`BeamParams::outputs`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BeamOutputs {
+    /// Load position [m].
+    pub x_load: f64,
+    /// Deflection under the load [m] and its rate and second rate along the load's path.
+    pub z_load: f64,
+    pub v_load: f64,
+    pub a_load: f64,
+    /// Midspan deflection [m] and velocity [m/s].
+    pub z_mid: f64,
+    pub v_mid: f64,
+}
+
 /// Modal coordinates, the time since the start and the load history.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct BeamState {
     pub q: Vec<f64>,
     pub qd: Vec<f64>,
@@ -258,17 +312,20 @@ impl BeamParams {
 
     /// Eq (9): deflection [m] at `x`.
     pub fn deflection(&self, s: &BeamState, x: f64) -> f64 {
-        s.q.iter().enumerate().map(|(k, q)| mode_shape_on_span(k as u32 + 1, x, self.span) * q).sum()
+        let (shape, _) = mode_basis(x, self.span, self.n_modes);
+        s.q.iter().zip(&shape).map(|(q, phi)| phi * q).sum()
     }
 
     /// Local velocity `∂w/∂t` [m/s] at `x`.
     pub fn velocity(&self, s: &BeamState, x: f64) -> f64 {
-        s.qd.iter().enumerate().map(|(k, qd)| mode_shape_on_span(k as u32 + 1, x, self.span) * qd).sum()
+        let (shape, _) = mode_basis(x, self.span, self.n_modes);
+        s.qd.iter().zip(&shape).map(|(qd, phi)| phi * qd).sum()
     }
 
     /// Slope `∂w/∂x` at `x`.
     pub fn slope(&self, s: &BeamState, x: f64) -> f64 {
-        s.q.iter().enumerate().map(|(k, q)| mode_slope_on_span(k as u32 + 1, x, self.span) * q).sum()
+        let (_, slope) = mode_basis(x, self.span, self.n_modes);
+        s.q.iter().zip(&slope).map(|(q, d)| d * q).sum()
     }
 
     /// Rate of the deflection under the moving load, `d/dt w(x_F(t), t) = w_t + V w_x` [m/s].
@@ -283,15 +340,42 @@ impl BeamParams {
     pub fn load_point_acceleration(&self, s: &BeamState) -> f64 {
         let x = self.load_position(s.t);
         let (m, v) = (self.modal_mass(), self.speed);
+        let (shape, slope) = mode_basis(x, self.span, self.n_modes);
         (0..self.n_modes)
             .map(|k| {
-                let i = k as u32 + 1;
-                let qdd = modal_acceleration(generalized_force(i, x, self.span, s.f_end), m, self.omega(k + 1), self.zeta, s.q[k], s.qd[k]);
-                mode_shape_on_span(i, x, self.span) * qdd
-                    + 2.0 * v * mode_slope_on_span(i, x, self.span) * s.qd[k]
-                    + v * v * mode_curvature_on_span(i, x, self.span) * s.q[k]
+                let curvature = -((k + 1) as f64 * PI / self.span).powi(2) * shape[k];
+                let qdd = modal_acceleration(shape[k] * s.f_end, m, self.omega(k + 1), self.zeta, s.q[k], s.qd[k]);
+                shape[k] * qdd + 2.0 * v * slope[k] * s.qd[k] + v * v * curvature * s.q[k]
             })
             .sum()
+    }
+
+    /// Every output at once, each basis evaluated once: load position, deflection, rate and
+    /// second rate under the load, midspan deflection and velocity (what
+    /// [`Self::deflection`], [`Self::load_point_rate`], [`Self::velocity`] and
+    /// [`Self::load_point_acceleration`] give).
+    pub fn outputs(&self, s: &BeamState) -> BeamOutputs {
+        let x = self.load_position(s.t);
+        let (m, v) = (self.modal_mass(), self.speed);
+        let (shape, slope) = mode_basis(x, self.span, self.n_modes);
+        let (mid, _) = mode_basis(0.5 * self.span, self.span, self.n_modes);
+        let root = (self.ei / self.rho_a).sqrt();
+        let mut o = BeamOutputs { x_load: x, ..Default::default() };
+        let (mut w_t, mut w_x) = (0.0, 0.0);
+        for k in 0..self.n_modes {
+            let (q, qd) = (s.q[k], s.qd[k]);
+            let kk = (k + 1) as f64 * PI / self.span;
+            let omega = kk * kk * root; // eq (10)
+            o.z_load += shape[k] * q;
+            w_t += shape[k] * qd;
+            w_x += slope[k] * q;
+            o.z_mid += mid[k] * q;
+            o.v_mid += mid[k] * qd;
+            let qdd = modal_acceleration(shape[k] * s.f_end, m, omega, self.zeta, q, qd);
+            o.a_load += shape[k] * qdd + 2.0 * v * slope[k] * qd + v * v * (-kk * kk * shape[k]) * q;
+        }
+        o.v_load = w_t + v * w_x;
+        o
     }
 
     /// The load over the coming step as `(F at its start, dF/dt)` for the input `force_n`.
@@ -307,22 +391,30 @@ impl BeamParams {
     /// Advance over a communication step `h` [s] with the load input `force_n`, applied as
     /// [`Self::hold`] says, plus a load `f_ext_n` held over the step (both at the load point).
     pub fn step(&self, s: &mut BeamState, force_n: f64, f_ext_n: f64, h: f64) -> Result<(), String> {
+        self.step_cached(s, force_n, f_ext_n, h, &mut StepCache::default())
+    }
+
+    /// [`Self::step`] reusing the transition matrices in `cache` while the substep length
+    /// stays the same (the FMU keeps one cache per instance).
+    pub fn step_cached(&self, s: &mut BeamState, force_n: f64, f_ext_n: f64, h: f64, cache: &mut StepCache) -> Result<(), String> {
         let n = if self.speed == 0.0 { 1 } else { substeps(h, self.h_max)? };
         let dt = h / n as f64;
-        let m = self.modal_mass();
+        let inv_m = 1.0 / self.modal_mass();
         let (f_line, f_rate) = self.load_line(s, force_n, h);
         let f_start = f_line + f_ext_n;
-        let osc: Vec<Oscillator> = (1..=self.n_modes).map(|i| Oscillator::new(self.omega(i), self.zeta, dt)).collect();
+        let osc = cache.oscillators(self, dt);
+        // Eq (13) per unit modal mass at a substep's start and end: φ_i(x_F) F / M_i.
+        let (mut shape_a, _) = mode_basis(self.load_position(s.t), self.span, self.n_modes);
         for j in 0..n {
             let (ta, tb) = (j as f64 * dt, (j + 1) as f64 * dt);
-            let (xa, xb) = (self.load_position(s.t + ta), self.load_position(s.t + tb));
             let (fa, fb) = (f_start + f_rate * ta, f_start + f_rate * tb);
+            let shape_b = if self.speed == 0.0 { shape_a } else { mode_basis(self.load_position(s.t + tb), self.span, self.n_modes).0 };
             for (k, o) in osc.iter().enumerate() {
-                let i = k as u32 + 1;
-                let qa = generalized_force(i, xa, self.span, fa) / m;
-                let qb = generalized_force(i, xb, self.span, fb) / m;
+                let qa = shape_a[k] * fa * inv_m;
+                let qb = shape_b[k] * fb * inv_m;
                 o.advance_ramp(&mut s.q[k], &mut s.qd[k], qa, (qb - qa) / dt);
             }
+            shape_a = shape_b;
         }
         s.t += h;
         s.f_prev = force_n;
@@ -406,6 +498,59 @@ mod tests {
             crate::physics::integrate::rk4_step(&mut x, dt / 10000.0, |x| [x[1], f0 + f1 * x[2] - w * w * x[0] - 2.0 * z * w * x[1], 1.0]);
         }
         assert!((q - x[0]).abs() < 1e-12 && (qd - x[1]).abs() < 1e-10, "{q} {qd} vs {x:?}");
+    }
+
+    #[test]
+    fn mode_basis_is_eq11_and_its_slope() {
+        for x in [0.0, 1e-9, 0.013, 0.25, 0.5, 0.77, 1.0 - 1e-12, 1.0, 1.2, -0.1] {
+            let (shape, slope) = mode_basis(x, 1.0, MAX_MODES);
+            for k in 0..MAX_MODES {
+                let i = k as u32 + 1;
+                // sin(iπx/L) itself is only known to the rounding of its argument, ~ iπ ε.
+                let k_i = i as f64 * PI;
+                let tol = 4.0 * k_i * f64::EPSILON;
+                assert!((shape[k] - mode_shape_on_span(i, x, 1.0)).abs() < tol, "phi_{i}({x}): {} vs {}", shape[k], mode_shape_on_span(i, x, 1.0));
+                assert!((slope[k] - mode_slope_on_span(i, x, 1.0)).abs() < tol * k_i, "phi_{i}'({x})");
+            }
+        }
+    }
+
+    /// The cached step (transition matrices reused) is the uncached step to the bit, also
+    /// when the step length changes (the cache is rebuilt).
+    #[test]
+    fn cached_step_is_the_plain_step() {
+        let mut b = rig_beam(20);
+        b.speed = 15.0;
+        b.x0 = -0.05;
+        b.hold = LoadHold::Extrapolate;
+        let (mut s1, mut s2) = (b.rest(0.0, 0.0), b.rest(0.0, 0.0));
+        let mut cache = StepCache::default();
+        for k in 0..300 {
+            let h = if k % 50 < 25 { 1e-4 } else { 2.5e-4 };
+            let f = 70.0 + 10.0 * (k as f64 * 0.1).sin();
+            b.step(&mut s1, f, 2.0, h).unwrap();
+            b.step_cached(&mut s2, f, 2.0, h, &mut cache).unwrap();
+            assert_eq!(s1, s2);
+        }
+        assert!(s1.q[0].abs() > 1e-5, "the load should have deflected the girder");
+    }
+
+    #[test]
+    fn outputs_at_once_are_the_single_relations() {
+        let mut b = rig_beam(12);
+        b.speed = 20.0;
+        b.x0 = 0.1;
+        let mut s = b.rest(0.0, 0.0);
+        for k in 0..200 {
+            b.step(&mut s, 60.0 + k as f64, 1.0, 1e-4).unwrap();
+            let o = b.outputs(&s);
+            let x = b.load_position(s.t);
+            let want = [x, b.deflection(&s, x), b.load_point_rate(&s), b.load_point_acceleration(&s), b.deflection(&s, 0.5), b.velocity(&s, 0.5)];
+            let got = [o.x_load, o.z_load, o.v_load, o.a_load, o.z_mid, o.v_mid];
+            for (g, w) in got.iter().zip(want) {
+                assert!((g - w).abs() <= 1e-12 * w.abs().max(1e-9), "{got:?} vs {want:?}");
+            }
+        }
     }
 
     #[test]
