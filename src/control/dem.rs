@@ -31,7 +31,7 @@ pub struct Decoupling {
 impl Decoupling {
     /// Eq (14) constants from the geometry and `K` of eq (6).
     pub fn new(geo: &DemGeometry, k: f64) -> Decoupling {
-        let (m, i, big_l, l) = (geo.m, geo.i_pitch, geo.l_sensor, geo.l_magnet);
+        let (m, i, big_l, l) = (geo.m(), geo.i_pitch(), geo.l_sensor(), geo.l_magnet());
         Decoupling {
             k,
             // The paper prints (l + L)/(2 K L); the moment balance needs (L + l)/(2 K l).
@@ -193,7 +193,7 @@ mod tests {
         let geo = DemGeometry::TABLE1;
         let k = force_constant(663.0, 0.0015);
         let mut c = Decoupling::new(&geo, k);
-        c.k_nm = (geo.l_magnet + geo.l_sensor) / (2.0 * k * geo.l_sensor);
+        c.k_nm = (geo.l_magnet() + geo.l_sensor()) / (2.0 * k * geo.l_sensor());
         let (i1, i2) = c.currents(0.005, 0.005, 50.0, 0.0, 0.0, 0.0);
         let (a1, _) = geo.accelerations(force(k, i1, 0.005), force(k, i2, 0.005), 50.0, 0.0);
         assert!(a1.abs() > 1.0, "d1'' = {a1}");

@@ -64,7 +64,7 @@ pub struct DemController {
 
 impl DemController {
     fn config(v: &Vars) -> Result<Config, String> {
-        let geo = DemGeometry { m: v.m, i_pitch: v.I, l_sensor: v.L, l_magnet: v.l };
+        let geo = DemGeometry::new(v.m, v.I, v.L, v.l);
         geo.validate()?;
         let k = dem::force_constant(v.N, v.S);
         let (law, ideal_current) = match v.mode {

@@ -26,7 +26,7 @@ pub struct DemPlant {
 impl DemPlant {
     pub fn params_from(v: &Vars) -> Result<DemParams, String> {
         let p = DemParams {
-            geo: DemGeometry { m: v.m, i_pitch: v.I, l_sensor: v.L, l_magnet: v.l },
+            geo: DemGeometry::new(v.m, v.I, v.L, v.l),
             k: dem::force_constant(v.N, v.S),
             r: v.R,
             ideal_current: v.ideal_current,

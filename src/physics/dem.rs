@@ -30,22 +30,66 @@ use serde::{Deserialize, Serialize};
 /// Smallest magnet gap [m] used inside the force and coil relations (guards δ → 0).
 const GAP_FLOOR: f64 = 1e-6;
 
-/// Geometry and inertia of the module (seed 001 Table 1 and Fig. 2).
+/// Geometry and inertia of the module (seed 001 Table 1 and Fig. 2), with the constants of
+/// eq (4), (5) and the magnets' mobility derived once by [`DemGeometry::new`] (they are used
+/// in every right-hand side; the fields are private so they cannot go stale).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DemGeometry {
     /// Mass of the suspended bracket with both magnets [kg].
-    pub m: f64,
+    m: f64,
     /// Pitch inertia about the centre O [kg m²].
-    pub i_pitch: f64,
+    i_pitch: f64,
     /// Distance O → sensors and load points [m].
-    pub l_sensor: f64,
+    l_sensor: f64,
     /// Distance O → magnets (force action points) [m].
-    pub l_magnet: f64,
+    l_magnet: f64,
+    coef: Coefficients,
+    p: f64,
+    q: f64,
+    mobility: (f64, f64),
 }
 
 impl DemGeometry {
     /// Seed 001 Table 1: m = 14.852 kg, I = 0.5648 kg m², L = 0.3 m, l = 0.168 m.
-    pub const TABLE1: DemGeometry = DemGeometry { m: 14.852, i_pitch: 0.5648, l_sensor: 0.3, l_magnet: 0.168 };
+    pub const TABLE1: DemGeometry = DemGeometry::new(14.852, 0.5648, 0.3, 0.168);
+
+    /// Mass `m` [kg], pitch inertia `I` [kg m²], sensor and load distance `L` [m], magnet
+    /// distance `l` [m] from the centre O.
+    pub const fn new(m: f64, i_pitch: f64, l_sensor: f64, l_magnet: f64) -> DemGeometry {
+        let (big_l, l) = (l_sensor, l_magnet);
+        DemGeometry {
+            m,
+            i_pitch,
+            l_sensor,
+            l_magnet,
+            // Eq (4).
+            coef: Coefficients { a: 1.0 / m + big_l * l / i_pitch, b: 1.0 / m - big_l * l / i_pitch, c: 1.0 / m + big_l * big_l / i_pitch, d: 1.0 / m - big_l * big_l / i_pitch },
+            // Eq (5).
+            p: (big_l + l) / (2.0 * big_l),
+            q: (big_l - l) / (2.0 * big_l),
+            mobility: (1.0 / m + l * l / i_pitch, 1.0 / m - l * l / i_pitch),
+        }
+    }
+
+    /// Mass of the suspended bracket with both magnets [kg].
+    pub fn m(&self) -> f64 {
+        self.m
+    }
+
+    /// Pitch inertia about the centre O [kg m²].
+    pub fn i_pitch(&self) -> f64 {
+        self.i_pitch
+    }
+
+    /// Distance O → sensors and load points `L` [m].
+    pub fn l_sensor(&self) -> f64 {
+        self.l_sensor
+    }
+
+    /// Distance O → magnets `l` [m].
+    pub fn l_magnet(&self) -> f64 {
+        self.l_magnet
+    }
 
     pub fn validate(&self) -> Result<(), String> {
         let g = self;
@@ -63,15 +107,15 @@ impl DemGeometry {
     }
 
     /// Eq (4): the coefficients `A_K, B_K, C_K, D_K`.
+    #[inline]
     pub fn coefficients(&self) -> Coefficients {
-        let (m, i, big_l, l) = (self.m, self.i_pitch, self.l_sensor, self.l_magnet);
-        Coefficients { a: 1.0 / m + big_l * l / i, b: 1.0 / m - big_l * l / i, c: 1.0 / m + big_l * big_l / i, d: 1.0 / m - big_l * big_l / i }
+        self.coef
     }
 
     /// Eq (5): `P = (L + l)/(2L)`, `Q = (L − l)/(2L)`.
+    #[inline]
     pub fn pq(&self) -> (f64, f64) {
-        let (big_l, l) = (self.l_sensor, self.l_magnet);
-        ((big_l + l) / (2.0 * big_l), (big_l - l) / (2.0 * big_l))
+        (self.p, self.q)
     }
 
     /// Eq (5): magnet gaps `(δ1, δ2)` from sensor gaps `(d1, d2)` (also maps rates).
@@ -103,9 +147,9 @@ impl DemGeometry {
 
     /// Inverse mass matrix at the magnets, `δ'' = −[[a, b], [b, a]] [F1, F2]` + …:
     /// `a = 1/m + l²/I`, `b = 1/m − l²/I` (contact impulses and forces act through it).
+    #[inline]
     pub fn magnet_mobility(&self) -> (f64, f64) {
-        let l = self.l_magnet;
-        (1.0 / self.m + l * l / self.i_pitch, 1.0 / self.m - l * l / self.i_pitch)
+        self.mobility
     }
 
     /// Magnet forces `(F1, F2)` that hold the bracket at rest under loads `N1, N2`
@@ -119,7 +163,7 @@ impl DemGeometry {
 }
 
 /// Eq (4).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Coefficients {
     pub a: f64,
     pub b: f64,
@@ -275,6 +319,7 @@ impl DemParams {
 
     /// Sensor-gap accelerations under the given contact state (contact forces solved so
     /// that held magnets do not move relative to the rail).
+    #[inline]
     pub fn accelerations(&self, x: &[f64; 6], inp: &DemInputs, contact: [MagnetContact; 2]) -> (f64, f64) {
         if contact.contains(&MagnetContact::Clamped) {
             return (0.0, 0.0);
@@ -293,6 +338,7 @@ impl DemParams {
 
     /// Contact forces `λ` (upward positive, at the magnets) that make the held magnets'
     /// gap acceleration zero, given the free sensor-gap accelerations.
+    #[inline]
     fn contact_forces(&self, a1: f64, a2: f64, held: [bool; 2]) -> [f64; 2] {
         let (e1, e2) = self.geo.magnet_gaps(a1, a2); // free magnet-gap accelerations
         let (ma, mb) = self.geo.magnet_mobility(); // δ'' = e − [[ma, mb], [mb, ma]] λ
@@ -570,8 +616,8 @@ mod tests {
             let (a1, a2) = g.accelerations(f1, f2, n1, n2);
             let (dd, th) = g.heave_pitch_accelerations(f1, f2, n1, n2);
             // d1 = d + L θ, d2 = d − L θ (eq 2)
-            assert!((a1 - (dd + g.l_sensor * th)).abs() < 1e-12);
-            assert!((a2 - (dd - g.l_sensor * th)).abs() < 1e-12);
+            assert!((a1 - (dd + g.l_sensor() * th)).abs() < 1e-12);
+            assert!((a2 - (dd - g.l_sensor() * th)).abs() < 1e-12);
         }
     }
 
@@ -579,10 +625,10 @@ mod tests {
     fn eq5_is_the_rigid_body_at_the_magnets() {
         let g = DemGeometry::TABLE1;
         let (d1, d2) = (0.004, 0.0065);
-        let (d, th) = ((d1 + d2) / 2.0, (d1 - d2) / (2.0 * g.l_sensor));
+        let (d, th) = ((d1 + d2) / 2.0, (d1 - d2) / (2.0 * g.l_sensor()));
         let (g1, g2) = g.magnet_gaps(d1, d2);
-        assert!((g1 - (d + th * g.l_magnet)).abs() < 1e-15);
-        assert!((g2 - (d - th * g.l_magnet)).abs() < 1e-15);
+        assert!((g1 - (d + th * g.l_magnet())).abs() < 1e-15);
+        assert!((g2 - (d - th * g.l_magnet())).abs() < 1e-15);
         let (s1, s2) = g.sensor_gaps(g1, g2);
         assert!((s1 - d1).abs() < 1e-15 && (s2 - d2).abs() < 1e-15);
     }
@@ -591,9 +637,9 @@ mod tests {
     fn static_forces_balance_moments_as_in_the_notes() {
         // A load N1 at the end needs F1 = N1 (L+l)/(2l), F2 = N1 (l−L)/(2l) (model notes).
         let g = DemGeometry::TABLE1;
-        let (big_l, l) = (g.l_sensor, g.l_magnet);
+        let (big_l, l) = (g.l_sensor(), g.l_magnet());
         let (f1, f2) = g.static_forces(10.0, 0.0);
-        let w = g.m * G / 2.0;
+        let w = g.m() * G / 2.0;
         assert!((f1 - w - 10.0 * (big_l + l) / (2.0 * l)).abs() < 1e-9);
         assert!((f2 - w - 10.0 * (l - big_l) / (2.0 * l)).abs() < 1e-9);
         let (a1, a2) = g.accelerations(f1, f2, 10.0, 0.0);
