@@ -1,25 +1,80 @@
-//! `cargo bench --bench doStep`: ns per communication step (SetReal of every Real input,
-//! fmi2DoStep at 1e-4 s, GetReal of every Real output) of every packaged FMU through its C
-//! ABI, and the closed loops. A plain harness (no criterion: its dependencies would be
-//! compiled into every `cargo test` as dev-dependencies); `maglev bench` prints the full
-//! table with the alternatives. Build and package first: `cargo run --release --bin maglev -- fmu`.
+//! `cargo bench --bench doStep` (criterion): per packaged FMU, one communication step at
+//! `h = 1e-4 s` through the C ABI of its `.fmu` — `fmi2SetReal` of every Real input (at its
+//! start value), `fmi2DoStep`, `fmi2GetReal` of every Real output — and `fmi2DoStep` alone;
+//! per plant/controller pair wired by name, one step of the Jacobi closed loop (2 × GetReal,
+//! 2 × SetReal, 2 × DoStep). Real-time factor = 1e-4 s ÷ the time per closed-loop step.
+//! `maglev bench` prints the full table with the alternatives and ratios.
+//! Build and package first: `cargo run --release --bin maglev -- fmu`.
 
-use maglev_fmu::{abi, bench};
+use criterion::{criterion_group, criterion_main, Criterion};
+use maglev_fmu::abi::{self, Loaded, Slave};
+use maglev_fmu::bench::{self, H};
+use std::hint::black_box;
 
-fn main() {
-    let steps = std::env::var("MAGLEV_BENCH_STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(200_000);
+fn libs() -> Vec<Loaded> {
     let paths = abi::packaged_fmus(&maglev_fmu::package::fmu_dir());
     if paths.is_empty() {
         eprintln!("no .fmu in target/fmu: run `cargo run --release --bin maglev -- fmu` first");
-        std::process::exit(1);
     }
-    let libs: Vec<abi::Loaded> = paths.iter().map(|p| abi::load(p).expect("load")).collect();
-    for l in &libs {
-        let c = bench::step_cost(l, steps).expect("step");
-        println!("doStep/{:<24} {:>9.1} ns/step with I/O ({} in, {} out), {:>9.1} ns DoStep alone", c.id, c.ns_per_step, c.n_in, c.n_out, c.ns_do_step);
-    }
-    for (i, j) in bench::closed_loop_pairs(&libs) {
-        let ns = bench::closed_loop_abi(&libs[i], &libs[j], steps).expect("closed loop");
-        println!("closed-loop/{}+{} {ns:>9.1} ns/step = {:.0}x real time", libs[i].id(), libs[j].id(), bench::H / (ns * 1e-9));
+    paths.iter().map(|p| abi::load(p).expect("load")).collect()
+}
+
+fn step(c: &mut Criterion) {
+    for lib in &libs() {
+        let (vin, xin, vout) = bench::io(lib);
+        let mut y = vec![0.0; vout.len()];
+        let mut g = c.benchmark_group(lib.id().to_string());
+        g.bench_function("SetReal+DoStep+GetReal", |b| {
+            let s = Slave::new(lib, "criterion", false).unwrap();
+            s.initialize(0.0).unwrap();
+            let mut t = 0.0;
+            b.iter(|| {
+                assert_eq!(s.set_real(&vin, &xin), abi::OK);
+                assert_eq!(s.do_step(t, H), abi::OK);
+                assert_eq!(s.get_real(&vout, &mut y), abi::OK);
+                t += H;
+                black_box(&y);
+            })
+        });
+        g.bench_function("DoStep", |b| {
+            let s = Slave::new(lib, "criterion", false).unwrap();
+            s.initialize(0.0).unwrap();
+            let mut t = 0.0;
+            b.iter(|| {
+                assert_eq!(s.do_step(t, H), abi::OK);
+                t += H;
+            })
+        });
+        g.finish();
     }
 }
+
+fn closed_loop(c: &mut Criterion) {
+    let libs = libs();
+    for (i, j) in bench::closed_loop_pairs(&libs) {
+        let (a, b_) = (&libs[i], &libs[j]);
+        let (ao, bi): (Vec<u32>, Vec<u32>) = bench::wires(a, b_).into_iter().unzip();
+        let (bo, ai): (Vec<u32>, Vec<u32>) = bench::wires(b_, a).into_iter().unzip();
+        let (mut xa, mut xb) = (vec![0.0; ao.len()], vec![0.0; bo.len()]);
+        c.bench_function(&format!("closed-loop/{}+{}", a.id(), b_.id()), |b| {
+            let sa = Slave::new(a, "criterion-a", false).unwrap();
+            let sb = Slave::new(b_, "criterion-b", false).unwrap();
+            sa.initialize(0.0).unwrap();
+            sb.initialize(0.0).unwrap();
+            let mut t = 0.0;
+            b.iter(|| {
+                let ok = sa.get_real(&ao, &mut xa) == abi::OK
+                    && sb.get_real(&bo, &mut xb) == abi::OK
+                    && sb.set_real(&bi, &xa) == abi::OK
+                    && sa.set_real(&ai, &xb) == abi::OK
+                    && sa.do_step(t, H) == abi::OK
+                    && sb.do_step(t, H) == abi::OK;
+                assert!(ok, "closed loop failed at t = {t}");
+                t += H;
+            })
+        });
+    }
+}
+
+criterion_group!(benches, step, closed_loop);
+criterion_main!(benches);

@@ -83,7 +83,8 @@ fn best(reps: usize, mut f: impl FnMut() -> Result<Duration, String>) -> Result<
 }
 
 /// Real inputs with their start values, Real outputs.
-fn io(lib: &Loaded) -> (Vec<u32>, Vec<f64>, Vec<u32>) {
+/// Value references of the Real inputs, their start values, and the Real outputs.
+pub fn io(lib: &Loaded) -> (Vec<u32>, Vec<f64>, Vec<u32>) {
     let ins: Vec<_> = lib.md.select(Ty::Real, Causality::Input);
     let outs: Vec<_> = lib.md.select(Ty::Real, Causality::Output);
     (ins.iter().map(|v| v.vr).collect(), ins.iter().map(|v| v.start_f64().unwrap_or(0.0)).collect(), outs.iter().map(|v| v.vr).collect())
@@ -133,8 +134,41 @@ pub fn step_cost(lib: &Loaded, steps: usize) -> Result<StepCost, String> {
     })
 }
 
+/// MaglevPlant levitating, the state a closed loop spends its time in: ns per `fmi2DoStep`
+/// alone with `u` held at the equilibrium voltage `R i(0)`. Open loop the magnet is unstable,
+/// so every 500 steps (0.05 s, rounding grows ~e^3) the instance starts again from the
+/// equilibrium; only the steps are timed, and each block must end with the magnet free.
+pub fn plant_levitating_cost(lib: &Loaded, steps: usize) -> Result<f64, String> {
+    let u_vr = lib.md.var("u").ok_or("no input u")?.vr;
+    let block = 500;
+    let blocks = (steps / block).max(1);
+    let d = best(3, || {
+        let mut total = Duration::ZERO;
+        for _ in 0..blocks {
+            let s = Slave::new(lib, "bench-levitating", false)?;
+            s.initialize(0.0)?;
+            let u = s.real("R")? * s.real("i")?;
+            if s.set_real(&[u_vr], &[u]) != abi::OK {
+                return Err("fmi2SetReal(u) failed".into());
+            }
+            let t0 = Instant::now();
+            for k in 0..block {
+                if s.do_step(k as f64 * H, H) != abi::OK {
+                    return Err(format!("fmi2DoStep failed at step {k}"));
+                }
+            }
+            total += t0.elapsed();
+            if s.integer("contact")? != 0 {
+                return Err("the magnet did not stay free over a block".into());
+            }
+        }
+        Ok(total)
+    })?;
+    Ok(d.as_nanos() as f64 / (blocks * block) as f64)
+}
+
 /// Connections (from, to) between a and b by equal names, Real outputs to Real inputs.
-fn wires(a: &Loaded, b: &Loaded) -> Vec<(u32, u32)> {
+pub fn wires(a: &Loaded, b: &Loaded) -> Vec<(u32, u32)> {
     let mut w = Vec::new();
     for o in a.md.select(Ty::Real, Causality::Output) {
         if let Some(i) = b.md.variables.iter().find(|v| v.name == o.name && v.ty == Ty::Real && v.causality == Causality::Input) {
@@ -342,45 +376,22 @@ fn time_command(maglev: &Path, args: &[String]) -> Result<Duration, String> {
 
 /// A 12 s, 10 kHz record of the closed loop (plant outputs, controller outputs, time) as the
 /// built-in master writes it, for `maglev diagnose`.
-fn write_record(plant: &Loaded, ctrl: &Loaded, path: &Path) -> Result<(), String> {
-    let mut sys = crate::master::System::new();
-    sys.add("plant", &plant.path)?;
-    sys.add("controller", &ctrl.path)?;
-    sys.auto_connect()?;
-    let mut rec: Vec<String> = plant.md.select(Ty::Real, Causality::Output).iter().map(|v| format!("plant.{}", v.name)).collect();
-    rec.extend(ctrl.md.select(Ty::Real, Causality::Output).iter().map(|v| format!("controller.{}", v.name)));
-    let rec: Vec<&str> = rec.iter().map(String::as_str).collect();
-    let table = sys.simulate(0.0, 12.0, H, &rec, &mut |_, _| Ok(()))?;
-    table.write_csv(path)
-}
-
-/// Arguments for `maglev diagnose`: `$MAGLEV_BENCH_DIAGNOSE` (with `{record}` and `{out}`),
-/// else guessed from its help text (`--data`/`--record`/positional).
-fn diagnose_args(maglev: &Path, record: &Path, out: &Path) -> Vec<String> {
-    let fill = |s: &str| s.replace("{record}", &record.display().to_string()).replace("{out}", &out.display().to_string());
-    if let Ok(t) = std::env::var("MAGLEV_BENCH_DIAGNOSE") {
-        return std::iter::once("diagnose".to_string()).chain(t.split_whitespace().map(fill)).collect();
-    }
-    let help = Command::new(maglev)
-        .args(["diagnose", "--help"])
-        .output()
-        .map(|o| format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr)))
-        .unwrap_or_default();
-    let mut a = vec!["diagnose".to_string()];
-    if help.contains("--record") {
-        a.extend(["--record".into(), record.display().to_string()]);
-    } else if help.contains("--data") {
-        a.extend(["--data".into(), record.display().to_string()]);
-    } else {
-        a.push(record.display().to_string());
-    }
-    if help.contains("--out") {
-        a.extend(["--out".into(), out.display().to_string()]);
-    }
-    if help.contains("--no-build") {
-        a.push("--no-build".into());
-    }
-    a
+/// A 12 s, 10 kHz rig record in the measured-data format with a hidden effect
+/// (`maglev synth-record`, not timed), and the `maglev diagnose` command that analyses it.
+fn diagnose_run(maglev: &Path, dir: &Path) -> Result<Duration, String> {
+    let record = dir.join("record.csv");
+    let synth: Vec<String> = ["synth-record", "--effect", "flux_leakage", "--seed", "1", "--duration", "12", "--base", "rig-fitted", "--out"]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([record.display().to_string()])
+        .collect();
+    time_command(maglev, &synth)?;
+    let diagnose: Vec<String> = ["diagnose", "--base", "rig-fitted", "--data"]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([record.display().to_string(), "--out".into(), dir.join("out").display().to_string()])
+        .collect();
+    time_command(maglev, &diagnose)
 }
 
 fn fmt_ns(ns: f64) -> String {
@@ -448,14 +459,22 @@ pub fn run(o: &Options) -> Result<String, String> {
     }
 
     // 3. Plant RHS cost.
-    if let Some(c) = costs.iter().find(|c| c.id == "MaglevPlant") {
+    if let Some(lib) = libs.iter().find(|l| l.id() == "MaglevPlant") {
         let (rhs, rhs_ref, n) = plant_rhs_cost()?;
+        let lev = plant_levitating_cost(lib, o.steps)?;
+        row(
+            &mut md,
+            "MaglevPlant: DoStep alone while levitating (u = R i_eq, magnet free), C ABI",
+            fmt_ns(lev),
+            "—".into(),
+            "—".into(),
+        );
         row(
             &mut md,
             &format!("MaglevPlant: one RHS evaluation, compiled kernel (reference RigParams::rhs beside it); {n} per DoStep (RK4, 4 × {} substeps)", n / 4),
             format!("{rhs:.1} ns ({rhs_ref:.1} ns); {n} × = {}", fmt_ns(rhs * n as f64)),
             "—".into(),
-            format!("DoStep ÷ RHS work = {:.2}", c.ns_do_step / (rhs * n as f64)),
+            format!("levitating DoStep ÷ RHS work = {:.2}", lev / (rhs * n as f64)),
         );
     }
 
@@ -590,15 +609,8 @@ pub fn run(o: &Options) -> Result<String, String> {
             Some(m) if has_command(m, "diagnose") => {
                 let tmp = std::env::temp_dir().join(format!("maglev-bench-diag-{}", std::process::id()));
                 std::fs::create_dir_all(&tmp).map_err(|e| e.to_string())?;
-                let record = tmp.join("record.csv");
-                let plant = libs.iter().find(|l| l.id() == "MaglevPlant");
-                let ctrl = libs.iter().find(|l| l.id() == "LevitationController");
-                let r = match (plant, ctrl) {
-                    (Some(p), Some(c)) => write_record(p, c, &record).and_then(|_| time_command(m, &diagnose_args(m, &record, &tmp.join("out")))),
-                    _ => Err("needs MaglevPlant and LevitationController".into()),
-                };
-                match r {
-                    Ok(d) => row(&mut md, "`maglev diagnose`, 12 s record at 10 kHz", format!("{:.2} s", d.as_secs_f64()), "—".into(), "—".into()),
+                match diagnose_run(m, &tmp) {
+                    Ok(d) => row(&mut md, "`maglev diagnose --base rig-fitted`, 12 s record at 10 kHz (synth-record, flux leakage)", format!("{:.2} s", d.as_secs_f64()), "—".into(), "—".into()),
                     Err(e) => row(&mut md, "`maglev diagnose`, 12 s record at 10 kHz", format!("failed: {e}"), "—".into(), "—".into()),
                 }
                 let _ = std::fs::remove_dir_all(&tmp);
