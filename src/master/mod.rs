@@ -4,13 +4,17 @@
 //! 1. instantiate every FMU in the order added and set its parameters (instantiated state);
 //!    then `fmi2SetupExperiment(t0, t_end)` and `fmi2EnterInitializationMode` on each;
 //! 2. apply the stimulus at `t0`, exchange every connection once (get the output, set the
-//!    input, in the order connections were made), `fmi2ExitInitializationMode`;
+//!    input, in the order connections were made; a run of consecutive Real connections
+//!    between the same two FMUs is one `fmi2GetReal` and one `fmi2SetReal` of all of them,
+//!    which gives the same values: a set into one FMU cannot change another's outputs),
+//!    `fmi2ExitInitializationMode`;
 //! 3. for k = 0, 1, …: `t = t0 + k h`; apply the stimulus at t; exchange all connections
 //!    (Jacobi: every output is read before any FMU steps); record a row; `fmi2DoStep(t, h)`
 //!    on every FMU in order. After the last step: stimulus, exchange and a final row at t_end.
 //!
 //! Recorded rows hold the values at the communication point (inputs as they were set for
-//! the step that follows). Results are written as CSV with a first column `time`.
+//! the step that follows; the Real ones read with one `fmi2GetReal` per FMU). Results are
+//! written as CSV with a first column `time`.
 //!
 //! That is the default ordering, [`Ordering::Jacobi`]. With [`Ordering::GaussSeidel`]
 //! (set by [`System::set_ordering`]) steps 1–3 are the same except that in step 3, just
@@ -87,10 +91,24 @@ impl Ordering {
     }
 }
 
+/// Consecutive connections between the same two slaves, exchanged together: Real ones with
+/// one get and one set of all their value references, others one by one.
+#[derive(Debug, Clone)]
+struct Batch {
+    from: usize,
+    to: usize,
+    kind: Kind,
+    from_vrs: Vec<u32>,
+    to_vrs: Vec<u32>,
+    buf: Vec<f64>,
+}
+
 /// A set of FMUs, their connections and a fixed-step stepping loop (Jacobi by default).
 pub struct System {
     slaves: Vec<Slave>,
     connections: Vec<Connection>,
+    /// The connections grouped for the exchange (rebuilt whenever one is added).
+    batches: Vec<Batch>,
     pub time: f64,
     initialized: bool,
     ordering: Ordering,
@@ -127,7 +145,7 @@ impl Default for System {
 impl System {
     pub fn new() -> System {
         init_logging();
-        System { slaves: Vec::new(), connections: Vec::new(), time: 0.0, initialized: false, ordering: Ordering::Jacobi }
+        System { slaves: Vec::new(), connections: Vec::new(), batches: Vec::new(), time: 0.0, initialized: false, ordering: Ordering::Jacobi }
     }
 
     /// Choose Jacobi (default) or Gauss–Seidel stepping (before `simulate`).
@@ -192,21 +210,39 @@ impl System {
             return Err(format!("cannot connect {from} ({:?}) to {to} ({:?})", a.kind, b.kind));
         }
         self.connections.push(Connection { from: (a.slave, a.vr, a.kind), to: (b.slave, b.vr, b.kind) });
+        self.rebuild_batches();
         Ok(())
     }
 
-    /// Connect every output to every same-named input of another slave (slaves in order,
-    /// variables sorted by name, so the order is deterministic).
+    /// Group runs of consecutive Real connections between the same two slaves.
+    fn rebuild_batches(&mut self) {
+        self.batches.clear();
+        for c in &self.connections {
+            let (from, to, kind) = (c.from.0, c.to.0, c.from.2);
+            match self.batches.last_mut() {
+                Some(b) if kind == Kind::Real && b.kind == Kind::Real && b.from == from && b.to == to => {
+                    b.from_vrs.push(c.from.1);
+                    b.to_vrs.push(c.to.1);
+                    b.buf.push(0.0);
+                }
+                _ => self.batches.push(Batch { from, to, kind, from_vrs: vec![c.from.1], to_vrs: vec![c.to.1], buf: vec![0.0] }),
+            }
+        }
+    }
+
+    /// Connect every output to every same-named input of another slave: source slaves in
+    /// order, then target slaves in order, then variables sorted by name, so the order is
+    /// deterministic and the connections between two slaves are consecutive.
     pub fn auto_connect(&mut self) -> Result<usize, String> {
         let mut n = 0;
         for (i, s) in self.slaves.iter().enumerate() {
             let mut outs: Vec<(&String, &(u32, Kind, Role))> = s.vars.iter().filter(|(_, v)| v.2 == Role::Output).collect();
             outs.sort_by(|a, b| a.0.cmp(b.0));
-            for (name, &(vr, kind, _)) in outs {
-                for (j, t) in self.slaves.iter().enumerate() {
-                    if i == j {
-                        continue;
-                    }
+            for (j, t) in self.slaves.iter().enumerate() {
+                if i == j {
+                    continue;
+                }
+                for &(name, &(vr, kind, _)) in &outs {
                     if let Some(&(vr2, kind2, Role::Input)) = t.vars.get(name) {
                         if kind2 == kind {
                             self.connections.push(Connection { from: (i, vr, kind), to: (j, vr2, kind2) });
@@ -216,6 +252,7 @@ impl System {
                 }
             }
         }
+        self.rebuild_batches();
         Ok(n)
     }
 
@@ -307,13 +344,65 @@ impl System {
 
     /// Exchange every connection (`None`) or those into one slave, in connection order.
     fn exchange_into(&mut self, target: Option<usize>) -> Result<(), String> {
-        for k in 0..self.connections.len() {
-            let c = self.connections[k];
-            if target.is_some_and(|t| t != c.to.0) {
+        for k in 0..self.batches.len() {
+            let (from, to, kind) = (self.batches[k].from, self.batches[k].to, self.batches[k].kind);
+            if target.is_some_and(|t| t != to) {
                 continue;
             }
-            let x = self.get_raw(c.from)?;
-            self.set_raw(c.to, x)?;
+            if kind != Kind::Real {
+                let (fv, tv) = (self.batches[k].from_vrs[0], self.batches[k].to_vrs[0]);
+                let x = self.get_raw((from, fv, kind))?;
+                self.set_raw((to, tv, kind), x)?;
+                continue;
+            }
+            // Disjoint fields: the batch's buffers and the slaves (`from == to` works too).
+            let b = &mut self.batches[k];
+            let src = &mut self.slaves[from];
+            if let Err(e) = src.inst.get_real(&b.from_vrs, &mut b.buf) {
+                return Err(format!("get {}#{:?}: {e:?}", src.name, b.from_vrs));
+            }
+            let dst = &mut self.slaves[to];
+            if let Err(e) = dst.inst.set_real(&b.to_vrs, &b.buf) {
+                return Err(format!("set {}#{:?} = {:?}: {e:?}", dst.name, b.to_vrs, b.buf));
+            }
+        }
+        Ok(())
+    }
+
+    /// The Real variables of a recording grouped by slave (value references, columns), and
+    /// the others one by one, so that a row costs one fmi2GetReal per slave.
+    fn recording_plan(rec: &[VarRef]) -> (Vec<(usize, Vec<u32>, Vec<usize>)>, Vec<usize>) {
+        let mut real: Vec<(usize, Vec<u32>, Vec<usize>)> = Vec::new();
+        let mut other = Vec::new();
+        for (j, r) in rec.iter().enumerate() {
+            if r.kind != Kind::Real {
+                other.push(j);
+                continue;
+            }
+            match real.iter_mut().find(|g| g.0 == r.slave) {
+                Some(g) => {
+                    g.1.push(r.vr);
+                    g.2.push(j);
+                }
+                None => real.push((r.slave, vec![r.vr], vec![j])),
+            }
+        }
+        (real, other)
+    }
+
+    /// One recorded row: time, then the variables of `rec` (grouped by [`Self::recording_plan`]).
+    fn record_row(&mut self, t: f64, rec: &[VarRef], plan: &(Vec<(usize, Vec<u32>, Vec<usize>)>, Vec<usize>), buf: &mut Vec<f64>, row: &mut [f64]) -> Result<(), String> {
+        row[0] = t;
+        for (slave, vrs, cols) in &plan.0 {
+            buf.resize(vrs.len(), 0.0);
+            let s = &mut self.slaves[*slave];
+            status(s.inst.get_real(vrs, buf), || format!("fmi2GetReal {}#{vrs:?}", s.name))?;
+            for (c, x) in cols.iter().zip(buf.iter()) {
+                row[c + 1] = *x;
+            }
+        }
+        for &j in &plan.1 {
+            row[j + 1] = self.get(&rec[j])?;
         }
         Ok(())
     }
@@ -377,16 +466,15 @@ impl System {
         let mut table = Table::new(std::iter::once("time".to_string()).chain(rec.iter().map(|r| r.name.clone())).collect());
         table.reserve(n as usize + 1);
         let mut row = vec![0.0; rec.len() + 1];
+        let plan = Self::recording_plan(&rec);
+        let mut buf = Vec::new();
         for k in 0..=n {
             let t = t0 + k as f64 * h;
             if k > 0 {
                 stimulus(t, self)?;
                 self.exchange()?;
             }
-            row[0] = t;
-            for (j, r) in rec.iter().enumerate() {
-                row[j + 1] = self.get(r)?;
-            }
+            self.record_row(t, &rec, &plan, &mut buf, &mut row)?;
             table.push(&row);
             if k < n {
                 self.do_step_all(t, h)?;
@@ -415,14 +503,13 @@ impl System {
         let mut table = Table::new(std::iter::once("time".to_string()).chain(record.iter().map(|r| r.name.clone())).collect());
         table.reserve(n as usize + 1);
         let mut row = vec![0.0; record.len() + 1];
+        let plan = Self::recording_plan(record);
+        let mut buf = Vec::new();
         for k in 0..=n {
             let t = t0 + k as f64 * h;
             stimulus(t, self)?;
             self.exchange()?;
-            row[0] = t;
-            for (j, r) in record.iter().enumerate() {
-                row[j + 1] = self.get(r)?;
-            }
+            self.record_row(t, record, &plan, &mut buf, &mut row)?;
             table.push(&row);
             if k < n {
                 self.do_step_all(t, h)?;
