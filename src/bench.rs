@@ -528,7 +528,7 @@ pub fn run(o: &Options) -> Result<String, String> {
             let span = fine.1.iter().fold(f64::MIN, |m, &x| m.max(x)) - fine.1.iter().fold(f64::MAX, |m, &x| m.min(x));
             row(
                 &mut md,
-                &format!("same, plant h_max = 1e-5 s (10 RK4 substeps instead of the default 1); max |Δ{name}| over a {:.0} mm transient", span * 1e3),
+                &format!("same, plant h_max = 1e-5 s (10 RK4 substeps instead of the default 1); max \\|Δ{name}\\| over a {:.0} mm transient", span * 1e3),
                 format!("{} /step = {:.0}× real time", fmt_ns(fine.0), H / (fine.0 * 1e-9)),
                 "—".into(),
                 format!("Δ{name} ≤ {err:.1e} m"),
