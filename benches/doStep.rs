@@ -53,23 +53,11 @@ fn closed_loop(c: &mut Criterion) {
     let libs = libs();
     for (i, j) in bench::closed_loop_pairs(&libs) {
         let (a, b_) = (&libs[i], &libs[j]);
-        let (ao, bi): (Vec<u32>, Vec<u32>) = bench::wires(a, b_).into_iter().unzip();
-        let (bo, ai): (Vec<u32>, Vec<u32>) = bench::wires(b_, a).into_iter().unzip();
-        let (mut xa, mut xb) = (vec![0.0; ao.len()], vec![0.0; bo.len()]);
         c.bench_function(&format!("closed-loop/{}+{}", a.id(), b_.id()), |b| {
-            let sa = Slave::new(a, "criterion-a", false).unwrap();
-            let sb = Slave::new(b_, "criterion-b", false).unwrap();
-            sa.initialize(0.0).unwrap();
-            sb.initialize(0.0).unwrap();
+            let mut cl = bench::ClosedLoop::new(a, b_, &[]).unwrap();
             let mut t = 0.0;
             b.iter(|| {
-                let ok = sa.get_real(&ao, &mut xa) == abi::OK
-                    && sb.get_real(&bo, &mut xb) == abi::OK
-                    && sb.set_real(&bi, &xa) == abi::OK
-                    && sa.set_real(&ai, &xb) == abi::OK
-                    && sa.do_step(t, H) == abi::OK
-                    && sb.do_step(t, H) == abi::OK;
-                assert!(ok, "closed loop failed at t = {t}");
+                assert!(cl.step(t, H), "closed loop failed at t = {t}");
                 t += H;
             })
         });

@@ -207,34 +207,58 @@ pub fn closed_loop_abi_with(a: &Loaded, b: &Loaded, steps: usize, a_params: &[(&
     Ok((d.as_nanos() as f64 / steps as f64, traj))
 }
 
-/// One run of the Jacobi closed loop through the C ABI for `traj.len()` steps of `H`: per
-/// step the outputs of each wired to the other's inputs (by name), then both steps. Writes
-/// the first wired output of `a` into `traj`; returns the time of the loop alone.
-pub fn closed_loop_run(a: &Loaded, b: &Loaded, a_params: &[(&str, f64)], traj: &mut [f64]) -> Result<Duration, String> {
-    let (ao, bi): (Vec<u32>, Vec<u32>) = wires(a, b).into_iter().unzip();
-    let (bo, ai): (Vec<u32>, Vec<u32>) = wires(b, a).into_iter().unzip();
-    let sa = Slave::new(a, "bench-a", false)?;
-    let sb = Slave::new(b, "bench-b", false)?;
-    for &(n, x) in a_params {
-        sa.set(n, x)?;
+/// Two FMUs wired to each other by name (Real outputs to same-named Real inputs), stepped
+/// as a Jacobi master does through the C ABI.
+pub struct ClosedLoop<'a> {
+    pub a: Slave<'a>,
+    pub b: Slave<'a>,
+    ao: Vec<u32>,
+    bi: Vec<u32>,
+    bo: Vec<u32>,
+    ai: Vec<u32>,
+    /// The outputs of `a` wired to `b`, as read at the last step.
+    pub xa: Vec<f64>,
+    xb: Vec<f64>,
+}
+
+impl<'a> ClosedLoop<'a> {
+    /// Instantiate both, set `a_params` on `a`, initialize both at t = 0.
+    pub fn new(a: &'a Loaded, b: &'a Loaded, a_params: &[(&str, f64)]) -> Result<ClosedLoop<'a>, String> {
+        let (ao, bi): (Vec<u32>, Vec<u32>) = wires(a, b).into_iter().unzip();
+        let (bo, ai): (Vec<u32>, Vec<u32>) = wires(b, a).into_iter().unzip();
+        let sa = Slave::new(a, "loop-a", false)?;
+        let sb = Slave::new(b, "loop-b", false)?;
+        for &(n, x) in a_params {
+            sa.set(n, x)?;
+        }
+        sa.initialize(0.0)?;
+        sb.initialize(0.0)?;
+        let (xa, xb) = (vec![0.0; ao.len()], vec![0.0; bo.len()]);
+        Ok(ClosedLoop { a: sa, b: sb, ao, bi, bo, ai, xa, xb })
     }
-    sa.initialize(0.0)?;
-    sb.initialize(0.0)?;
-    let mut xa = vec![0.0; ao.len()];
-    let mut xb = vec![0.0; bo.len()];
+
+    /// One communication step from `t`: 2 × fmi2GetReal, 2 × fmi2SetReal, 2 × fmi2DoStep.
+    #[inline]
+    pub fn step(&mut self, t: f64, h: f64) -> bool {
+        self.a.get_real(&self.ao, &mut self.xa) == abi::OK
+            && self.b.get_real(&self.bo, &mut self.xb) == abi::OK
+            && self.b.set_real(&self.bi, &self.xa) == abi::OK
+            && self.a.set_real(&self.ai, &self.xb) == abi::OK
+            && self.a.do_step(t, h) == abi::OK
+            && self.b.do_step(t, h) == abi::OK
+    }
+}
+
+/// One run of the Jacobi closed loop through the C ABI for `traj.len()` steps of `H`.
+/// Writes the first wired output of `a` into `traj`; returns the time of the loop alone.
+pub fn closed_loop_run(a: &Loaded, b: &Loaded, a_params: &[(&str, f64)], traj: &mut [f64]) -> Result<Duration, String> {
+    let mut cl = ClosedLoop::new(a, b, a_params)?;
     let t0 = Instant::now();
     for (k, out) in traj.iter_mut().enumerate() {
-        let t = k as f64 * H;
-        let ok = sa.get_real(&ao, &mut xa) == abi::OK
-            && sb.get_real(&bo, &mut xb) == abi::OK
-            && sb.set_real(&bi, &xa) == abi::OK
-            && sa.set_real(&ai, &xb) == abi::OK
-            && sa.do_step(t, H) == abi::OK
-            && sb.do_step(t, H) == abi::OK;
-        if !ok {
+        if !cl.step(k as f64 * H, H) {
             return Err(format!("closed loop {} + {} failed at step {k}", a.id(), b.id()));
         }
-        *out = xa.first().copied().unwrap_or(0.0);
+        *out = cl.xa.first().copied().unwrap_or(0.0);
     }
     Ok(t0.elapsed())
 }

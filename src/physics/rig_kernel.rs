@@ -242,23 +242,7 @@ mod tests {
     use crate::physics::track::TrackMode;
 
     fn base() -> RigParams {
-        RigParams {
-            m1: 7.4,
-            n_turns: 830.0,
-            r_ohm: 3.3,
-            s_m2: 0.0019,
-            force: ForceLaw::Fitted { k1: 19.955073, k2: 0.00135773 },
-            track: Track::from_code(1, 2.66, 20000.0, 0.02, std::f64::consts::FRAC_1_SQRT_2).unwrap(),
-            gap_min: 5e-4,
-            gap_land: 8e-3,
-            fix_magnet: false,
-            h_max: 1e-5,
-            l_core: 0.0,
-            b_sat: 0.0,
-            r_eddy: 0.0,
-            m_payload: 0.0,
-            mode2: None,
-        }
+        crate::physics::rig::test_rig()
     }
 
     /// Every combination the plant can be built with: force laws, tracks, effects.
