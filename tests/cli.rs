@@ -1,0 +1,33 @@
+//! The `maglev` command line: bad use is an error naming the problem, and output piped into
+//! a reader that stops early (`maglev help | head -1`) ends quietly.
+
+use std::process::{Command, Stdio};
+
+fn maglev() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_maglev"))
+}
+
+#[test]
+fn unknown_commands_and_arguments_are_errors_that_name_them() {
+    let out = maglev().arg("levitate").output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown command 'levitate'"));
+    let out = maglev().args(["bench", "--steps", "many"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--steps needs a number"));
+}
+
+#[test]
+fn a_reader_that_closes_the_pipe_early_ends_the_output_without_a_panic() {
+    // A pipe whose read end is closed before `maglev` starts: its first print fails (EPIPE).
+    let mut fds = [0i32; 2];
+    assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0);
+    unsafe { libc::close(fds[0]) };
+    let write_end = unsafe { <std::os::fd::OwnedFd as std::os::fd::FromRawFd>::from_raw_fd(fds[1]) };
+    let out = maglev().arg("help").stdout(Stdio::from(write_end)).stderr(Stdio::piped()).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "maglev panicked on a closed pipe: {err}");
+    // Ended by SIGPIPE, as `head`'s writers are, not by an error exit of its own.
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(out.status.signal(), Some(libc::SIGPIPE), "{:?}", out.status);
+}
