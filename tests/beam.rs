@@ -197,13 +197,37 @@ fn coupling_error_orders_and_the_readme_table() {
     }
 }
 
+/// The README's crossing table: (largest |gap − 5 mm| [µm], largest midspan deflection [mm])
+/// of the row for `law` at `v`.
+fn readme_crossing_row(readme: &str, law: crossing::Law, v: f64) -> (f64, f64) {
+    let start = readme.find("<!-- crossing summary").expect("README lacks the crossing table");
+    let title = match law {
+        crossing::Law::FeedbackLinearization => "FL (rigid-track law)",
+        crossing::Law::Pd => "PD",
+    };
+    let row = readme[start..]
+        .lines()
+        .skip(3)
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| l.split('|').map(str::trim).collect::<Vec<_>>())
+        .find(|c| c[1] == title && c[2].parse::<f64>().ok() == Some(v))
+        .unwrap_or_else(|| panic!("README crossing table has no row {title} at {v} m/s"));
+    let mid = row[5].split_whitespace().next().unwrap();
+    (row[4].parse().unwrap(), mid.parse().unwrap())
+}
+
 #[test]
 fn crossing_runs_at_every_speed_with_both_controllers() {
     let dir = &common::fmus().dir;
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
     for law in [crossing::Law::FeedbackLinearization, crossing::Law::Pd] {
         for &v in crossing::SPEEDS {
             let t = crossing::simulate(v, law, dir).unwrap();
             let s = crossing::summarize(&t, v, law);
+            // The README's table is this run (regenerate it with `maglev simulate crossing`).
+            let (gap_um, mid_mm) = readme_crossing_row(&readme, law, v);
+            assert!((s.max_gap_error * 1e6 - gap_um).abs() <= 0.01 * gap_um + 1.0, "{} at {v} m/s: README says {gap_um} um, the run {:.1} um", law.title(), s.max_gap_error * 1e6);
+            assert!((s.max_mid * 1e3 - mid_mm).abs() <= 0.01 * mid_mm + 1e-3, "{} at {v} m/s: README says {mid_mm} mm midspan, the run {:.4} mm", law.title(), s.max_mid * 1e3);
             let x = t.col("beam.x_load");
             let g = crossing::girder(v);
             assert!(x[0] < 0.0 && *x.last().unwrap() > g.span, "{v} m/s: the magnet did not cross");
