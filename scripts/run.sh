@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main command (README): build and package every FMU, run the papers' scenarios through
 # the built-in master, write CSV and PNG plots to results/ and print a summary; then the
-# poles, the force-model fit and the stability chart (about 2 minutes on 2 cores).
+# poles, the force-model fit and the stability chart (under a minute on 2 cores once built).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup-system.sh
