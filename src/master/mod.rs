@@ -91,6 +91,10 @@ impl Ordering {
     }
 }
 
+/// How a recording reads a row: per slave, the value references of its Real variables and
+/// their columns; then the columns of the other variables, one by one.
+type RecordingPlan = (Vec<(usize, Vec<u32>, Vec<usize>)>, Vec<usize>);
+
 /// Consecutive connections between the same two slaves, exchanged together: Real ones with
 /// one get and one set of all their value references, others one by one.
 #[derive(Debug, Clone)]
@@ -371,7 +375,7 @@ impl System {
 
     /// The Real variables of a recording grouped by slave (value references, columns), and
     /// the others one by one, so that a row costs one fmi2GetReal per slave.
-    fn recording_plan(rec: &[VarRef]) -> (Vec<(usize, Vec<u32>, Vec<usize>)>, Vec<usize>) {
+    fn recording_plan(rec: &[VarRef]) -> RecordingPlan {
         let mut real: Vec<(usize, Vec<u32>, Vec<usize>)> = Vec::new();
         let mut other = Vec::new();
         for (j, r) in rec.iter().enumerate() {
@@ -391,7 +395,7 @@ impl System {
     }
 
     /// One recorded row: time, then the variables of `rec` (grouped by [`Self::recording_plan`]).
-    fn record_row(&mut self, t: f64, rec: &[VarRef], plan: &(Vec<(usize, Vec<u32>, Vec<usize>)>, Vec<usize>), buf: &mut Vec<f64>, row: &mut [f64]) -> Result<(), String> {
+    fn record_row(&mut self, t: f64, rec: &[VarRef], plan: &RecordingPlan, buf: &mut Vec<f64>, row: &mut [f64]) -> Result<(), String> {
         row[0] = t;
         for (slave, vrs, cols) in &plan.0 {
             buf.resize(vrs.len(), 0.0);

@@ -363,7 +363,7 @@ mod tests {
                         t if t < 0.1 => u_eq + 0.5,
                         t if t < 0.2 => 0.6 * u_eq,
                         // Demagnetize (to 0.02 T), then the magnet falls onto its skids.
-                        t if t < 0.4 || t >= 0.45 => if a.x[B] > 0.02 { -40.0 } else { 0.0 },
+                        t if !(0.4..0.45).contains(&t) => if a.x[B] > 0.02 { -40.0 } else { 0.0 },
                         _ => 60.0,
                     };
                     let inp = RigInputs { u, f_magnet: if t > 0.15 { 5.0 } else { 0.0 }, f_track: 3.0, z_track_in: 1e-4 * (30.0 * t).sin(), v_track_in: 3e-3 * (30.0 * t).cos(), a_track_in: -0.09 * (30.0 * t).sin() };
