@@ -2,7 +2,7 @@
 //! library is loaded from inside the `.fmu`, every `fmi2*` function is called through the raw
 //! function pointers of `fmi::fmi2::binding::Fmi2Binding`, and the FMU's log messages reach
 //! this test binary through `callback_logger_handler` (fmi-sys), which forwards them to the
-//! `log` crate; a capturing `log::Log` below keeps them per instance name so that tests can
+//! `log` crate; `common::log_capture` keeps them per instance name so that tests can
 //! assert what was logged.
 //!
 //! Every test checks FMI 2.0 Co-Simulation semantics (state machine of section 4.2.4, value
@@ -13,12 +13,13 @@ mod common;
 use fmi::fmi2::binding as b;
 use fmi::fmi2::import::Fmi2Import;
 use fmi::traits::FmiImport;
+use maglev_fmu::abi;
 use maglev_fmu::models::controller::vr as cvr;
 use maglev_fmu::models::plant::vr as pvr;
 use std::ffi::{c_char, c_int, CStr, CString};
 use std::ptr::{null, null_mut};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Mutex, Once, OnceLock, PoisonError};
+use std::sync::OnceLock;
 
 type Status = b::fmi2Status;
 const OK: Status = b::fmi2Status_fmi2OK;
@@ -33,47 +34,7 @@ const UNKNOWN_VR: u32 = 9999;
 // Log capture
 // ---------------------------------------------------------------------------------------------
 
-#[derive(Debug, Clone)]
-struct Msg {
-    level: log::Level,
-    text: String,
-}
-
-/// Messages logged by FMU instances, keyed by instance name (fmi-sys' `callback_log` logs
-/// with module path "logger" and the instance name as target).
-static LOG: Mutex<Vec<(String, Msg)>> = Mutex::new(Vec::new());
-
-struct Capture;
-static CAPTURE: Capture = Capture;
-
-impl log::Log for Capture {
-    fn enabled(&self, _: &log::Metadata) -> bool {
-        true
-    }
-    fn log(&self, r: &log::Record) {
-        if r.module_path() == Some("logger") {
-            let m = Msg { level: r.level(), text: r.args().to_string() };
-            LOG.lock().unwrap_or_else(PoisonError::into_inner).push((r.target().to_string(), m));
-        }
-    }
-    fn flush(&self) {}
-}
-
-fn install_logger() {
-    static ONCE: Once = Once::new();
-    ONCE.call_once(|| {
-        log::set_logger(&CAPTURE).expect("no other logger in this test binary");
-        log::set_max_level(log::LevelFilter::Trace);
-    });
-}
-
-/// Remove and return every message logged so far by the instance called `name`.
-fn take_log(name: &str) -> Vec<Msg> {
-    let mut all = LOG.lock().unwrap_or_else(PoisonError::into_inner);
-    let (mine, rest): (Vec<_>, Vec<_>) = std::mem::take(&mut *all).into_iter().partition(|(n, _)| n == name);
-    *all = rest;
-    mine.into_iter().map(|(_, m)| m).collect()
-}
+use common::log_capture::{self, Msg};
 
 // ---------------------------------------------------------------------------------------------
 // The two FMUs, loaded once per test process from the packaged .fmu files
@@ -101,7 +62,7 @@ struct Lib {
 }
 
 fn load(id: &'static str, path: &std::path::Path, expected_guid: &str, spec: Spec) -> Lib {
-    install_logger();
+    log_capture::install();
     let import: Fmi2Import = fmi::import::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let guid = import.model_description().guid.clone();
     assert_eq!(guid, expected_guid, "{id}: GUID in modelDescription.xml differs from the one compiled into the crate");
@@ -145,15 +106,6 @@ fn both() -> [&'static Lib; 2] {
     [plant(), controller()]
 }
 
-fn callbacks() -> Box<b::fmi2CallbackFunctions> {
-    Box::new(b::fmi2CallbackFunctions {
-        logger: Some(b::logger::callback_logger_handler),
-        allocateMemory: Some(libc::calloc),
-        freeMemory: Some(libc::free),
-        stepFinished: None,
-        componentEnvironment: null_mut(),
-    })
-}
 
 fn unique_name(lib: &Lib, tag: &str) -> String {
     static N: AtomicUsize = AtomicUsize::new(0);
@@ -201,9 +153,9 @@ impl Fmu {
     fn with_logging(lib: &'static Lib, tag: &str, logging_on: bool) -> Fmu {
         let name = unique_name(lib, tag);
         let cname = CString::new(name.clone()).unwrap();
-        let cb = callbacks();
+        let cb = abi::callbacks();
         let c = unsafe { lib.b.fmi2Instantiate(cname.as_ptr(), CO_SIMULATION, lib.guid.as_ptr(), null(), &*cb, 0, logging_on as c_int) };
-        assert!(!c.is_null(), "{name}: fmi2Instantiate returned NULL; logged: {:?}", take_log(&name));
+        assert!(!c.is_null(), "{name}: fmi2Instantiate returned NULL; logged: {:?}", log_capture::take(&name));
         Fmu { lib, c, name, _callbacks: cb }
     }
 
@@ -336,7 +288,7 @@ impl Fmu {
 
     /// Messages this instance logged since the last look.
     fn log(&self) -> Vec<Msg> {
-        take_log(&self.name)
+        log_capture::take(&self.name)
     }
 
     fn ok(&self, status: Status, what: &str) {
@@ -744,14 +696,14 @@ fn value_references_of_another_type_are_errors() {
 #[test]
 fn instantiate_rejects_wrong_guid_type_name_and_callbacks() {
     for lib in both() {
-        let cb = callbacks();
+        let cb = abi::callbacks();
 
         let name = unique_name(lib, "wrong-guid");
         let cname = CString::new(name.clone()).unwrap();
         let bad_guid = c"{00000000-0000-0000-0000-000000000000}";
         let c = instantiate_raw(lib, Some(cname.as_c_str()), CO_SIMULATION, Some(bad_guid), Some(&*cb));
         assert!(c.is_null(), "{}: instantiated with a wrong GUID", lib.id);
-        let log = take_log(&name);
+        let log = log_capture::take(&name);
         assert!(
             log.iter().any(|m| m.level == log::Level::Error && m.text.contains("GUID") && m.text.contains("{00000000-0000")),
             "{}: wrong GUID: no error naming it was logged: {log:?}",
@@ -761,14 +713,14 @@ fn instantiate_rejects_wrong_guid_type_name_and_callbacks() {
         let name = unique_name(lib, "null-guid");
         let cname = CString::new(name.clone()).unwrap();
         assert!(instantiate_raw(lib, Some(cname.as_c_str()), CO_SIMULATION, None, Some(&*cb)).is_null(), "{}: instantiated with GUID NULL", lib.id);
-        let log = take_log(&name);
+        let log = log_capture::take(&name);
         assert!(log.iter().any(|m| m.level == log::Level::Error && m.text.contains("GUID")), "{}: GUID NULL: {log:?}", lib.id);
 
         let name = unique_name(lib, "model-exchange");
         let cname = CString::new(name.clone()).unwrap();
         let c = instantiate_raw(lib, Some(cname.as_c_str()), MODEL_EXCHANGE, Some(lib.guid.as_c_str()), Some(&*cb));
         assert!(c.is_null(), "{}: instantiated as Model Exchange", lib.id);
-        let log = take_log(&name);
+        let log = log_capture::take(&name);
         assert!(
             log.iter().any(|m| m.level == log::Level::Error && m.text.contains("Co-Simulation") && m.text.contains("got 0")),
             "{}: fmuType = ModelExchange: {log:?}",
@@ -776,10 +728,10 @@ fn instantiate_rejects_wrong_guid_type_name_and_callbacks() {
         );
 
         // Null and empty instance names: NULL, and the error is logged (with an empty name).
-        take_log("");
+        log_capture::take("");
         assert!(instantiate_raw(lib, None, CO_SIMULATION, Some(lib.guid.as_c_str()), Some(&*cb)).is_null(), "{}: instantiated with instanceName NULL", lib.id);
         assert!(instantiate_raw(lib, Some(c""), CO_SIMULATION, Some(lib.guid.as_c_str()), Some(&*cb)).is_null(), "{}: instantiated with instanceName \"\"", lib.id);
-        let log = take_log("");
+        let log = log_capture::take("");
         assert!(log.iter().filter(|m| m.level == log::Level::Error && m.text.contains("instanceName")).count() >= 2, "{}: null/empty instanceName: {log:?}", lib.id);
 
         // Null callback functions: NULL, no crash.
@@ -791,7 +743,7 @@ fn instantiate_rejects_wrong_guid_type_name_and_callbacks() {
         let name = unique_name(lib, "good");
         let cname = CString::new(name.clone()).unwrap();
         let c = instantiate_raw(lib, Some(cname.as_c_str()), CO_SIMULATION, Some(lib.guid.as_c_str()), Some(&*cb));
-        assert!(!c.is_null(), "{}: correct fmi2Instantiate failed: {:?}", lib.id, take_log(&name));
+        assert!(!c.is_null(), "{}: correct fmi2Instantiate failed: {:?}", lib.id, log_capture::take(&name));
         unsafe { lib.b.fmi2FreeInstance(c) };
     }
 }

@@ -17,7 +17,7 @@ mod common;
 use maglev_fmu::abi::{self, Causality, Loaded, Slave, Ty};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::sync::{Mutex, Once, OnceLock, PoisonError};
+use std::sync::OnceLock;
 
 const H: f64 = 1e-4;
 
@@ -25,41 +25,17 @@ const H: f64 = 1e-4;
 // Log capture (the fmi crate's logger forwards to `log` with the instance name as target)
 // ---------------------------------------------------------------------------------------------
 
-static LOG: Mutex<Vec<(String, log::Level, String)>> = Mutex::new(Vec::new());
-struct Capture;
-static CAPTURE: Capture = Capture;
-impl log::Log for Capture {
-    fn enabled(&self, _: &log::Metadata) -> bool {
-        true
-    }
-    fn log(&self, r: &log::Record) {
-        if r.module_path() == Some("logger") {
-            LOG.lock().unwrap_or_else(PoisonError::into_inner).push((r.target().to_string(), r.level(), r.args().to_string()));
-        }
-    }
-    fn flush(&self) {}
-}
-
-fn install_logger() {
-    static ONCE: Once = Once::new();
-    ONCE.call_once(|| {
-        log::set_logger(&CAPTURE).expect("one logger");
-        log::set_max_level(log::LevelFilter::Warn);
-    });
-}
+use common::log_capture;
 
 /// Error messages logged so far by the instance `name` (and forget them).
 fn errors_of(name: &str) -> Vec<String> {
-    let mut all = LOG.lock().unwrap_or_else(PoisonError::into_inner);
-    let (mine, rest): (Vec<_>, Vec<_>) = std::mem::take(&mut *all).into_iter().partition(|(n, _, _)| n == name);
-    *all = rest;
-    mine.into_iter().filter(|(_, l, _)| *l == log::Level::Error).map(|(_, _, m)| m).collect()
+    log_capture::take(name).into_iter().filter(|m| m.level == log::Level::Error).map(|m| m.text).collect()
 }
 
 fn libs() -> &'static [Loaded] {
     static LIBS: OnceLock<Vec<Loaded>> = OnceLock::new();
     LIBS.get_or_init(|| {
-        install_logger();
+        log_capture::install();
         common::fmus();
         abi::packaged_fmus(&maglev_fmu::package::fmu_dir()).iter().map(|p| abi::load(p).unwrap()).collect()
     })

@@ -453,7 +453,7 @@ fn diagnose(args: &[String]) -> Result<(), String> {
         diag.nrmse_mean_before,
         diag.nrmse_mean_after,
         diag.base_rho_holdout,
-        diag.chosen.map_or(diag.base_rho_holdout, |i| diag.candidates[i].rho_holdout)
+        diag.rho_holdout_after()
     );
     println!("{:<32} {:>9} {:>10} {:>8} {:>10} {:>10} {:>7}", "candidate", "rho hold", "dBIC", "rho fit", "NRMSE", "mean NRMSE", "time");
     for c in &diag.candidates {

@@ -137,6 +137,14 @@ pub struct Diagnosis {
     pub options: Options,
 }
 
+impl Diagnosis {
+    /// Held-out residuals in noise units of the updated model (the chosen candidate's; the
+    /// base model's when none was chosen).
+    pub fn rho_holdout_after(&self) -> f64 {
+        self.chosen.map_or(self.base_rho_holdout, |i| self.candidates[i].rho_holdout)
+    }
+}
+
 fn bic(cost: f64, n: usize, p: usize) -> f64 {
     let n = n as f64;
     n * (cost / n).max(1e-300).ln() + p as f64 * n.ln()

@@ -213,7 +213,7 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         diag.nrmse_mean_before,
         diag.nrmse_mean_after,
         diag.base_rho_holdout,
-        diag.chosen.map_or(diag.base_rho_holdout, |i| diag.candidates[i].rho_holdout)
+        diag.rho_holdout_after()
     ));
     s.push_str("| channel | noise σ | NRMSE before | NRMSE after |\n|---|---|---|---|\n");
     for (k, (c, sg)) in diag.noise.iter().enumerate() {

@@ -151,18 +151,17 @@ impl Oscillator {
 /// mode's transition matrix over a substep (an `exp` and a `sin_cos` per mode otherwise).
 #[derive(Debug, Clone, Default)]
 pub struct StepCache {
-    dt: f64,
-    omega1: f64,
-    zeta: f64,
+    /// The girder and substep length the matrices are for.
+    key: Option<(BeamParams, f64)>,
     osc: Vec<Oscillator>,
 }
 
 impl StepCache {
     fn oscillators(&mut self, p: &BeamParams, dt: f64) -> &[Oscillator] {
-        if self.dt != dt || self.osc.len() != p.n_modes || self.omega1 != p.omega(1) || self.zeta != p.zeta {
+        if self.key != Some((*p, dt)) {
             self.osc.clear();
             self.osc.extend((1..=p.n_modes).map(|i| Oscillator::new(p.omega(i), p.zeta, dt)));
-            (self.dt, self.omega1, self.zeta) = (dt, p.omega(1), p.zeta);
+            self.key = Some((*p, dt));
         }
         &self.osc
     }

@@ -316,6 +316,7 @@ impl RigParams {
     }
 
     /// Plastic impact and position projection after a substep that crossed a stop.
+    #[inline]
     pub(crate) fn enforce_stops(&self, x: &mut [f64; NX]) {
         if self.fix_magnet {
             return;

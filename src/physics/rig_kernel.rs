@@ -7,8 +7,8 @@
 //! right-hand side costs one division (the force law's) plus one more with saturation on.
 //! The candidate effects (core reluctance, saturation, eddy currents, payload, second mode,
 //! external track) are all in it. While the magnet is free (the step path almost always) the
-//! contact test is two compares; held contact is compiled too; impacts and projections (a
-//! few per lift) go through the reference functions unchanged.
+//! contact test is two compares; held contact is compiled too; the contact test at a stop,
+//! impacts and projections (a few per lift) go through the reference functions unchanged.
 //!
 //! It agrees with the reference to rounding: the multiplications by reciprocals differ from
 //! the reference's divisions in the last bits (≤ 1e-14 relative per evaluation and over
@@ -183,28 +183,14 @@ impl RigKernel {
     }
 
     /// Contact mode at the start of a substep: free strictly between the stops (two
-    /// compares), otherwise the test of [`RigParams`] (held while the free relative motion
-    /// points into the stop).
+    /// compares, the step path), otherwise [`RigParams`]'s test.
     #[inline(always)]
     fn contact_mode(&self, x: &[f64; NX], inp: &RigInputs) -> Contact {
-        let p = &self.p;
-        if p.fix_magnet {
-            return Contact::Clamped;
-        }
-        let gap = x[Z_M] - x[W] - x[W2];
-        let eps = CONTACT_EPS;
-        if gap > p.gap_min + eps && gap < p.gap_land - eps {
-            return Contact::Free;
-        }
-        let (_, _, a_m, a_w, a_w2) = self.free(x, inp);
-        let v_rel = x[V_M] - x[W_DOT] - x[W2_DOT];
-        let a_rel = a_m - a_w - a_w2;
-        if gap <= p.gap_min + eps && v_rel <= eps && a_rel <= 0.0 {
-            Contact::Track
-        } else if gap >= p.gap_land - eps && v_rel >= -eps && a_rel >= 0.0 {
-            Contact::Landed
-        } else {
+        let (p, gap) = (&self.p, x[Z_M] - x[W] - x[W2]);
+        if !p.fix_magnet && gap > p.gap_min + CONTACT_EPS && gap < p.gap_land - CONTACT_EPS {
             Contact::Free
+        } else {
+            p.contact_mode(x, inp)
         }
     }
 
@@ -223,10 +209,7 @@ impl RigKernel {
                 Contact::Free => rk4_step(&mut s.x, dt, |x| self.rhs(x, inp, Contact::Free)),
                 mode => rk4_step(&mut s.x, dt, |x| self.rhs(x, inp, mode)),
             }
-            let gap = p.gap(&s.x);
-            if !(gap >= p.gap_min && gap <= p.gap_land) {
-                p.enforce_stops(&mut s.x);
-            }
+            p.enforce_stops(&mut s.x);
         }
         s.contact = self.contact_mode(&s.x, inp);
         if !s.x.iter().all(|v| v.is_finite()) {

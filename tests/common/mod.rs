@@ -1,6 +1,8 @@
 //! Shared by the integration tests: package the FMUs once per test process.
 #![allow(dead_code)]
 
+pub mod log_capture;
+
 use std::path::PathBuf;
 use std::sync::OnceLock;
 

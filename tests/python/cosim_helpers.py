@@ -16,6 +16,7 @@ A system is given as: ``fmus`` {instance: path}, ``params`` {instance: {variable
 
 from __future__ import annotations
 
+import csv
 import math
 
 import fmpy
@@ -23,6 +24,27 @@ import numpy as np
 from fmpy.fmi2 import FMU2Slave
 
 G = 9.81
+
+
+def read_csv(path):
+    """A CSV the built-in master wrote: (column names, array of rows)."""
+    with open(path, newline="") as f:
+        r = csv.reader(f)
+        names = next(r)
+        return names, np.array([[float(x) for x in row] for row in r])
+
+
+def columns_differing(names, rows, ref, rel=1e-12):
+    """Columns (after time) where ``rows`` and ``ref`` differ by more than ``rel`` times the
+    column's magnitude (at least 1): one message each, with the largest difference."""
+    bad = []
+    for c in range(1, len(names)):
+        scale = max(1.0, float(np.max(np.abs(ref[:, c]))))
+        d = float(np.max(np.abs(rows[:, c] - ref[:, c])))
+        if not d <= rel * scale:
+            k = int(np.argmax(np.abs(rows[:, c] - ref[:, c])))
+            bad.append(f"{names[c]}: max diff {d:.3e} at t = {rows[k, 0]}")
+    return bad
 
 
 def weight_drop_force(t, t0, m=0.6, height=0.07, dur=0.005):

@@ -29,7 +29,6 @@ read), and keeps this pure-Python loop fast enough.
 
 from __future__ import annotations
 
-import csv
 import math
 import re
 import subprocess
@@ -42,6 +41,7 @@ from fmpy.validation import validate_fmu
 
 import test_validate
 from conftest import REPO_ROOT
+from cosim_helpers import columns_differing, read_csv
 
 DEM_FMUS = ("DemPlant", "DemController")
 
@@ -233,12 +233,6 @@ def run_master(scenario, mode, plant_fmu, ctrl_fmu, workdir, t_end, extra=(), st
     return ["time"] + RECORD, rows
 
 
-def read_csv(path):
-    with open(path, newline="") as f:
-        r = csv.reader(f)
-        names = next(r)
-        return names, np.array([[float(x) for x in row] for row in r])
-
 
 def peaks(names, rows, t_from):
     t = rows[:, 0]
@@ -343,13 +337,7 @@ def test_fmpy_master_reproduces_builtin_master(scenario, label, fmpy_runs, built
     assert rnames == names
     ref = ref[: rows.shape[0]]
     assert np.array_equal(ref[:, 0], rows[:, 0]), "communication points differ"
-    bad = []
-    for c in range(1, len(names)):
-        scale = max(1.0, float(np.max(np.abs(ref[:, c]))))
-        d = float(np.max(np.abs(rows[:, c] - ref[:, c])))
-        if not d <= 1e-12 * scale:
-            k = int(np.argmax(np.abs(rows[:, c] - ref[:, c])))
-            bad.append(f"{names[c]}: max diff {d:.3e} at t = {rows[k, 0]}")
+    bad = columns_differing(names, rows, ref)
     assert not bad, f"{scenario}/{label}: " + "; ".join(bad)
     for c in ("plant.d1", "plant.d2"):
         j = names.index(c)

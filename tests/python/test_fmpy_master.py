@@ -25,7 +25,6 @@ master); the gap trajectories must agree within 1e-9 m at every communication po
 
 from __future__ import annotations
 
-import csv
 import ctypes
 import math
 import re
@@ -43,6 +42,7 @@ from fmpy.fmi2 import (
 )
 
 from conftest import REPO_ROOT
+from cosim_helpers import columns_differing, read_csv
 
 # ---- the scenarios, exactly as in src/scenarios.rs (checked by test_scenarios_match_rust) ----
 
@@ -289,13 +289,6 @@ def run_fmpy_master(scenario: str, plant_fmu, controller_fmu, workdir, params_be
     return ["time"] + RECORD, rows, slaves
 
 
-def read_csv(path):
-    with open(path, newline="") as f:
-        r = csv.reader(f)
-        names = next(r)
-        data = np.array([[float(x) for x in row] for row in r])
-    return names, data
-
 
 # ---- results, computed once per session ----
 
@@ -369,13 +362,7 @@ def test_fmpy_master_reproduces_builtin_master(scenario, fmpy_run, builtin_maste
 
     # Every recorded column: same calls, same binaries, so the same numbers (to rounding
     # in the last place, relative to the column's magnitude).
-    bad = []
-    for c in range(1, len(names)):
-        scale = max(1.0, float(np.max(np.abs(ref[:, c]))))
-        d = float(np.max(np.abs(rows[:, c] - ref[:, c])))
-        if not d <= 1e-12 * scale:
-            kk = int(np.argmax(np.abs(rows[:, c] - ref[:, c])))
-            bad.append(f"{names[c]}: max diff {d:.3e} at t = {rows[kk, 0]}")
+    bad = columns_differing(names, rows, ref)
     assert not bad, f"{scenario}: " + "; ".join(bad)
 
 

@@ -14,7 +14,6 @@ checked against the SSP 1.0 schema (fmpy validates) and against the FMUs it carr
 
 from __future__ import annotations
 
-import csv
 import shutil
 import subprocess
 import xml.etree.ElementTree as ET
@@ -26,7 +25,7 @@ import pytest
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
 
-from cosim_helpers import quiet_libcosim, variable_refs
+from cosim_helpers import quiet_libcosim, read_csv, variable_refs
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -56,13 +55,6 @@ def archives(maglev_bin, fmu_paths, tmp_path_factory):
         out[case] = (alone, ref)
     return out
 
-
-def read_csv(path):
-    with open(path, newline="") as f:
-        r = csv.reader(f)
-        names = next(r)
-        data = np.array([[float(x) for x in row] for row in r])
-    return names, data
 
 
 def archive_parameter_set(path):
