@@ -126,7 +126,8 @@ impl Model for MaglevPlant {
     }
 
     fn do_step(&mut self, v: &mut Vars, t: f64, h: f64, log: &Logger) -> Result<(), StepError> {
-        let k = self.kernel.ok_or_else(|| StepError::Error("not initialized".into()))?;
+        // Borrowed, not copied: the compiled kernel is a few hundred bytes.
+        let k = self.kernel.as_ref().ok_or_else(|| StepError::Error("not initialized".into()))?;
         let p = &k.p;
         let before = self.state.contact;
         let inp = Self::inputs(v);
@@ -150,7 +151,7 @@ impl Model for MaglevPlant {
                 self.time, s.x[rig::B], p.b_sat
             ));
         }
-        self.write_outputs(&k, v);
+        self.write_outputs(k, v);
         Ok(())
     }
 }
