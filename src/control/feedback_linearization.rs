@@ -96,6 +96,51 @@ impl TrackConstants {
 }
 
 /// Rigid-track z-coordinates from gap, gap rate and the force command and its rate.
+/// [`TrackConstants`] with every parameter-derived product computed once for the sample path:
+/// `c` (eq 34), `c ω1²` (eq 41), `ẑ1 − δ_ref = (1 + c) x3_eq` (erratum 5), `M ω1²` and
+/// `m1/ω1²` (eq 40). Same relations, multiplications instead of the divisions.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TrackLaw {
+    c: f64,
+    c_w2: f64,
+    z1_offset: f64,
+    m_w2: f64,
+    m1_over_w2: f64,
+}
+
+impl TrackConstants {
+    pub fn compile(&self) -> TrackLaw {
+        let w2 = self.omega * self.omega;
+        TrackLaw {
+            c: self.c(),
+            c_w2: self.c() * w2,
+            z1_offset: self.z1_ref(0.0),
+            m_w2: self.modal_mass * w2,
+            m1_over_w2: self.m1 / w2,
+        }
+    }
+}
+
+impl TrackLaw {
+    /// Eq (41): [`TrackConstants::z`].
+    #[inline]
+    pub fn z(&self, x: &[f64; 4]) -> [f64; 4] {
+        [x[0] + self.c * x[2], x[1] + self.c * x[3], G - self.c_w2 * x[2], -self.c_w2 * x[3]]
+    }
+
+    /// Erratum 5: [`TrackConstants::z1_ref`].
+    #[inline]
+    pub fn z1_ref(&self, gap_ref: f64) -> f64 {
+        gap_ref + self.z1_offset
+    }
+
+    /// Eq (40): [`TrackConstants::force`].
+    #[inline]
+    pub fn force(&self, x3: f64, v: f64) -> f64 {
+        self.m_w2 * x3 + self.m1_over_w2 * v
+    }
+}
+
 #[inline]
 pub fn z_rigid(gap: f64, gap_rate: f64, f: f64, f_dot: f64, m1: f64) -> [f64; 4] {
     [gap, gap_rate, G - f / m1, -f_dot / m1]
@@ -121,5 +166,25 @@ mod tests {
         let v = Gains::PAPER.v(&z, t.z1_ref(0.005));
         assert!(v.abs() < 1e-6, "v = {v}");
         assert!((t.force(x3, v) - 7.4 * G).abs() < 1e-9);
+    }
+
+    /// The compiled law is the same relations: equal to rounding on states around the rig's
+    /// equilibrium, for soft and stiff tracks.
+    #[test]
+    fn compiled_track_law_agrees_with_the_constants() {
+        for (m1, mm, k) in [(7.4, 2.66, 20000.0), (7.4, 2.66, 1e5), (30.0, 12.0, 3e6)] {
+            let t = TrackConstants { m1, modal_mass: mm, omega: (k / mm).sqrt() };
+            let l = t.compile();
+            let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
+            for (i, x) in [[0.0053, 0.01, 3.6e-4, -0.02], [0.0049, -0.2, 1e-3, 0.3], [0.008, 0.0, 0.0, 0.0]].iter().enumerate() {
+                let (a, b) = (t.z(x), l.z(x));
+                for j in 0..4 {
+                    assert!(rel(a[j], b[j]) < 1e-14 || (a[j] - b[j]).abs() < 1e-15, "z{j} case {i}: {} vs {}", a[j], b[j]);
+                }
+                assert!(rel(t.z1_ref(x[0]), l.z1_ref(x[0])) < 1e-15);
+                let v = 1e4 * (i as f64 - 1.0);
+                assert!(rel(t.force(x[2], v), l.force(x[2], v)) < 1e-14);
+            }
+        }
     }
 }

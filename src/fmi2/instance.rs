@@ -68,6 +68,36 @@ pub struct Instance<M: Model> {
     pub saved: Vec<*mut Snapshot<M>>,
     /// Value references of the Real outputs (checked to be finite after every step).
     real_outputs: Vec<u32>,
+    /// fmi2SetReal's checks per value reference, derived once from the interface table.
+    real_set: Box<[RealSetRule]>,
+}
+
+/// Everything fmi2SetReal checks of one variable, as one mask and two compares: the states in
+/// which it may be set ([`Instance::check_settable`] and the call's own state list, one bit per
+/// [`State`]) and its range, `min`/`max` or `∓f64::MAX` without, so that NaN and ±inf fail the
+/// same compares. Non-Real value references allow no state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RealSetRule {
+    states: u8,
+    lo: f64,
+    hi: f64,
+}
+
+impl State {
+    const ALL: [State; 8] = [
+        State::Instantiated,
+        State::InitializationMode,
+        State::StepComplete,
+        State::StepFailed,
+        State::StepCanceled,
+        State::Terminated,
+        State::Error,
+        State::Fatal,
+    ];
+    #[inline(always)]
+    fn bit(self) -> u8 {
+        1 << self as u8
+    }
 }
 
 // Raw pointers in `saved` point to boxes this instance owns exclusively.
@@ -96,6 +126,7 @@ impl<M: Model> Instance<M> {
                 .filter(|(_, i)| i.ty == VarType::Real && i.causality == Causality::Output)
                 .map(|(vr, _)| vr as u32)
                 .collect(),
+            real_set: M::Vars::INFO.iter().map(real_set_rule).collect(),
         }
     }
 
@@ -252,22 +283,7 @@ impl<M: Model> Instance<M> {
     /// Check that the variable may be set now (FMI 2.0 section 4.2.4 and 2.2.7).
     #[inline]
     fn check_settable(&self, info: &super::VarInfo, call: &str) -> R {
-        let ok = match self.state {
-            State::Instantiated => {
-                info.variability != Variability::Constant
-                    && (matches!(info.initial, Some(Initial::Exact | Initial::Approx)) || info.causality == Causality::Input)
-            }
-            State::InitializationMode => {
-                info.variability != Variability::Constant
-                    && (info.initial == Some(Initial::Exact) || info.causality == Causality::Input)
-            }
-            State::StepComplete => {
-                info.causality == Causality::Input
-                    || (info.causality == Causality::Parameter && info.variability == Variability::Tunable)
-            }
-            _ => false,
-        };
-        if ok {
+        if settable(info, self.state) {
             Ok(())
         } else {
             Err(not_settable(info, call, self.state))
@@ -277,9 +293,13 @@ impl<M: Model> Instance<M> {
     pub fn get_real(&mut self, vr: &[u32], out: &mut [f64]) -> R {
         self.require("fmi2GetReal", Self::GET_STATES)?;
         self.refresh()?;
-        for (k, &r) in vr.iter().enumerate() {
-            self.info(r, VarType::Real, "fmi2GetReal")?;
-            out[k] = self.vars.get_real(r).expect("generated accessor covers every Real");
+        // The generated accessor answers `None` exactly for the value references that are not
+        // a Real of the table.
+        for (o, &r) in out.iter_mut().zip(vr) {
+            match self.vars.get_real(r) {
+                Some(x) => *o = x,
+                None => return self.info(r, VarType::Real, "fmi2GetReal").map(|_| ()),
+            }
         }
         Ok(())
     }
@@ -317,10 +337,30 @@ impl<M: Model> Instance<M> {
         Ok(self.vars.get_string(vr).expect("generated accessor covers every String").to_owned())
     }
 
-    const SET_STATES: &'static [State] = &[State::Instantiated, State::InitializationMode, State::StepComplete];
+    const SET_STATES: &'static [State] = SET_STATES;
 
     /// Validate all values first, then write them all: a rejected call changes nothing.
     pub fn set_real(&mut self, vr: &[u32], values: &[f64]) -> R {
+        // The step path: one mask test and two compares per value ([`RealSetRule`]); a value
+        // that fails goes through the full checks, which name the problem.
+        let bit = self.state.bit();
+        let ok = vr.iter().zip(values).all(|(&r, &v)| {
+            self.real_set.get(r as usize).is_some_and(|rule| rule.states & bit != 0 && v >= rule.lo && v <= rule.hi)
+        });
+        if !ok {
+            return self.set_real_rejected(vr, values);
+        }
+        for (&r, &v) in vr.iter().zip(values) {
+            self.vars.set_real(r, v);
+        }
+        self.dirty = true;
+        Ok(())
+    }
+
+    /// fmi2SetReal's checks one by one, with the message of the first that fails.
+    #[cold]
+    #[inline(never)]
+    fn set_real_rejected(&self, vr: &[u32], values: &[f64]) -> R {
         self.require("fmi2SetReal", Self::SET_STATES)?;
         for (&r, &v) in vr.iter().zip(values) {
             let info = self.info(r, VarType::Real, "fmi2SetReal")?;
@@ -330,11 +370,7 @@ impl<M: Model> Instance<M> {
             }
             check_range(info, v, "fmi2SetReal")?;
         }
-        for (&r, &v) in vr.iter().zip(values) {
-            self.vars.set_real(r, v);
-        }
-        self.dirty = true;
-        Ok(())
+        Err("fmi2SetReal: internal error: the value checks disagree (please report)".into())
     }
 
     pub fn set_integer(&mut self, vr: &[u32], values: &[i32]) -> R {
@@ -550,6 +586,37 @@ fn not_settable(info: &super::VarInfo, call: &str, state: State) -> String {
     )
 }
 
+const SET_STATES: &[State] = &[State::Instantiated, State::InitializationMode, State::StepComplete];
+
+#[inline]
+/// May a variable be set in this state (FMI 2.0 2.2.7, the table of when variables can be set)?
+fn settable(info: &super::VarInfo, state: State) -> bool {
+    match state {
+        State::Instantiated => {
+            info.variability != Variability::Constant
+                && (matches!(info.initial, Some(Initial::Exact | Initial::Approx)) || info.causality == Causality::Input)
+        }
+        State::InitializationMode => {
+            info.variability != Variability::Constant && (info.initial == Some(Initial::Exact) || info.causality == Causality::Input)
+        }
+        State::StepComplete => {
+            info.causality == Causality::Input || (info.causality == Causality::Parameter && info.variability == Variability::Tunable)
+        }
+        _ => false,
+    }
+}
+
+/// [`RealSetRule`] of one variable: the states of [`SET_STATES`] in which it is [`settable`],
+/// and its range.
+fn real_set_rule(info: &super::VarInfo) -> RealSetRule {
+    let states = if info.ty == VarType::Real {
+        State::ALL.iter().filter(|&&s| SET_STATES.contains(&s) && settable(info, s)).fold(0, |m, s| m | s.bit())
+    } else {
+        0
+    };
+    RealSetRule { states, lo: info.min.unwrap_or(f64::MIN).max(f64::MIN), hi: info.max.unwrap_or(f64::MAX).min(f64::MAX) }
+}
+
 #[inline]
 fn check_range(info: &super::VarInfo, v: f64, call: &str) -> R {
     if info.min.is_some_and(|lo| v < lo) || info.max.is_some_and(|hi| v > hi) {
@@ -582,5 +649,45 @@ pub fn step_error_status(e: &StepError) -> Status {
     match e {
         StepError::Discard(_) => Status::Discard,
         StepError::Error(_) => Status::Error,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// fmi2SetReal's one-mask-two-compares rule accepts exactly what the checks one by one
+    /// accept (state list, settable, finite, min/max), for every variable of every FMU we ship,
+    /// in every state, at values inside, at and beyond the bounds, and non-finite.
+    #[test]
+    fn the_set_rule_accepts_what_the_full_checks_accept() {
+        let tables: [&[super::super::VarInfo]; 5] = [
+            <crate::models::plant::Vars as Variables>::INFO,
+            <crate::models::controller::Vars as Variables>::INFO,
+            <crate::models::dem_plant::Vars as Variables>::INFO,
+            <crate::models::dem_controller::Vars as Variables>::INFO,
+            <crate::models::beam::Vars as Variables>::INFO,
+        ];
+        let mut checked = 0;
+        for info in tables.iter().flat_map(|t| t.iter()) {
+            let rule = real_set_rule(info);
+            let mut values = vec![0.0, 1.0, -1.0, 1e300, -1e300, f64::MAX, f64::MIN, 5e-324, f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+            for b in [info.min, info.max].into_iter().flatten() {
+                values.extend([b, b.next_up(), b.next_down()]);
+            }
+            for state in State::ALL {
+                for &v in &values {
+                    let full = info.ty == VarType::Real
+                        && SET_STATES.contains(&state)
+                        && settable(info, state)
+                        && v.is_finite()
+                        && check_range(info, v, "test").is_ok();
+                    let fast = rule.states & state.bit() != 0 && v >= rule.lo && v <= rule.hi;
+                    assert_eq!(fast, full, "'{}' in state {} at {v}", info.name, state.name());
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 1000, "{checked}");
     }
 }

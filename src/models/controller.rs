@@ -13,11 +13,11 @@
 //! sends zeros on its first step (fmpy.ssp's `simulate_ssp` does) then gets the same result
 //! as one that exchanges initial values, provided the plant is not levitating at the start.
 
-use crate::control::feedback_linearization::{z_rigid, Gains, TrackConstants};
+use crate::control::feedback_linearization::{z_rigid, Gains, TrackConstants, TrackLaw};
 use crate::control::observer::{self, Observer};
 use crate::control::{flux_loop, pd};
 use crate::fmi2::{Logger, Model, StepError};
-use crate::physics::force::ForceLaw;
+use crate::physics::force::{ForceLaw, InverseLaw};
 use crate::physics::G;
 use crate::physics::track;
 use serde::{Deserialize, Serialize};
@@ -58,6 +58,12 @@ struct Config {
     force: ForceLaw,
     /// `None`: rigid-track law (dynamic extension).
     track: Option<TrackConstants>,
+    /// The same, compiled for the sample path (eq 40, 41, erratum 5).
+    track_law: Option<TrackLaw>,
+    /// Eq (47) with its constant computed once.
+    inverse: InverseLaw,
+    /// `2 R/(μ0 N)` of eq (51) [V/(T m)].
+    resistive_gain: f64,
     zeta: f64,
     measured_track: bool,
     m1: f64,
@@ -76,6 +82,13 @@ struct Config {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct LevitationController {
     cfg: Option<Config>,
+    run: Run,
+}
+
+/// What the controller changes while it runs (the configuration stays fixed after
+/// initialization, so the sample path borrows it).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+struct Run {
     obs: Option<Observer>,
     /// Rigid-track dynamic extension: force command and its rate.
     f_c: f64,
@@ -128,6 +141,9 @@ impl LevitationController {
             law,
             force,
             track,
+            track_law: track.map(|t| t.compile()),
+            inverse: force.inverse(),
+            resistive_gain: flux_loop::resistive_gain(v.R, v.N),
             zeta: v.zeta_t,
             measured_track: v.track_states == 1,
             m1: v.m1,
@@ -172,22 +188,6 @@ impl LevitationController {
         }
     }
 
-    /// Start the observer and the force integrator from a first measurement.
-    fn start(&mut self, cfg: &Config, m: &Measurement) -> Result<(), String> {
-        let mut obs = Self::make_observer(cfg)?;
-        let f_hat = cfg.force.force(m.b, m.gap.max(1e-6));
-        let w = match (cfg.track, cfg.measured_track) {
-            (Some(t), false) => Self::track_load(cfg, m, f_hat) / (t.modal_mass * t.omega * t.omega),
-            (Some(_), true) => m.z_track,
-            (None, _) => 0.0,
-        };
-        obs.x = [m.gap + w, 0.0, w, if cfg.measured_track { m.v_track } else { 0.0 }, 0.0];
-        self.obs = Some(obs);
-        self.f_c = f_hat;
-        self.f_c_dot = 0.0;
-        Ok(())
-    }
-
     /// The load the magnet puts on the track, as the observer's track model sees it: the
     /// estimated magnetic force F̂ while the magnet levitates; on the landing skids (measured
     /// gap within 10 um of `gap_land`) at least the magnet's weight, because the skids carry
@@ -201,14 +201,44 @@ impl LevitationController {
         }
     }
 
+    /// Outputs while levitation is off (before `t_on`).
+    fn write_off(v: &mut Vars) {
+        v.u = 0.0;
+        v.B_des = 0.0;
+        v.F_des = 0.0;
+        v.z_track_est = 0.0;
+        v.v_track_est = 0.0;
+        v.gap_rate_est = 0.0;
+        v.a_bias_est = 0.0;
+    }
+
+}
+
+impl Run {
+    /// Start the observer and the force integrator from a first measurement.
+    fn start(&mut self, cfg: &Config, m: &Measurement) -> Result<(), String> {
+        let mut obs = LevitationController::make_observer(cfg)?;
+        let f_hat = cfg.force.force(m.b, m.gap.max(1e-6));
+        let w = match (cfg.track, cfg.measured_track) {
+            (Some(t), false) => LevitationController::track_load(cfg, m, f_hat) / (t.modal_mass * t.omega * t.omega),
+            (Some(_), true) => m.z_track,
+            (None, _) => 0.0,
+        };
+        obs.x = [m.gap + w, 0.0, w, if cfg.measured_track { m.v_track } else { 0.0 }, 0.0];
+        self.obs = Some(obs);
+        self.f_c = f_hat;
+        self.f_c_dot = 0.0;
+        Ok(())
+    }
+
     /// One controller sample: observer update, law, flux loop. Writes the outputs.
     fn sample(&mut self, cfg: &Config, m: &Measurement, v: &mut Vars) {
         let obs = self.obs.as_mut().expect("started");
         let gap = m.gap.max(1e-6);
         let f_hat = cfg.force.force(m.b, gap);
-        let y = Self::observer_output(cfg, m);
-        obs.update(y, [m.a_magnet, Self::track_load(cfg, m, f_hat)], cfg.ts);
-        let (x3, x4) = Self::track_states(cfg, obs, m);
+        let y = LevitationController::observer_output(cfg, m);
+        obs.update(y, [m.a_magnet, LevitationController::track_load(cfg, m, f_hat)], cfg.ts);
+        let (x3, x4) = LevitationController::track_states(cfg, obs, m);
         let x1 = obs.x[observer::Z_M];
         let x2 = obs.x[observer::V_M];
         let gap_rate = x2 - x4;
@@ -216,7 +246,7 @@ impl LevitationController {
             Law::Pd => pd::force(cfg.m1, v.kp, v.kd, m.gap, gap_rate, m.gap_ref),
             Law::FeedbackLinearization => {
                 let gains = Gains { a1: v.a1, a2: v.a2, a3: v.a3, a4: v.a4 };
-                match cfg.track {
+                match cfg.track_law {
                     Some(t) => {
                         let z = t.z(&[x1, x2, x3, x4]);
                         t.force(x3, gains.v(&z, t.z1_ref(m.gap_ref)))
@@ -242,8 +272,8 @@ impl LevitationController {
             }
         };
         let f_des = f_des.clamp(0.0, cfg.f_max);
-        let b_des = cfg.force.flux_for_force(f_des, gap);
-        let u = flux_loop::voltage(b_des, m.b, gap, cfg.r, cfg.n, v.a_u).clamp(-cfg.u_max, cfg.u_max);
+        let b_des = cfg.inverse.flux_for_force(f_des, gap);
+        let u = flux_loop::voltage_with(b_des, m.b, gap, cfg.resistive_gain, v.a_u).clamp(-cfg.u_max, cfg.u_max);
         v.u = u;
         v.B_des = b_des;
         v.F_des = f_des;
@@ -251,17 +281,6 @@ impl LevitationController {
         v.v_track_est = x4;
         v.gap_rate_est = gap_rate;
         v.a_bias_est = obs.x[observer::BIAS];
-    }
-
-    /// Outputs while levitation is off (before `t_on`).
-    fn write_off(v: &mut Vars) {
-        v.u = 0.0;
-        v.B_des = 0.0;
-        v.F_des = 0.0;
-        v.z_track_est = 0.0;
-        v.v_track_est = 0.0;
-        v.gap_rate_est = 0.0;
-        v.a_bias_est = 0.0;
     }
 
     /// Push the current measurement into the delay line and return the delayed one.
@@ -293,7 +312,7 @@ impl Model for LevitationController {
     const LOG_CATEGORIES: &'static [&'static str] = iface::LOG_CATEGORIES;
 
     fn new(_v: &Vars) -> Self {
-        LevitationController { cfg: None, obs: None, f_c: 0.0, f_c_dot: 0.0, delay: Vec::new(), delay_pushed: 0, samples_taken: 0, t0: None }
+        LevitationController { cfg: None, run: Run::default() }
     }
 
     fn initialize(&mut self, v: &mut Vars, _log: &Logger) -> Result<(), String> {
@@ -302,11 +321,7 @@ impl Model for LevitationController {
             return Err(format!("T_delay/Ts = {} samples is more than 100000", cfg.delay_samples));
         }
         self.cfg = Some(cfg);
-        self.delay = Vec::with_capacity(cfg.delay_samples + 1);
-        self.delay_pushed = 0;
-        self.samples_taken = 0;
-        self.t0 = None;
-        self.obs = None;
+        self.run = Run { delay: Vec::with_capacity(cfg.delay_samples + 1), ..Run::default() };
         if cfg.first_sample > 0 {
             // Levitation off until t_on: no voltage, nothing estimated yet.
             Self::write_off(v);
@@ -315,15 +330,19 @@ impl Model for LevitationController {
         // Outputs before the first sample: the law evaluated on the current inputs, without
         // committing the observer (so that the first sample starts from the same point).
         let m = Self::measure(v);
-        let mut probe = self.clone();
+        let mut probe = self.run.clone();
         probe.start(&cfg, &m)?;
         probe.sample(&cfg, &m, v);
         Ok(())
     }
 
     fn do_step(&mut self, v: &mut Vars, t: f64, h: f64, _log: &Logger) -> Result<(), StepError> {
-        let cfg = self.cfg.ok_or_else(|| StepError::Error("not initialized".into()))?;
-        let t0 = *self.t0.get_or_insert(t);
+        // Borrowed: the configuration is fixed after initialization.
+        let Some(cfg) = self.cfg.as_ref() else {
+            return Err(StepError::Error("not initialized".into()));
+        };
+        let run = &mut self.run;
+        let t0 = *run.t0.get_or_insert(t);
         let end = t + h - 1e-9 * cfg.ts;
         // In f64, so that an enormous step (1e300 s) cannot overflow the count and then run
         // forever: refused before any work, like the plant's substep limit.
@@ -337,22 +356,22 @@ impl Model for LevitationController {
         let n_max = samples as u64 + 2;
         let m_now = Self::measure(v);
         for _ in 0..n_max {
-            let t_k = t0 + self.samples_taken as f64 * cfg.ts;
+            let t_k = t0 + run.samples_taken as f64 * cfg.ts;
             if t_k >= end {
                 break;
             }
-            if self.samples_taken < cfg.first_sample {
+            if run.samples_taken < cfg.first_sample {
                 // Off (before t_on): hold u = 0, ignore the inputs.
-                Self::write_off(v);
-                self.samples_taken += 1;
+                LevitationController::write_off(v);
+                run.samples_taken += 1;
                 continue;
             }
-            if self.obs.is_none() {
-                self.start(&cfg, &m_now).map_err(StepError::Error)?;
+            if run.obs.is_none() {
+                run.start(cfg, &m_now).map_err(StepError::Error)?;
             }
-            let m = self.delayed(&cfg, m_now);
-            self.sample(&cfg, &m, v);
-            self.samples_taken += 1;
+            let m = run.delayed(cfg, m_now);
+            run.sample(cfg, &m, v);
+            run.samples_taken += 1;
         }
         Ok(())
     }

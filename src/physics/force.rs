@@ -83,6 +83,38 @@ impl ForceLaw {
     pub fn flux_for_force(&self, f: f64, gap: f64) -> f64 {
         (f.max(0.0) / self.coefficient(gap)).sqrt()
     }
+
+    /// The inverse law with its constant computed once (a controller's sample path).
+    pub fn inverse(&self) -> InverseLaw {
+        let inv_k = match *self {
+            ForceLaw::Empirical { s } => MU0 / s,
+            ForceLaw::GapSquared { k } | ForceLaw::GapInverse { k } => 1.0 / k,
+            ForceLaw::Fitted { k1, .. } => 1.0 / k1,
+        };
+        InverseLaw { law: *self, inv_k }
+    }
+}
+
+/// [`ForceLaw::flux_for_force`] with `1/k` precomputed: `B = sqrt(F/coefficient(δ))` without a
+/// division.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct InverseLaw {
+    law: ForceLaw,
+    inv_k: f64,
+}
+
+impl InverseLaw {
+    /// Flux density [T] for force `f` [N] (>= 0) at `gap` [m]; eq (47) for the fitted law.
+    #[inline]
+    pub fn flux_for_force(&self, f: f64, gap: f64) -> f64 {
+        let inv_coefficient = match self.law {
+            ForceLaw::Empirical { .. } => self.inv_k,
+            ForceLaw::GapSquared { .. } => gap * gap * self.inv_k,
+            ForceLaw::GapInverse { .. } => gap * self.inv_k,
+            ForceLaw::Fitted { k2, .. } => (gap + k2) * self.inv_k,
+        };
+        (f.max(0.0) * inv_coefficient).sqrt()
+    }
 }
 
 #[cfg(test)]
@@ -94,6 +126,24 @@ mod tests {
         let (k1, k2) = fitted_from_theta(0.0501126, 6.803929e-5);
         assert!((k1 - 19.955073).abs() / 19.955073 < 1e-6, "k1 = {k1}");
         assert!((k2 - 0.00135773).abs() / 0.00135773 < 1e-5, "k2 = {k2}");
+    }
+
+    #[test]
+    fn inverse_law_agrees_with_flux_for_force() {
+        for law in [
+            ForceLaw::Fitted { k1: 19.955073, k2: 0.00135773 },
+            ForceLaw::Empirical { s: 0.0019 },
+            ForceLaw::GapSquared { k: 0.079 },
+            ForceLaw::GapInverse { k: 15.7 },
+        ] {
+            let inv = law.inverse();
+            for gap in [0.002, 0.005, 0.008, 0.0123] {
+                for f in [0.0, 1.0, 72.6, 400.0, -3.0] {
+                    let (a, b) = (law.flux_for_force(f, gap), inv.flux_for_force(f, gap));
+                    assert!((a - b).abs() <= 1e-15 * a.max(1e-300), "{law:?} at {gap}, {f}: {a} vs {b}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -87,6 +87,21 @@ impl RigParams {
     }
 }
 
+/// Length of the state without the second track mode: its first five entries. While the
+/// mode is off `w2 = w2' = 0` stay exactly zero, and the step carries only these.
+const NX1: usize = 5;
+
+/// Entry `i` of a state of length `N` (the full state or its first [`NX1`] entries); the
+/// second mode's entries read as zero from the short state.
+#[inline(always)]
+fn at<const N: usize>(x: &[f64; N], i: usize) -> f64 {
+    if i < N {
+        x[i]
+    } else {
+        0.0
+    }
+}
+
 impl RigKernel {
     /// Magnetizing current [A]: eq (5) with core reluctance and saturation.
     #[inline(always)]
@@ -111,8 +126,8 @@ impl RigKernel {
     /// Floored gap [m], force [N] and the unconstrained accelerations (magnet, track mode 1,
     /// track mode 2) [m/s²]: eq (1), (14) and the second mode.
     #[inline(always)]
-    fn free(&self, x: &[f64; NX], inp: &RigInputs) -> (f64, f64, f64, f64, f64) {
-        let gap = (x[Z_M] - x[W] - x[W2]).max(GAP_FLOOR);
+    fn free<const N: usize>(&self, x: &[f64; N], inp: &RigInputs) -> (f64, f64, f64, f64, f64) {
+        let gap = (x[Z_M] - x[W] - at(x, W2)).max(GAP_FLOOR);
         let f = self.force(x[B], gap);
         let a_m = G + (inp.f_magnet - f) * self.inv_mass;
         let load = f + inp.f_track;
@@ -120,14 +135,14 @@ impl RigKernel {
             Track::External => inp.a_track_in,
             _ => load * self.inv_m1 - self.w1_sq * x[W] - self.c1 * x[W_DOT],
         };
-        let a_w2 = load * self.inv_m2 - self.w2_sq * x[W2] - self.c2 * x[W2_DOT];
+        let a_w2 = if N == NX { load * self.inv_m2 - self.w2_sq * at(x, W2) - self.c2 * at(x, W2_DOT) } else { 0.0 };
         (gap, f, a_m, a_w, a_w2)
     }
 
     /// Accelerations while held on the track (pole faces or skids): what
     /// [`RigParams::accelerations`] gives for `Contact::Track | Contact::Landed`.
     #[inline(always)]
-    fn held(&self, x: &[f64; NX], inp: &RigInputs, a_m: f64, a_w: f64, a_w2: f64) -> (f64, f64, f64) {
+    fn held<const N: usize>(&self, x: &[f64; N], inp: &RigInputs, a_m: f64, a_w: f64, a_w2: f64) -> (f64, f64, f64) {
         match (self.p.track, self.p.mode2) {
             (Track::OneMode { modal_mass, .. }, None) => {
                 // Magnet and track move together; the magnetic force is internal.
@@ -147,6 +162,13 @@ impl RigKernel {
     /// Right-hand side `x'` under the given contact mode: the equations of [`RigParams::rhs`].
     #[inline(always)]
     pub fn rhs(&self, x: &[f64; NX], inp: &RigInputs, contact: Contact) -> [f64; NX] {
+        self.rhs_n(x, inp, contact)
+    }
+
+    /// [`RigKernel::rhs`] on the full state (`N = NX`) or, with the second mode off, on its
+    /// first [`NX1`] entries.
+    #[inline(always)]
+    fn rhs_n<const N: usize>(&self, x: &[f64; N], inp: &RigInputs, contact: Contact) -> [f64; N] {
         let (gap, _, a_m, a_w, a_w2) = self.free(x, inp);
         let b_dot = (inp.u - self.p.r_ohm * self.current(x[B], gap)) * self.inv_ns_eff;
         let (v_m, a_m, a_w, a_w2) = match contact {
@@ -157,7 +179,12 @@ impl RigKernel {
                 (x[V_M], am, aw, aw2)
             }
         };
-        [v_m, a_m, x[W_DOT], a_w, b_dot, x[W2_DOT], a_w2]
+        let mut d = [0.0; N];
+        (d[Z_M], d[V_M], d[W], d[W_DOT], d[B]) = (v_m, a_m, x[W_DOT], a_w, b_dot);
+        if N == NX {
+            (d[W2], d[W2_DOT]) = (at(x, W2_DOT), a_w2);
+        }
+        d
     }
 
     /// Force, magnet acceleration, terminal current and load on the track under the given
@@ -194,6 +221,16 @@ impl RigKernel {
         }
     }
 
+    /// One RK4 substep under a contact mode fixed over it.
+    #[inline(always)]
+    fn rk4<const N: usize>(&self, x: &mut [f64; N], inp: &RigInputs, mode: Contact, dt: f64) {
+        match mode {
+            // Free flight, the common case, with its own copy of the stages.
+            Contact::Free => rk4_step(x, dt, |x| self.rhs_n(x, inp, Contact::Free)),
+            mode => rk4_step(x, dt, |x| self.rhs_n(x, inp, mode)),
+        }
+    }
+
     /// Advance over a communication step `h` [s]: what [`RigParams::step`] does.
     pub fn step(&self, s: &mut RigState, inp: &RigInputs, h: f64) -> Result<(), String> {
         let p = &self.p;
@@ -204,10 +241,13 @@ impl RigKernel {
             s.x[W_DOT] = inp.v_track_in;
         }
         for _ in 0..n {
-            match self.contact_mode(&s.x, inp) {
-                // Free flight, the common case, with its own copy of the stages.
-                Contact::Free => rk4_step(&mut s.x, dt, |x| self.rhs(x, inp, Contact::Free)),
-                mode => rk4_step(&mut s.x, dt, |x| self.rhs(x, inp, mode)),
+            let mode = self.contact_mode(&s.x, inp);
+            if p.mode2.is_none() {
+                let mut y: [f64; NX1] = std::array::from_fn(|j| s.x[j]);
+                self.rk4(&mut y, inp, mode, dt);
+                s.x[..NX1].copy_from_slice(&y);
+            } else {
+                self.rk4(&mut s.x, inp, mode, dt);
             }
             p.enforce_stops(&mut s.x);
         }
