@@ -264,10 +264,17 @@ impl<M: Model> Instance<M> {
     }
 
     /// Bring outputs up to date before they are read.
+    #[inline(always)]
     fn refresh(&mut self) -> R {
-        if !self.dirty {
-            return Ok(());
+        if self.dirty {
+            self.recompute_outputs()
+        } else {
+            Ok(())
         }
+    }
+
+    #[inline(never)]
+    fn recompute_outputs(&mut self) -> R {
         match self.state {
             State::InitializationMode => {
                 self.model.initialize(&mut self.vars, &self.log)?;
@@ -689,5 +696,49 @@ mod tests {
             }
         }
         assert!(checked > 1000, "{checked}");
+    }
+
+    /// The Real accessors (a table of field offsets) reach the field of the variable's own
+    /// name and no other: set each Real to a marker, read it back, and find it under that
+    /// name in the struct's Debug text while every other Real keeps its value.
+    fn accessors_reach_the_named_field<V: Variables + std::fmt::Debug>() -> usize {
+        let base = V::default();
+        let mut n = 0;
+        for (vr, info) in V::INFO.iter().enumerate() {
+            let vr = vr as u32;
+            let mut v = base.clone();
+            if info.ty != VarType::Real {
+                assert!(!v.set_real(vr, 1.0) && v.get_real(vr).is_none(), "'{}' is not a Real", info.name);
+                continue;
+            }
+            let marker = 12345.678 + vr as f64;
+            assert!(v.set_real(vr, marker));
+            assert_eq!(v.get_real(vr), Some(marker), "'{}'", info.name);
+            assert!(format!("{v:?}").contains(&format!(" {}: {marker:?},", info.name)) || format!("{v:?}").contains(&format!(" {}: {marker:?} }}", info.name)), "'{}' not set by name", info.name);
+            for (other, oi) in V::INFO.iter().enumerate() {
+                if oi.ty == VarType::Real && other as u32 != vr {
+                    assert_eq!(v.get_real(other as u32).map(f64::to_bits), base.get_real(other as u32).map(f64::to_bits), "setting '{}' changed '{}'", info.name, oi.name);
+                }
+            }
+            n += 1;
+        }
+        assert!(v_out_of_range::<V>());
+        n
+    }
+
+    fn v_out_of_range<V: Variables>() -> bool {
+        let mut v = V::default();
+        let n = V::INFO.len() as u32;
+        v.get_real(n).is_none() && v.get_real(u32::MAX).is_none() && !v.set_real(n, 1.0) && !v.set_real(u32::MAX, 1.0)
+    }
+
+    #[test]
+    fn real_accessors_reach_the_named_field() {
+        let n = accessors_reach_the_named_field::<crate::models::plant::Vars>()
+            + accessors_reach_the_named_field::<crate::models::controller::Vars>()
+            + accessors_reach_the_named_field::<crate::models::dem_plant::Vars>()
+            + accessors_reach_the_named_field::<crate::models::dem_controller::Vars>()
+            + accessors_reach_the_named_field::<crate::models::beam::Vars>();
+        assert!(n > 100, "{n} Reals");
     }
 }

@@ -548,6 +548,17 @@ impl Interface {
             );
         }
         let _ = writeln!(s, "];");
+        // Byte offsets of the Real fields by value reference (u32::MAX: not a Real).
+        let _ = writeln!(s, "/// Byte offset of each Real variable in [`{name}Vars`], by value reference (`u32::MAX`: not a Real).");
+        let _ = writeln!(s, "const REAL_OFFSETS: [u32; {}] = [", self.variables.len());
+        for v in &self.variables {
+            if v.ty == VarType::Real {
+                let _ = writeln!(s, "    std::mem::offset_of!({name}Vars, {}) as u32,", v.name);
+            } else {
+                let _ = writeln!(s, "    u32::MAX,");
+            }
+        }
+        let _ = writeln!(s, "];");
         // Accessors.
         let _ = writeln!(s, "impl {rt}::Variables for {name}Vars {{");
         let _ = writeln!(s, "    const INFO: &'static [{rt}::VarInfo] = VARIABLES;");
@@ -560,7 +571,21 @@ impl Interface {
             let vars: Vec<(usize, &Variable)> =
                 self.variables.iter().enumerate().filter(|(_, v)| v.ty == ty).collect();
             let ret = if by_ref { "Option<&str>".to_string() } else { format!("Option<{rty}>") };
-            let _ = writeln!(s, "    #[inline]\n    #[allow(unused_variables)]\n    fn get_{fname}(&self, vr: u32) -> {ret} {{\n        match vr {{");
+            if ty == VarType::Real {
+                // The step path of fmi2GetReal/fmi2SetReal: one table lookup and one load or
+                // store, as C FMUs index their variable arrays.
+                let _ = writeln!(
+                    s,
+                    "    #[inline(always)]\n    fn get_real(&self, vr: u32) -> Option<f64> {{\n        match REAL_OFFSETS.get(vr as usize) {{\n            // SAFETY: the offset is `offset_of!` of an f64 field of this struct.\n            Some(&o) if o != u32::MAX => Some(unsafe {{ *(self as *const Self).cast::<u8>().add(o as usize).cast::<f64>() }}),\n            _ => None,\n        }}\n    }}"
+                );
+                let _ = writeln!(
+                    s,
+                    "    #[inline(always)]\n    fn set_real(&mut self, vr: u32, value: f64) -> bool {{\n        match REAL_OFFSETS.get(vr as usize) {{\n            // SAFETY: as in get_real; `&mut self` is exclusive.\n            Some(&o) if o != u32::MAX => {{\n                unsafe {{ *(self as *mut Self).cast::<u8>().add(o as usize).cast::<f64>() = value }};\n                true\n            }}\n            _ => false,\n        }}\n    }}"
+                );
+                continue;
+            }
+            let inline = "#[inline]";
+            let _ = writeln!(s, "    {inline}\n    #[allow(unused_variables)]\n    fn get_{fname}(&self, vr: u32) -> {ret} {{\n        match vr {{");
             for (i, v) in &vars {
                 if by_ref {
                     let _ = writeln!(s, "            {i} => Some(self.{}.as_str()),", v.name);
@@ -569,7 +594,7 @@ impl Interface {
                 }
             }
             let _ = writeln!(s, "            _ => None,\n        }}\n    }}");
-            let _ = writeln!(s, "    #[inline]\n    #[allow(unused_variables)]\n    fn set_{fname}(&mut self, vr: u32, value: {rty}) -> bool {{\n        match vr {{");
+            let _ = writeln!(s, "    {inline}\n    #[allow(unused_variables)]\n    fn set_{fname}(&mut self, vr: u32, value: {rty}) -> bool {{\n        match vr {{");
             for (i, v) in &vars {
                 if by_ref {
                     let _ = writeln!(s, "            {i} => {{ self.{} = value.to_owned(); true }}", v.name);
