@@ -221,6 +221,20 @@ impl RigKernel {
         }
     }
 
+    /// One substep: contact mode at its start, RK4 on the states that move, the stops.
+    #[inline(always)]
+    fn substep(&self, x: &mut [f64; NX], inp: &RigInputs, dt: f64) {
+        let mode = self.contact_mode(x, inp);
+        if self.p.mode2.is_none() {
+            let mut y: [f64; NX1] = std::array::from_fn(|j| x[j]);
+            self.rk4(&mut y, inp, mode, dt);
+            x[..NX1].copy_from_slice(&y);
+        } else {
+            self.rk4(x, inp, mode, dt);
+        }
+        self.p.enforce_stops(x);
+    }
+
     /// One RK4 substep under a contact mode fixed over it.
     #[inline(always)]
     fn rk4<const N: usize>(&self, x: &mut [f64; N], inp: &RigInputs, mode: Contact, dt: f64) {
@@ -240,16 +254,14 @@ impl RigKernel {
             s.x[W] = inp.z_track_in;
             s.x[W_DOT] = inp.v_track_in;
         }
-        for _ in 0..n {
-            let mode = self.contact_mode(&s.x, inp);
-            if p.mode2.is_none() {
-                let mut y: [f64; NX1] = std::array::from_fn(|j| s.x[j]);
-                self.rk4(&mut y, inp, mode, dt);
-                s.x[..NX1].copy_from_slice(&y);
-            } else {
-                self.rk4(&mut s.x, inp, mode, dt);
+        if n == 1 {
+            // One substep, the default: its own copy, so that nothing of the loop's set-up
+            // (constants hoisted for many substeps) is on the common path.
+            self.substep(&mut s.x, inp, dt);
+        } else {
+            for _ in 0..n {
+                self.substep(&mut s.x, inp, dt);
             }
-            p.enforce_stops(&mut s.x);
         }
         s.contact = self.contact_mode(&s.x, inp);
         if !s.x.iter().all(|v| v.is_finite()) {

@@ -605,14 +605,19 @@ impl Interface {
             let _ = writeln!(s, "            _ => false,\n        }}\n    }}");
         }
         // Every Real output finite, straight-line on the fields (x * 0 is 0 for finite x,
-        // NaN for ±inf and NaN).
-        let outs: Vec<String> = self
+        // NaN for ±inf and NaN), summed as a balanced tree: a short dependency chain after
+        // the step instead of one add per output.
+        let mut terms: Vec<String> = self
             .variables
             .iter()
             .filter(|v| v.ty == VarType::Real && v.causality == Causality::Output)
-            .map(|v| format!(" + self.{} * 0.0", v.name))
+            .map(|v| format!("self.{} * 0.0", v.name))
             .collect();
-        let _ = writeln!(s, "    #[inline]\n    fn real_outputs_finite(&self) -> bool {{\n        (0.0{}) == 0.0\n    }}", outs.concat());
+        while terms.len() > 1 {
+            terms = terms.chunks(2).map(|p| if p.len() == 2 { format!("({} + {})", p[0], p[1]) } else { p[0].clone() }).collect();
+        }
+        let sum = terms.pop().unwrap_or_else(|| "0.0".into());
+        let _ = writeln!(s, "    #[inline]\n    fn real_outputs_finite(&self) -> bool {{\n        {sum} == 0.0\n    }}");
         let _ = writeln!(s, "}}");
         s
     }
