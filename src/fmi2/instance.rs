@@ -348,6 +348,9 @@ impl<M: Model> Instance<M> {
 
     /// Validate all values first, then write them all: a rejected call changes nothing.
     pub fn set_real(&mut self, vr: &[u32], values: &[f64]) -> R {
+        // The call's own state test first: a call with no values must still be refused where
+        // setting is not allowed.
+        self.require("fmi2SetReal", Self::SET_STATES)?;
         // The step path: one mask test and two compares per value ([`RealSetRule`]); a value
         // that fails goes through the full checks, which name the problem.
         let bit = self.state.bit();
@@ -740,5 +743,16 @@ mod tests {
             + accessors_reach_the_named_field::<crate::models::dem_controller::Vars>()
             + accessors_reach_the_named_field::<crate::models::beam::Vars>();
         assert!(n > 100, "{n} Reals");
+    }
+
+    /// fmi2SetReal with no values is still refused where setting is not allowed (the fuzz
+    /// test found the empty call slipping past the per-value fast path).
+    #[test]
+    fn set_real_with_no_values_checks_the_state() {
+        let mut inst = Instance::<crate::models::plant::MaglevPlant>::new(Logger::silent());
+        for state in State::ALL {
+            inst.state = state;
+            assert_eq!(inst.set_real(&[], &[]).is_ok(), SET_STATES.contains(&state), "{}", state.name());
+        }
     }
 }
