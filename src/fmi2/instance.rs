@@ -297,6 +297,7 @@ impl<M: Model> Instance<M> {
         }
     }
 
+    #[inline(always)]
     pub fn get_real(&mut self, vr: &[u32], out: &mut [f64]) -> R {
         self.require("fmi2GetReal", Self::GET_STATES)?;
         self.refresh()?;
@@ -347,6 +348,7 @@ impl<M: Model> Instance<M> {
     const SET_STATES: &'static [State] = SET_STATES;
 
     /// Validate all values first, then write them all: a rejected call changes nothing.
+    #[inline(always)]
     pub fn set_real(&mut self, vr: &[u32], values: &[f64]) -> R {
         // The call's own state test first: a call with no values must still be refused where
         // setting is not allowed.
@@ -424,6 +426,7 @@ impl<M: Model> Instance<M> {
     }
 
     /// fmi2DoStep. `Ok(Status::Discard)` when the model refused the step (state unchanged).
+    #[inline(always)]
     pub fn do_step(&mut self, t: f64, h: f64) -> R<Status> {
         self.require("fmi2DoStep", &[State::StepComplete])?;
         if !t.is_finite() {

@@ -283,6 +283,24 @@ impl Run {
         v.a_bias_est = obs.x[observer::BIAS];
     }
 
+    /// The sample at the next instant: off before `t_on`, else start the observer if it is
+    /// not running, take the delayed measurement and run the law.
+    #[inline]
+    fn take_sample(&mut self, cfg: &Config, m_now: &Measurement, v: &mut Vars) -> Result<(), StepError> {
+        if self.samples_taken < cfg.first_sample {
+            // Off (before t_on): hold u = 0, ignore the inputs.
+            LevitationController::write_off(v);
+        } else {
+            if self.obs.is_none() {
+                self.start(cfg, m_now).map_err(StepError::Error)?;
+            }
+            let m = self.delayed(cfg, *m_now);
+            self.sample(cfg, &m, v);
+        }
+        self.samples_taken += 1;
+        Ok(())
+    }
+
     /// Push the current measurement into the delay line and return the delayed one.
     fn delayed(&mut self, cfg: &Config, m: Measurement) -> Measurement {
         if cfg.delay_samples == 0 {
@@ -344,34 +362,28 @@ impl Model for LevitationController {
         let run = &mut self.run;
         let t0 = *run.t0.get_or_insert(t);
         let end = t + h - 1e-9 * cfg.ts;
+        let m_now = Self::measure(v);
+        if h <= cfg.ts {
+            // At most one sample instant in [t, t + h): the usual step of one Ts.
+            if t0 + run.samples_taken as f64 * cfg.ts < end {
+                run.take_sample(cfg, &m_now, v)?;
+            }
+            return Ok(());
+        }
         // In f64, so that an enormous step (1e300 s) cannot overflow the count and then run
         // forever: refused before any work, like the plant's substep limit.
-        let samples = if h <= cfg.ts { 1.0 } else { (h / cfg.ts).ceil() };
+        let samples = (h / cfg.ts).ceil();
         if !(samples <= MAX_SAMPLES_PER_STEP as f64) {
             return Err(StepError::Error(format!(
                 "communication step {h} s holds {samples:e} samples of Ts = {} s (limit {MAX_SAMPLES_PER_STEP}); use a shorter step",
                 cfg.ts
             )));
         }
-        let n_max = samples as u64 + 2;
-        let m_now = Self::measure(v);
-        for _ in 0..n_max {
-            let t_k = t0 + run.samples_taken as f64 * cfg.ts;
-            if t_k >= end {
+        for _ in 0..samples as u64 + 2 {
+            if t0 + run.samples_taken as f64 * cfg.ts >= end {
                 break;
             }
-            if run.samples_taken < cfg.first_sample {
-                // Off (before t_on): hold u = 0, ignore the inputs.
-                LevitationController::write_off(v);
-                run.samples_taken += 1;
-                continue;
-            }
-            if run.obs.is_none() {
-                run.start(cfg, &m_now).map_err(StepError::Error)?;
-            }
-            let m = run.delayed(cfg, m_now);
-            run.sample(cfg, &m, v);
-            run.samples_taken += 1;
+            run.take_sample(cfg, &m_now, v)?;
         }
         Ok(())
     }
