@@ -31,3 +31,30 @@ fn a_reader_that_closes_the_pipe_early_ends_the_output_without_a_panic() {
     use std::os::unix::process::ExitStatusExt;
     assert_eq!(out.status.signal(), Some(libc::SIGPIPE), "{:?}", out.status);
 }
+
+/// `maglev help` lists every command exactly once (it once listed `ssp` and `coupling` twice).
+#[test]
+fn help_lists_every_command_once() {
+    let out = maglev().arg("help").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let listed: Vec<&str> = text
+        .lines()
+        .filter_map(|l| l.trim_start().strip_prefix("maglev "))
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| c.starts_with(|ch: char| ch.is_ascii_lowercase()))
+        .collect();
+    let commands = ["fmu", "simulate", "poles", "sweep", "fit-force", "static-data", "ssp", "coupling", "interface", "bench", "diagnose", "synth-record", "help"];
+    for cmd in commands {
+        assert_eq!(listed.iter().filter(|&&c| c == cmd).count(), 1, "'{cmd}' in:\n{text}");
+    }
+    assert_eq!(listed.len(), commands.len(), "{listed:?}");
+}
+
+/// `maglev fmu` takes no arguments: a stray one is refused before anything is built.
+#[test]
+fn fmu_refuses_arguments() {
+    let out = maglev().args(["fmu", "--release"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("fmu: unexpected argument '--release'"), "{}", String::from_utf8_lossy(&out.stderr));
+}

@@ -18,8 +18,6 @@ maglev static-data [--out FILE] [--noise 0.005] [--samples 400] [--seed 1] [--fo
 maglev ssp [--beam] [--out FILE] [--speed V] [--controller fl|pd] [--csv FILE] [--no-build]\n                                          write an SSP 1.0 archive of plant + controller (lift from the skids)\n                                          or, with --beam, plant + controller + GuidewayBeam (the crossing at V);\n                                          --csv also runs it in the built-in master and writes the trajectory\n  \
 maglev coupling [--steps H1,H2,...] [--no-build]\n                                          coupling-error table: external girder vs internal track (README)\n  \
 maglev interface <ModelIdentifier>      print the variable table (Markdown) of an FMU\n  \
-maglev ssp [--beam] [--out FILE] [--speed V] [--controller fl|pd] [--csv FILE] [--no-build]\n                                          write an SSP 1.0 archive of plant + controller (lift from the skids)\n                                          or, with --beam, plant + controller + GuidewayBeam (the crossing at V);\n                                          --csv also runs it in the built-in master and writes the trajectory\n  \
-maglev coupling [--steps H1,H2,...] [--no-build]\n                                          coupling-error table: external girder vs internal track (README)\n  \
 maglev bench [--steps N] [--quick] [--no-python] [--no-instructions] [--no-build]\n                                          ns per doStep of every FMU (C ABI), real-time factors, vs pythonfmu/fmpy and scipy\n  \
 maglev diagnose --data FILE.csv --base rig-empirical|rig-fitted|PARAMS.toml [--out DIR] [--holdout F] [--no-build]\n                                          compare a rig record with a base model, name the missing effect,\n                                          write the updated MaglevPlant.fmu, params.toml, report.json/.md (DIR: diagnosis/)\n  \
 maglev synth-record --effect NAME|none --seed N --out FILE.csv [--duration S] [--base rig-fitted|rig-empirical] [--controller fl|pd]\n                                          generate a closed-loop rig record with a hidden effect (printed, and in FILE.truth.toml)\n  \
@@ -151,6 +149,9 @@ fn run(args: &[String]) -> Result<(), String> {
             Ok(())
         }
         "fmu" => {
+            if let Some(a) = rest.first() {
+                return Err(format!("fmu: unexpected argument '{a}' (maglev fmu takes none)"));
+            }
             for p in package::package_all()? {
                 println!("wrote {}", p.display());
             }
