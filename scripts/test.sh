@@ -8,6 +8,12 @@ scripts/setup-venv.sh
 cargo build --release --workspace --quiet
 cargo run --release --quiet --bin maglev -- fmu
 cargo test --release --workspace
+# Lints (warnings are errors), where the toolchain has clippy.
+if cargo clippy --version >/dev/null 2>&1; then
+    cargo clippy --release --workspace --all-targets --quiet -- -D warnings
+else
+    echo "clippy not installed: lints skipped"
+fi
 .venv/bin/python -m pytest -q tests/python
 # valgrind memcheck of every FMU's instantiate/step/state/free cycle (a few seconds)
 bash scripts/memcheck.sh

@@ -12,32 +12,18 @@
 //! - `diagnose` (feature `master`): compare a rig record with a model, name the missing
 //!   effect, add it and show the gap shrink (`maglev diagnose`).
 
+// `!(x > 0.0)` is how NaN is refused throughout (a NaN fails every comparison); index loops
+// over several arrays read like the equations they implement; plot data are local tuples.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop, clippy::type_complexity)]
+
 pub mod control;
 pub mod fmi2;
 pub mod models;
 pub mod physics;
 
-#[cfg(feature = "master")]
-pub mod analysis;
-#[cfg(feature = "master")]
-pub mod dem_scenarios;
-#[cfg(feature = "master")]
-pub mod coupled;
-#[cfg(feature = "master")]
-pub mod crossing;
-#[cfg(feature = "master")]
-pub mod abi;
-#[cfg(feature = "master")]
-pub mod bench;
-#[cfg(feature = "master")]
-pub mod diagnose;
-#[cfg(feature = "master")]
-pub mod master;
-#[cfg(feature = "master")]
-pub mod package;
-#[cfg(feature = "master")]
-pub mod plot;
-#[cfg(feature = "master")]
-pub mod scenarios;
-#[cfg(feature = "master")]
-pub mod ssp;
+/// The master side (feature `master`): loading and running FMUs, the papers' scenarios,
+/// packaging, plots, the diagnosis. The FMU crates build without it.
+macro_rules! master_side {
+    ($($m:ident),* $(,)?) => { $( #[cfg(feature = "master")] pub mod $m; )* };
+}
+master_side!(abi, analysis, bench, coupled, crossing, dem_scenarios, diagnose, master, package, plot, scenarios, ssp);

@@ -977,7 +977,10 @@ impl<'a> Fuzz<'a> {
 
     /// A call with a NULL or a foreign component: fmi2Error, nothing changes.
     fn bad_component(&mut self) {
-        let c = if self.rng.chance(50) || self.foreign.is_none() { null_mut() } else { self.foreign.unwrap() };
+        let c = match self.foreign {
+            Some(f) if !self.rng.chance(50) => f,
+            _ => null_mut(),
+        };
         let api = &self.lib.b;
         let vr = [0u32];
         let mut v = [0.0];

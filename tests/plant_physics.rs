@@ -49,7 +49,8 @@ fn coil_current_follows_the_analytic_first_order_rise() {
 #[test]
 fn force_output_is_the_chosen_law() {
     let gap = 0.005;
-    let laws: [(i32, fn(f64, f64) -> f64); 4] = [
+    type Law = fn(f64, f64) -> f64;
+    let laws: [(i32, Law); 4] = [
         (0, |b, _| S * b * b / MU0),                    // eq (2)
         (1, |b, d| 0.077141 * b * b / (d * d)),         // eq (16)
         (2, |b, d| 15.672928 * b * b / d),              // eq (19)

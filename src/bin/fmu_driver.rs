@@ -29,7 +29,7 @@ fn expect(s: u32, want: u32, what: &str, id: &str) -> Result<(), String> {
 /// One full life of an instance, with every kind of call a master makes (and some it must not).
 fn cycle(lib: &Loaded, round: usize) -> Result<(), String> {
     let id = lib.id().to_string();
-    let s = Slave::new(lib, &format!("{id}-{round}"), round % 2 == 0)?;
+    let s = Slave::new(lib, &format!("{id}-{round}"), round.is_multiple_of(2))?;
     let b = &lib.b;
     let ins: Vec<u32> = lib.md.select(Ty::Real, Causality::Input).iter().map(|v| v.vr).collect();
     let xin: Vec<f64> = lib.md.select(Ty::Real, Causality::Input).iter().map(|v| v.start_f64().unwrap_or(0.0)).collect();
@@ -40,7 +40,7 @@ fn cycle(lib: &Loaded, round: usize) -> Result<(), String> {
     let mut yi = vec![0; ints.len()];
     let mut yb = vec![0; bools.len()];
     unsafe {
-        if round % 3 == 0 {
+        if round.is_multiple_of(3) {
             let cats: Vec<std::ffi::CString> = lib.md.log_categories.iter().map(|c| std::ffi::CString::new(c.as_str()).unwrap()).collect();
             let p: Vec<*const i8> = cats.iter().map(|c| c.as_ptr()).collect();
             expect(b.fmi2SetDebugLogging(s.c, 1, p.len(), p.as_ptr()), abi::OK, "fmi2SetDebugLogging", &id)?;
@@ -93,7 +93,7 @@ fn cycle(lib: &Loaded, round: usize) -> Result<(), String> {
         }
         expect(s.get_real(&[u32::MAX], &mut [0.0]), abi::ERROR, "fmi2GetReal(unknown vr)", &id)?;
         // Leave one FMU state for fmi2FreeInstance to free when the round is odd.
-        if round % 2 == 0 {
+        if round.is_multiple_of(2) {
             expect(b.fmi2FreeFMUstate(s.c, &mut saved), abi::OK, "fmi2FreeFMUstate", &id)?;
         }
         if round % 4 == 1 {

@@ -206,7 +206,7 @@ fn run(args: &[String]) -> Result<(), String> {
                 for (k, v) in &extra {
                     println!("  with {k} = {v}");
                 }
-                println!("{:<10} {:<11} {:>12} {:>12}   {}", "scenario", "controller", "point A", "point B", "undisturbed point: PID / decoupling");
+                println!("{:<10} {:<11} {:>12} {:>12}   undisturbed point: PID / decoupling", "scenario", "controller", "point A", "point B");
                 for sc in dem_list {
                     let (s, files) = dem_scenarios::run(sc, &plant, &ctrl, &out, &extra, ideal_current)?;
                     for (c, (label, _)) in dem_scenarios::CONTROLLERS.iter().enumerate() {

@@ -218,6 +218,7 @@ fn progress_bar(n: usize, on: bool, msg: &str) -> indicatif::ProgressBar {
 }
 
 /// Fit one candidate on the fitting windows and evaluate it on the held-out part.
+#[allow(clippy::too_many_arguments)]
 fn fit_candidate(c: &Candidate, base: &PlantParams, d: &Data, fit_starts: &[usize], n_fit: usize, opts: &Options, base_bic: f64, dom: Channel) -> CandidateResult {
     let t0 = Instant::now();
     let setup = opts.setup;

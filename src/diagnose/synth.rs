@@ -280,7 +280,7 @@ pub fn closed_loop(truth: &PlantParams, controller: Controller, duration: f64, n
 /// Generate a record with a hidden effect.
 pub fn synth(opts: &Options) -> Result<Synth, String> {
     let mut rng = Rng::new(opts.seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ hash(&opts.effect));
-    let base_name = opts.base.clone().unwrap_or_else(|| if opts.effect == "flux_leakage" && opts.seed % 2 == 0 { "rig-empirical".into() } else { "rig-fitted".into() });
+    let base_name = opts.base.clone().unwrap_or_else(|| if opts.effect == "flux_leakage" && opts.seed.is_multiple_of(2) { "rig-empirical".into() } else { "rig-fitted".into() });
     let base = PlantParams::base(&base_name)?;
     // A draw whose closed loop leaves the operating range (the rig would have been stopped)
     // is replaced by the next draw of the same seeded stream.

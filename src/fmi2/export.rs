@@ -4,6 +4,15 @@
 //! are not a live instance of this model, logs the reason of every fmi2Error through the
 //! master's logger and moves the instance to the error state. No global state: everything
 //! lives in the `fmi2Component` the master holds.
+//!
+//! # Safety
+//!
+//! The `unsafe fn`s here are the bodies of the C functions [`export_fmi2!`](crate::export_fmi2)
+//! emits, with the C signatures of FMI 2.0: each pointer argument is NULL or valid for the
+//! count the call gives, as the standard requires of the master. Everything the standard
+//! lets a master get wrong (NULL arrays, foreign or freed instances and FMU states, calls in
+//! the wrong state) is checked here and answered with fmi2Error.
+#![allow(clippy::missing_safety_doc)]
 
 use super::instance::{Instance, Snapshot, State};
 use super::logger::{Logger, LoggerFn, Status};
@@ -51,7 +60,7 @@ pub const VERSION: &CStr = c"2.0";
 
 /// Resolve a component pointer: non-null, and the magic number of a live instance of `M`.
 unsafe fn component<'a, M: Model>(c: Fmi2Component) -> Option<&'a mut Component<M>> {
-    if c.is_null() || (c as usize) % std::mem::align_of::<Component<M>>() != 0 {
+    if c.is_null() || !(c as usize).is_multiple_of(std::mem::align_of::<Component<M>>()) {
         return None;
     }
     let comp = unsafe { &mut *(c as *mut Component<M>) };

@@ -641,14 +641,12 @@ fn check_range(info: &super::VarInfo, v: f64, call: &str) -> R {
 #[cold]
 #[inline(never)]
 fn out_of_range(info: &super::VarInfo, v: f64, call: &str) -> String {
-    {
-        return format!(
-            "{call}: value {v} for '{}' is outside [{}, {}]",
-            info.name,
-            info.min.map_or("-inf".into(), |x| x.to_string()),
-            info.max.map_or("inf".into(), |x| x.to_string())
-        );
-    }
+    format!(
+        "{call}: value {v} for '{}' is outside [{}, {}]",
+        info.name,
+        info.min.map_or("-inf".into(), |x| x.to_string()),
+        info.max.map_or("inf".into(), |x| x.to_string())
+    )
 }
 
 impl<M: Model> Drop for Instance<M> {

@@ -165,9 +165,7 @@ mod tests {
     #[test]
     fn gap_sensor_reads_the_delayed_biased_gap() {
         let log = Logger::silent();
-        let mut v = Vars::default();
-        v.gap_sensor_delay = 2.5e-4;
-        v.gap_sensor_bias = 1e-4;
+        let mut v = Vars { gap_sensor_delay: 2.5e-4, gap_sensor_bias: 1e-4, ..Vars::default() };
         let mut m = MaglevPlant::new(&v);
         m.initialize(&mut v, &log).unwrap();
         v.u = 8.0; // more than the equilibrium voltage: the gap closes
