@@ -273,6 +273,7 @@ impl<M: Model> Instance<M> {
         }
     }
 
+    /// [`Instance::refresh`] when a value was set: out of line, off the step path.
     #[inline(never)]
     fn recompute_outputs(&mut self) -> R {
         match self.state {

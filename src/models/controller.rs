@@ -211,7 +211,6 @@ impl LevitationController {
         v.gap_rate_est = 0.0;
         v.a_bias_est = 0.0;
     }
-
 }
 
 impl Run {
