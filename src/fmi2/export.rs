@@ -313,7 +313,25 @@ pub unsafe fn reset<M: Model>(c: Fmi2Component) -> Fmi2Status {
     })
 }
 
+/// The step path of fmi2GetReal/fmi2SetReal: a live instance of this model, non-null arrays,
+/// then the instance's own fast path; anything else (and any failed check) goes the full way,
+/// which names the problem. Panics are caught here too (none can happen on this path).
+#[inline(always)]
+unsafe fn fast<M: Model, T>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *const T, f: impl FnOnce(&mut Instance<M>, &[u32], *const T) -> bool) -> bool {
+    if vr.is_null() || v.is_null() || n == 0 {
+        return false;
+    }
+    catch_unwind(AssertUnwindSafe(|| match unsafe { component::<M>(c) } {
+        Some(comp) => f(&mut comp.inst, unsafe { std::slice::from_raw_parts(vr, n) }, v),
+        None => false,
+    }))
+    .unwrap_or(false)
+}
+
 pub unsafe fn get_real<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *mut f64) -> Fmi2Status {
+    if unsafe { fast::<M, f64>(c, vr, n, v, |inst, vr, v| inst.get_real_fast(vr, std::slice::from_raw_parts_mut(v as *mut f64, vr.len()))) } {
+        return FMI2_OK;
+    }
     with::<M>(c, "fmi2GetReal", |comp| {
         let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2GetReal", "vr"))?;
         let out = unsafe { slice_mut(v, n) }.ok_or_else(|| null("fmi2GetReal", "value"))?;
@@ -368,6 +386,9 @@ pub unsafe fn get_string<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize
 }
 
 pub unsafe fn set_real<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *const f64) -> Fmi2Status {
+    if unsafe { fast::<M, f64>(c, vr, n, v, |inst, vr, v| inst.set_real_fast(vr, std::slice::from_raw_parts(v, vr.len()))) } {
+        return FMI2_OK;
+    }
     with::<M>(c, "fmi2SetReal", |comp| {
         let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2SetReal", "vr"))?;
         let vals = unsafe { slice(v, n) }.ok_or_else(|| null("fmi2SetReal", "value"))?;

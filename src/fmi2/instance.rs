@@ -354,20 +354,51 @@ impl<M: Model> Instance<M> {
         // The call's own state test first: a call with no values must still be refused where
         // setting is not allowed.
         self.require("fmi2SetReal", Self::SET_STATES)?;
-        // The step path: one mask test and two compares per value ([`RealSetRule`]); a value
-        // that fails goes through the full checks, which name the problem.
+        if !self.set_real_checked(vr, values) {
+            return self.set_real_rejected(vr, values);
+        }
+        Ok(())
+    }
+
+    /// Set every value if every one passes its [`RealSetRule`] (one mask test and two compares
+    /// per value) in the current state, else change nothing; true when set. Cannot panic.
+    #[inline(always)]
+    fn set_real_checked(&mut self, vr: &[u32], values: &[f64]) -> bool {
         let bit = self.state.bit();
         let ok = vr.iter().zip(values).all(|(&r, &v)| {
             self.real_set.get(r as usize).is_some_and(|rule| rule.states & bit != 0 && v >= rule.lo && v <= rule.hi)
         });
-        if !ok {
-            return self.set_real_rejected(vr, values);
+        if ok {
+            for (&r, &v) in vr.iter().zip(values) {
+                self.vars.set_real(r, v);
+            }
+            self.dirty = true;
         }
-        for (&r, &v) in vr.iter().zip(values) {
-            self.vars.set_real(r, v);
+        ok
+    }
+
+    /// fmi2SetReal on the step path (stepComplete, calls not traced): true when done; false
+    /// leaves everything unchanged for [`Instance::set_real`] to answer, with its message.
+    #[inline(always)]
+    pub fn set_real_fast(&mut self, vr: &[u32], values: &[f64]) -> bool {
+        self.state == State::StepComplete && !self.log.calls_enabled() && self.set_real_checked(vr, values)
+    }
+
+    /// fmi2GetReal on the step path (stepComplete, outputs current, calls not traced, every
+    /// value reference a Real): true when done; false for [`Instance::get_real`] to answer
+    /// (it may have written some values, as fmi2GetReal does before an error). Cannot panic.
+    #[inline(always)]
+    pub fn get_real_fast(&self, vr: &[u32], out: &mut [f64]) -> bool {
+        if self.state != State::StepComplete || self.dirty || self.log.calls_enabled() {
+            return false;
         }
-        self.dirty = true;
-        Ok(())
+        for (o, &r) in out.iter_mut().zip(vr) {
+            match self.vars.get_real(r) {
+                Some(x) => *o = x,
+                None => return false,
+            }
+        }
+        true
     }
 
     /// fmi2SetReal's checks one by one, with the message of the first that fails.
