@@ -332,6 +332,12 @@ pub unsafe fn get_real<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, 
     if unsafe { fast::<M, f64>(c, vr, n, v, |inst, vr, v| inst.get_real_fast(vr, std::slice::from_raw_parts_mut(v as *mut f64, vr.len()))) } {
         return FMI2_OK;
     }
+    unsafe { get_real_full::<M>(c, vr, n, v) }
+}
+
+/// fmi2GetReal the full way (out of line, so that the step path saves no registers).
+#[inline(never)]
+unsafe fn get_real_full<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *mut f64) -> Fmi2Status {
     with::<M>(c, "fmi2GetReal", |comp| {
         let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2GetReal", "vr"))?;
         let out = unsafe { slice_mut(v, n) }.ok_or_else(|| null("fmi2GetReal", "value"))?;
@@ -389,6 +395,12 @@ pub unsafe fn set_real<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, 
     if unsafe { fast::<M, f64>(c, vr, n, v, |inst, vr, v| inst.set_real_fast(vr, std::slice::from_raw_parts(v, vr.len()))) } {
         return FMI2_OK;
     }
+    unsafe { set_real_full::<M>(c, vr, n, v) }
+}
+
+/// fmi2SetReal the full way (out of line, so that the step path saves no registers).
+#[inline(never)]
+unsafe fn set_real_full<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *const f64) -> Fmi2Status {
     with::<M>(c, "fmi2SetReal", |comp| {
         let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2SetReal", "vr"))?;
         let vals = unsafe { slice(v, n) }.ok_or_else(|| null("fmi2SetReal", "value"))?;
