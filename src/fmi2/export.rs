@@ -317,19 +317,19 @@ pub unsafe fn reset<M: Model>(c: Fmi2Component) -> Fmi2Status {
 /// then the instance's own fast path; anything else (and any failed check) goes the full way,
 /// which names the problem. Panics are caught here too (none can happen on this path).
 #[inline(always)]
-unsafe fn fast<M: Model, T>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *const T, f: impl FnOnce(&mut Instance<M>, &[u32], *const T) -> bool) -> bool {
-    if vr.is_null() || v.is_null() || n == 0 {
+unsafe fn fast<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, values_null: bool, f: impl FnOnce(&mut Instance<M>, &[u32]) -> bool) -> bool {
+    if vr.is_null() || values_null || n == 0 {
         return false;
     }
     catch_unwind(AssertUnwindSafe(|| match unsafe { component::<M>(c) } {
-        Some(comp) => f(&mut comp.inst, unsafe { std::slice::from_raw_parts(vr, n) }, v),
+        Some(comp) => f(&mut comp.inst, unsafe { std::slice::from_raw_parts(vr, n) }),
         None => false,
     }))
     .unwrap_or(false)
 }
 
 pub unsafe fn get_real<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *mut f64) -> Fmi2Status {
-    if unsafe { fast::<M, f64>(c, vr, n, v, |inst, vr, v| inst.get_real_fast(vr, std::slice::from_raw_parts_mut(v as *mut f64, vr.len()))) } {
+    if unsafe { fast::<M>(c, vr, n, v.is_null(), |inst, vr| inst.get_real_fast(vr, std::slice::from_raw_parts_mut(v, n))) } {
         return FMI2_OK;
     }
     unsafe { get_real_full::<M>(c, vr, n, v) }
@@ -392,7 +392,7 @@ pub unsafe fn get_string<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize
 }
 
 pub unsafe fn set_real<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *const f64) -> Fmi2Status {
-    if unsafe { fast::<M, f64>(c, vr, n, v, |inst, vr, v| inst.set_real_fast(vr, std::slice::from_raw_parts(v, vr.len()))) } {
+    if unsafe { fast::<M>(c, vr, n, v.is_null(), |inst, vr| inst.set_real_fast(vr, std::slice::from_raw_parts(v, n))) } {
         return FMI2_OK;
     }
     unsafe { set_real_full::<M>(c, vr, n, v) }

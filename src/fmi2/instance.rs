@@ -84,16 +84,6 @@ struct RealSetRule {
 }
 
 impl State {
-    const ALL: [State; 8] = [
-        State::Instantiated,
-        State::InitializationMode,
-        State::StepComplete,
-        State::StepFailed,
-        State::StepCanceled,
-        State::Terminated,
-        State::Error,
-        State::Fatal,
-    ];
     #[inline(always)]
     fn bit(self) -> u8 {
         1 << self as u8
@@ -302,13 +292,15 @@ impl<M: Model> Instance<M> {
     pub fn get_real(&mut self, vr: &[u32], out: &mut [f64]) -> R {
         self.require("fmi2GetReal", Self::GET_STATES)?;
         self.refresh()?;
-        // The generated accessor answers `None` exactly for the value references that are not
-        // a Real of the table.
+        self.read_reals(vr, out).or_else(|r| self.info(r, VarType::Real, "fmi2GetReal").map(|_| ()))
+    }
+
+    /// Copy the Reals of `vr` into `out`; `Err(vr)` at the first value reference that is not a
+    /// Real of the table (the generated accessor answers `None` exactly for those). Cannot panic.
+    #[inline(always)]
+    fn read_reals(&self, vr: &[u32], out: &mut [f64]) -> Result<(), u32> {
         for (o, &r) in out.iter_mut().zip(vr) {
-            match self.vars.get_real(r) {
-                Some(x) => *o = x,
-                None => return self.info(r, VarType::Real, "fmi2GetReal").map(|_| ()),
-            }
+            *o = self.vars.get_real(r).ok_or(r)?;
         }
         Ok(())
     }
@@ -389,23 +381,14 @@ impl<M: Model> Instance<M> {
     /// (it may have written some values, as fmi2GetReal does before an error). Cannot panic.
     #[inline(always)]
     pub fn get_real_fast(&self, vr: &[u32], out: &mut [f64]) -> bool {
-        if self.state != State::StepComplete || self.dirty || self.log.calls_enabled() {
-            return false;
-        }
-        for (o, &r) in out.iter_mut().zip(vr) {
-            match self.vars.get_real(r) {
-                Some(x) => *o = x,
-                None => return false,
-            }
-        }
-        true
+        self.state == State::StepComplete && !self.dirty && !self.log.calls_enabled() && self.read_reals(vr, out).is_ok()
     }
 
     /// fmi2SetReal's checks one by one, with the message of the first that fails.
     #[cold]
     #[inline(never)]
     fn set_real_rejected(&self, vr: &[u32], values: &[f64]) -> R {
-        self.require("fmi2SetReal", Self::SET_STATES)?;
+        // The call's state was checked by the caller.
         for (&r, &v) in vr.iter().zip(values) {
             let info = self.info(r, VarType::Real, "fmi2SetReal")?;
             self.check_settable(info, "fmi2SetReal")?;
@@ -655,7 +638,7 @@ fn settable(info: &super::VarInfo, state: State) -> bool {
 /// and its range.
 fn real_set_rule(info: &super::VarInfo) -> RealSetRule {
     let states = if info.ty == VarType::Real {
-        State::ALL.iter().filter(|&&s| SET_STATES.contains(&s) && settable(info, s)).fold(0, |m, s| m | s.bit())
+        SET_STATES.iter().filter(|&&s| settable(info, s)).fold(0, |m, s| m | s.bit())
     } else {
         0
     };
@@ -699,6 +682,17 @@ pub fn step_error_status(e: &StepError) -> Status {
 mod tests {
     use super::*;
 
+    const ALL_STATES: [State; 8] = [
+        State::Instantiated,
+        State::InitializationMode,
+        State::StepComplete,
+        State::StepFailed,
+        State::StepCanceled,
+        State::Terminated,
+        State::Error,
+        State::Fatal,
+    ];
+
     /// fmi2SetReal's one-mask-two-compares rule accepts exactly what the checks one by one
     /// accept (state list, settable, finite, min/max), for every variable of every FMU we ship,
     /// in every state, at values inside, at and beyond the bounds, and non-finite.
@@ -718,7 +712,7 @@ mod tests {
             for b in [info.min, info.max].into_iter().flatten() {
                 values.extend([b, b.next_up(), b.next_down()]);
             }
-            for state in State::ALL {
+            for state in ALL_STATES {
                 for &v in &values {
                     let full = info.ty == VarType::Real
                         && SET_STATES.contains(&state)
@@ -783,7 +777,7 @@ mod tests {
     #[test]
     fn set_real_with_no_values_checks_the_state() {
         let mut inst = Instance::<crate::models::plant::MaglevPlant>::new(Logger::silent());
-        for state in State::ALL {
+        for state in ALL_STATES {
             inst.state = state;
             assert_eq!(inst.set_real(&[], &[]).is_ok(), SET_STATES.contains(&state), "{}", state.name());
         }

@@ -67,8 +67,6 @@ struct Config {
     zeta: f64,
     measured_track: bool,
     m1: f64,
-    r: f64,
-    n: f64,
     ts: f64,
     delay_samples: usize,
     u_max: f64,
@@ -147,8 +145,6 @@ impl LevitationController {
             zeta: v.zeta_t,
             measured_track: v.track_states == 1,
             m1: v.m1,
-            r: v.R,
-            n: v.N,
             ts: v.Ts,
             delay_samples,
             u_max: v.u_max,
@@ -361,10 +357,12 @@ impl Model for LevitationController {
         let run = &mut self.run;
         let t0 = *run.t0.get_or_insert(t);
         let end = t + h - 1e-9 * cfg.ts;
+        // The next sample instant falls in [t, t + h).
+        let due = |run: &Run| t0 + run.samples_taken as f64 * cfg.ts < end;
         let m_now = Self::measure(v);
         if h <= cfg.ts {
             // At most one sample instant in [t, t + h): the usual step of one Ts.
-            if t0 + run.samples_taken as f64 * cfg.ts < end {
+            if due(run) {
                 run.take_sample(cfg, &m_now, v)?;
             }
             return Ok(());
@@ -379,7 +377,7 @@ impl Model for LevitationController {
             )));
         }
         for _ in 0..samples as u64 + 2 {
-            if t0 + run.samples_taken as f64 * cfg.ts >= end {
+            if !due(run) {
                 break;
             }
             run.take_sample(cfg, &m_now, v)?;
