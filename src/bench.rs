@@ -318,37 +318,30 @@ pub fn plant_rhs_cost() -> Result<(f64, f64, u64), String> {
 /// callgrind on `fmu_driver steps N`: the difference of two runs (N1, N2 steps) cancels
 /// loading and initialization. Independent of the machine's load, unlike the times.
 pub fn instructions_per_step(driver: &Path, fmu: &Path) -> Result<f64, String> {
-    let count = |n: u32| -> Result<f64, String> {
-        let out = Command::new("valgrind")
-            .args(["--tool=callgrind", "--callgrind-out-file=/dev/null"])
-            .arg(driver)
-            .args(["steps", &n.to_string()])
-            .arg(fmu)
-            .output()
-            .map_err(|e| format!("valgrind: {e}"))?;
-        let err = String::from_utf8_lossy(&out.stderr);
-        let line = err.lines().find(|l| l.contains("Collected :")).ok_or("no callgrind summary")?;
-        line.rsplit(':').next().and_then(|x| x.trim().replace(',', "").parse().ok()).ok_or_else(|| format!("cannot parse '{line}'"))
-    };
-    let (a, b) = (count(2_000)?, count(12_000)?);
-    Ok((b - a) / 10_000.0)
+    instructions_per(driver, "steps", &[fmu])
 }
 
 /// Instructions per communication step of the closed loop of two FMUs through the C ABI
 /// (`fmu_driver loop N A B`: 2 × GetReal, 2 × SetReal, 2 × DoStep), counted like
 /// [`instructions_per_step`].
 pub fn instructions_per_loop_step(driver: &Path, a: &Path, b: &Path) -> Result<f64, String> {
+    instructions_per(driver, "loop", &[a, b])
+}
+
+/// Callgrind's instruction count of `fmu_driver MODE N FMU...` per step, from runs of 2000 and
+/// 12 000 steps.
+fn instructions_per(driver: &Path, mode: &str, fmus: &[&Path]) -> Result<f64, String> {
     let count = |n: u32| -> Result<f64, String> {
         let out = Command::new("valgrind")
             .args(["--tool=callgrind", "--callgrind-out-file=/dev/null"])
             .arg(driver)
-            .args(["loop", &n.to_string()])
-            .args([a, b])
+            .args([mode, &n.to_string()])
+            .args(fmus)
             .output()
             .map_err(|e| format!("valgrind: {e}"))?;
         let err = String::from_utf8_lossy(&out.stderr);
         if !out.status.success() {
-            return Err(format!("fmu_driver loop failed: {}", err.lines().last().unwrap_or("")));
+            return Err(format!("fmu_driver {mode} failed: {}", err.lines().last().unwrap_or("")));
         }
         let line = err.lines().find(|l| l.contains("Collected :")).ok_or("no callgrind summary")?;
         line.rsplit(':').next().and_then(|x| x.trim().replace(',', "").parse().ok()).ok_or_else(|| format!("cannot parse '{line}'"))

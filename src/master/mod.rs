@@ -362,13 +362,9 @@ impl System {
             // Disjoint fields: the batch's buffers and the slaves (`from == to` works too).
             let b = &mut self.batches[k];
             let src = &mut self.slaves[from];
-            if let Err(e) = src.inst.get_real(&b.from_vrs, &mut b.buf) {
-                return Err(format!("get {}#{:?}: {e:?}", src.name, b.from_vrs));
-            }
+            status(src.inst.get_real(&b.from_vrs, &mut b.buf), || format!("get {}#{:?}", src.name, b.from_vrs))?;
             let dst = &mut self.slaves[to];
-            if let Err(e) = dst.inst.set_real(&b.to_vrs, &b.buf) {
-                return Err(format!("set {}#{:?} = {:?}: {e:?}", dst.name, b.to_vrs, b.buf));
-            }
+            status(dst.inst.set_real(&b.to_vrs, &b.buf), || format!("set {}#{:?} = {:?}", dst.name, b.to_vrs, b.buf))?;
         }
         Ok(())
     }
