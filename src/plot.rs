@@ -52,8 +52,10 @@ pub fn ensure_font() -> Result<(), String> {
     .clone()
 }
 
-/// Tick text: plain decimals in a readable range, scientific otherwise.
-fn tick(v: f64) -> String {
+/// Tick text: plain decimals in a readable range, scientific otherwise. A tick within 1e-9
+/// of the axis `span` [same unit] of zero is zero (the mesh's own rounding, e.g. -5.55e-17).
+fn tick(v: f64, span: f64) -> String {
+    let v = if v.abs() <= 1e-9 * span.abs() { 0.0 } else { v };
     let a = v.abs();
     if a == 0.0 || (1e-2..1e4).contains(&a) {
         let s = format!("{v:.4}");
@@ -102,7 +104,7 @@ pub fn stacked(path: &Path, title: &str, xlabel: &str, panels: &[Panel]) -> Resu
             .configure_mesh()
             .x_desc(xlabel)
             .y_desc(panel.ylabel.as_str())
-            .y_label_formatter(&|v| tick(*v))
+            .y_label_formatter(&|v| tick(*v, y1 - y0))
             .label_style(("sans-serif", 13))
             .draw()
             .map_err(|x| e(&x))?;
@@ -131,4 +133,19 @@ pub fn stacked(path: &Path, title: &str, xlabel: &str, panels: &[Panel]) -> Resu
     }
     root.present().map_err(|x| e(&x))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick;
+
+    #[test]
+    fn tick_text() {
+        // The mesh's rounding of zero on a ±0.25 axis reads 0; a small value on a small axis does not.
+        assert_eq!(tick(-5.55e-17, 0.5), "0");
+        assert_eq!(tick(3e-12, 1e-11), "3.00e-12");
+        assert_eq!(tick(0.25, 0.5), "0.25");
+        assert_eq!(tick(-0.0, 1.0), "0");
+        assert_eq!(tick(12345.0, 1e5), "1.23e4");
+    }
 }
