@@ -1,13 +1,41 @@
 #!/usr/bin/env bash
-# System packages the build needs (Debian): libclang for the `fmi` crate's bindgen (the
-# built-in master), a TrueType font for the plots. Installs only what is missing.
+# System packages the build needs (Debian). Each is detected by the very file that is loaded
+# at build or run time, and installed only when that file is missing:
+#   libclang.so / libclang-<N>.so   bindgen in `fmi-sys` (the built-in master)  -> libclang-dev
+#     (libclang-cpp.so.<N> is the C++ interface, another library: it does not count)
+#   DejaVuSans.ttf                  the plots' font                             -> fonts-dejavu-core
+# Extra groups, for the test command:  scripts/setup-system.sh test
+#   valgrind                        scripts/memcheck.sh                         -> valgrind
 set -euo pipefail
+
+# True when a libclang that clang-sys (bindgen) accepts is on the machine.
+have_libclang() {
+    local dirs=()
+    [ -n "${LIBCLANG_PATH:-}" ] && dirs+=("$LIBCLANG_PATH")
+    dirs+=(/usr/lib/llvm-*/lib /usr/lib/x86_64-linux-gnu /usr/lib/aarch64-linux-gnu /usr/lib /usr/local/lib)
+    local d f
+    for d in "${dirs[@]}"; do
+        for f in "$d"/libclang.so "$d"/libclang.so.[0-9]* "$d"/libclang-[0-9]*.so "$d"/libclang-[0-9]*.so.[0-9]*; do
+            [ -e "$f" ] && return 0
+        done
+    done
+    return 1
+}
+
 need=()
-ls /usr/lib/llvm-*/lib/libclang.so* >/dev/null 2>&1 || ls /usr/lib/x86_64-linux-gnu/libclang*.so* >/dev/null 2>&1 || need+=(libclang-dev)
+have_libclang || need+=(libclang-dev)
 [ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || need+=(fonts-dejavu-core)
+if [ "${1:-}" = test ]; then
+    command -v valgrind >/dev/null 2>&1 || need+=(valgrind)
+fi
 if [ ${#need[@]} -gt 0 ]; then
-  echo "installing: ${need[*]}"
-  SUDO=""; [ "$(id -u)" = 0 ] || SUDO="sudo"
-  $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need[@]}" >/dev/null
+    echo "installing: ${need[*]}"
+    SUDO=""
+    [ "$(id -u)" = 0 ] || SUDO="sudo"
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need[@]}" >/dev/null
+fi
+if ! have_libclang; then
+    echo "error: libclang.so still missing after installing libclang-dev (set LIBCLANG_PATH)" >&2
+    exit 1
 fi

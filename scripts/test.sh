@@ -1,13 +1,21 @@
 #!/usr/bin/env bash
 # The test command (README): set up everything on a fresh machine, build and package every
-# FMU, run the Rust tests and the Python interop tests (fmpy, libcosimpy, pythonfmu).
+# FMU, run the Rust tests and the Python interop tests (fmpy, libcosimpy, pythonfmu), the
+# format and lint checks, and valgrind memcheck.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/setup-system.sh
+scripts/setup-system.sh test
 scripts/setup-venv.sh
+# Formatting (rustfmt.toml), where the toolchain has rustfmt.
+if cargo fmt --version >/dev/null 2>&1; then
+    cargo fmt --all -- --check
+else
+    echo "rustfmt not installed: format check skipped"
+fi
 cargo build --release --workspace --quiet
 cargo run --release --quiet --bin maglev -- fmu
-cargo test --release --workspace
+# --no-fail-fast: one failing test binary does not hide the results of the others.
+cargo test --release --workspace --no-fail-fast
 # Lints (warnings are errors), where the toolchain has clippy.
 if cargo clippy --version >/dev/null 2>&1; then
     cargo clippy --release --workspace --all-targets --quiet -- -D warnings

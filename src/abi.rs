@@ -91,6 +91,9 @@ pub struct Description {
     pub log_categories: Vec<String>,
     pub default_step: Option<f64>,
     pub variables: Vec<Var>,
+    /// ModelStructure: (section, 1-based index, dependencies) of every `<Unknown>`, in XML
+    /// order; `None` where the attribute is absent (depends on every known).
+    pub unknowns: Vec<(String, usize, Option<Vec<usize>>)>,
 }
 
 impl Description {
@@ -127,6 +130,7 @@ pub fn parse_model_description(xml: &str) -> Result<Description, String> {
     let mut d = Description::default();
     let mut in_log_categories = false;
     let mut current: Option<Var> = None;
+    let mut section = String::new();
     loop {
         let ev = r.read_event().map_err(|e| format!("modelDescription.xml: {e}"))?;
         let (e, empty) = match &ev {
@@ -169,6 +173,19 @@ pub fn parse_model_description(xml: &str) -> Result<Description, String> {
                 }
             }
             b"DefaultExperiment" => d.default_step = get(&a, "stepSize").and_then(|s| s.parse().ok()),
+            tag @ (b"Outputs" | b"Derivatives" | b"InitialUnknowns") => section = String::from_utf8_lossy(tag).into_owned(),
+            b"Unknown" => {
+                let index = get(&a, "index").and_then(|s| s.parse().ok()).ok_or_else(|| format!("ModelStructure/{section}: Unknown without a valid index"))?;
+                let deps = match get(&a, "dependencies") {
+                    None => None,
+                    Some(list) => Some(
+                        list.split_whitespace()
+                            .map(|t| t.parse::<usize>().map_err(|_| format!("ModelStructure/{section}: Unknown {index}: dependency '{t}' is not an index")))
+                            .collect::<Result<Vec<_>, _>>()?,
+                    ),
+                };
+                d.unknowns.push((section.clone(), index, deps));
+            }
             b"ScalarVariable" => {
                 let causality = match get(&a, "causality").unwrap_or("local") {
                     "parameter" => Causality::Parameter,
@@ -215,7 +232,30 @@ pub fn parse_model_description(xml: &str) -> Result<Description, String> {
     if d.model_identifier.is_empty() {
         return Err("modelDescription.xml has no CoSimulation element".into());
     }
+    check_model_structure(&d)?;
     Ok(d)
+}
+
+/// The schema's rules for ModelStructure (FMI 2.0 section 2.2.8): every index names a
+/// variable, and a `dependencies` list is "ordered according to size, starting with the
+/// smallest index" (strictly ascending: an index twice is not a list ordered by size either).
+fn check_model_structure(d: &Description) -> Result<(), String> {
+    let n = d.variables.len();
+    for (section, index, deps) in &d.unknowns {
+        let at = || format!("modelDescription.xml: ModelStructure/{section}/Unknown index {index}");
+        if *index == 0 || *index > n {
+            return Err(format!("{}: there are {n} variables", at()));
+        }
+        for (k, &j) in deps.iter().flatten().enumerate() {
+            if j == 0 || j > n {
+                return Err(format!("{}: dependency {j} names no variable (there are {n})", at()));
+            }
+            if k > 0 && deps.as_ref().is_some_and(|l| l[k - 1] >= j) {
+                return Err(format!("{}: dependencies {:?} are not in ascending index order", at(), deps.as_ref().unwrap()));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Every `.fmu` in `dir`, sorted by file name.

@@ -61,12 +61,18 @@ fn girder_free_vibration_has_the_eq10_frequencies() {
     // The 2 m crossing girder, undamped, three modes, an impulse at x0 = 0.2 L.
     let g = crossing::girder(1.0);
     let (h, impulse) = (1e-4, 0.05);
-    let params = [("EI", g.ei), ("rhoA", g.rho_a), ("L", g.span), ("n_modes", 3.0), ("zeta", 0.0), ("x0", 0.2 * g.span), ("start_in_equilibrium", 0.0)];
+    let params = [
+        ("EI", g.ei),
+        ("rhoA", g.rho_a),
+        ("L", g.span),
+        ("n_modes", 3.0),
+        ("zeta", 0.0),
+        ("x0", 0.2 * g.span),
+        ("start_in_equilibrium", 0.0),
+    ];
     let mut sys = beam_system(&params).unwrap();
     let f = sys.var("beam", "F").unwrap();
-    let t = sys
-        .simulate(0.0, 2.0, h, &["beam.z_load"], &mut |tt, s| s.set_real(&f, if tt < 0.5 * h { impulse / h } else { 0.0 }))
-        .unwrap();
+    let t = sys.simulate(0.0, 2.0, h, &["beam.z_load"], &mut |tt, s| s.set_real(&f, if tt < 0.5 * h { impulse / h } else { 0.0 })).unwrap();
     let (time, z) = (t.col("time"), t.col("beam.z_load"));
     assert!(z.iter().all(|v| v.is_finite()) && z.iter().any(|v| v.abs() > 1e-6));
     for i in 1..=3u32 {
@@ -178,7 +184,10 @@ fn coupling_error_orders_and_the_readme_table() {
                 // At least second order (the weight drop's interpolated coupling converges
                 // faster still: ratio about 7 with the smooth controller of seed 000).
                 assert!(ratio >= 3.2, "{what}: error ratio {ratio:.2} for h doubled (at least second order expected)");
-                assert!(e2 < 0.1 * rows[1].cells[j][if ordering.name() == "Jacobi" { 0 } else { 2 }].error, "{what}: not far below the held load's error");
+                assert!(
+                    e2 < 0.1 * rows[1].cells[j][if ordering.name() == "Jacobi" { 0 } else { 2 }].error,
+                    "{what}: not far below the held load's error"
+                );
             }
             for (row, h) in [(&rows[0], "5e-5"), (&rows[1], "1e-4")] {
                 let cell = row.cells[j][c];
@@ -187,7 +196,10 @@ fn coupling_error_orders_and_the_readme_table() {
                 let computed = cell.error * 1e6;
                 // 1 % of the documented value, and 1 nm absolute: below that the difference is
                 // floating-point rounding of two nearly equal trajectories.
-                assert!((computed - documented).abs() < 0.01 * documented + 1e-3, "{what}, h = {h}: README says {documented} um, computed {computed:.4} um (regenerate: maglev coupling)");
+                assert!(
+                    (computed - documented).abs() < 0.01 * documented + 1e-3,
+                    "{what}, h = {h}: README says {documented} um, computed {computed:.4} um (regenerate: maglev coupling)"
+                );
             }
         }
     }
@@ -226,8 +238,18 @@ fn crossing_runs_at_every_speed_with_both_controllers() {
             let s = crossing::summarize(&t, v, law);
             // The README's table is this run (regenerate it with `maglev simulate crossing`).
             let (gap_um, mid_mm) = readme_crossing_row(&readme, law, v);
-            assert!((s.max_gap_error * 1e6 - gap_um).abs() <= 0.01 * gap_um + 1.0, "{} at {v} m/s: README says {gap_um} um, the run {:.1} um", law.title(), s.max_gap_error * 1e6);
-            assert!((s.max_mid * 1e3 - mid_mm).abs() <= 0.01 * mid_mm + 1e-3, "{} at {v} m/s: README says {mid_mm} mm midspan, the run {:.4} mm", law.title(), s.max_mid * 1e3);
+            assert!(
+                (s.max_gap_error * 1e6 - gap_um).abs() <= 0.01 * gap_um + 1.0,
+                "{} at {v} m/s: README says {gap_um} um, the run {:.1} um",
+                law.title(),
+                s.max_gap_error * 1e6
+            );
+            assert!(
+                (s.max_mid * 1e3 - mid_mm).abs() <= 0.01 * mid_mm + 1e-3,
+                "{} at {v} m/s: README says {mid_mm} mm midspan, the run {:.4} mm",
+                law.title(),
+                s.max_mid * 1e3
+            );
             let x = t.col("beam.x_load");
             let g = crossing::girder(v);
             assert!(x[0] < 0.0 && *x.last().unwrap() > g.span, "{v} m/s: the magnet did not cross");

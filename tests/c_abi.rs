@@ -14,6 +14,7 @@ use fmi::fmi2::binding as b;
 use fmi::fmi2::import::Fmi2Import;
 use fmi::traits::FmiImport;
 use maglev_fmu::abi;
+use maglev_fmu::fmi2::State;
 use maglev_fmu::models::controller::vr as cvr;
 use maglev_fmu::models::plant::vr as pvr;
 use std::ffi::{c_char, c_int, CStr, CString};
@@ -106,14 +107,19 @@ fn both() -> [&'static Lib; 2] {
     [plant(), controller()]
 }
 
-
 fn unique_name(lib: &Lib, tag: &str) -> String {
     static N: AtomicUsize = AtomicUsize::new(0);
     format!("{}-{tag}-{}", lib.id, N.fetch_add(1, Ordering::Relaxed))
 }
 
 /// fmi2Instantiate with every argument under the caller's control (None = NULL pointer).
-fn instantiate_raw(lib: &Lib, name: Option<&CStr>, ty: b::fmi2Type, guid: Option<&CStr>, cb: Option<&b::fmi2CallbackFunctions>) -> b::fmi2Component {
+fn instantiate_raw(
+    lib: &Lib,
+    name: Option<&CStr>,
+    ty: b::fmi2Type,
+    guid: Option<&CStr>,
+    cb: Option<&b::fmi2CallbackFunctions>,
+) -> b::fmi2Component {
     unsafe {
         lib.b.fmi2Instantiate(
             name.map_or(null(), CStr::as_ptr),
@@ -279,6 +285,16 @@ impl Fmu {
         unsafe { self.b().fmi2SetDebugLogging(self.c, on as c_int, ptrs.len(), p) }
     }
 
+    /// The instance's whole state as fmi2SerializeFMUstate writes it (allowed in every state
+    /// but stepInProgress and fatal, error included).
+    fn state_bytes(&self) -> Vec<u8> {
+        let mut s = null_mut();
+        self.ok(self.get_state(&mut s), "fmi2GetFMUstate");
+        let bytes = self.serialize(s);
+        self.ok(self.free_state(&mut s), "fmi2FreeFMUstate");
+        bytes
+    }
+
     fn last_successful_time(&self) -> f64 {
         let mut t = f64::NAN;
         let s = unsafe { self.b().fmi2GetRealStatus(self.c, b::fmi2StatusKind_fmi2LastSuccessfulTime, &mut t) };
@@ -369,13 +385,21 @@ fn do_step_before_initialization_is_an_error_and_the_instance_recovers() {
 fn exit_initialization_mode_in_instantiated_is_an_error() {
     for lib in both() {
         let f = Fmu::new(lib, "early-exit");
-        f.expect_error(f.exit_init(), "fmi2ExitInitializationMode in instantiated", &["fmi2ExitInitializationMode", "state 'instantiated'"]);
+        f.expect_error(
+            f.exit_init(),
+            "fmi2ExitInitializationMode in instantiated",
+            &["fmi2ExitInitializationMode", "state 'instantiated'"],
+        );
         f.assert_recovers();
 
         // Entering initialization mode twice is not allowed either.
         f.ok(f.reset(), "fmi2Reset");
         f.ok(f.enter_init(), "fmi2EnterInitializationMode");
-        f.expect_error(f.enter_init(), "second fmi2EnterInitializationMode", &["fmi2EnterInitializationMode", "state 'initializationMode'"]);
+        f.expect_error(
+            f.enter_init(),
+            "second fmi2EnterInitializationMode",
+            &["fmi2EnterInitializationMode", "state 'initializationMode'"],
+        );
         f.assert_recovers();
     }
 }
@@ -466,11 +490,19 @@ fn setting_an_output_is_an_error_and_changes_nothing() {
         let sp = &lib.spec;
         let (vr, name) = sp.output;
         let f = Fmu::new(lib, "set-output");
-        f.expect_error(f.set_real(vr, 1.0), "fmi2SetReal of an output in instantiated", &["fmi2SetReal", &format!("'{name}'"), "output", "state 'instantiated'"]);
+        f.expect_error(
+            f.set_real(vr, 1.0),
+            "fmi2SetReal of an output in instantiated",
+            &["fmi2SetReal", &format!("'{name}'"), "output", "state 'instantiated'"],
+        );
         f.assert_recovers();
 
         let before = f.real(vr);
-        f.expect_error(f.set_real(vr, before + 1.0), "fmi2SetReal of an output in stepComplete", &["fmi2SetReal", &format!("'{name}'"), "output", "state 'stepComplete'"]);
+        f.expect_error(
+            f.set_real(vr, before + 1.0),
+            "fmi2SetReal of an output in stepComplete",
+            &["fmi2SetReal", &format!("'{name}'"), "output", "state 'stepComplete'"],
+        );
         // Get-functions remain allowed in the error state: the output was not overwritten.
         assert_eq!(f.real(vr).to_bits(), before.to_bits(), "{}: rejected fmi2SetReal changed {name}", lib.id);
         f.assert_recovers();
@@ -498,7 +530,11 @@ fn fixed_parameters_can_be_set_before_but_not_after_initialization() {
         f.ok(f.set_real(vr, other), &format!("fmi2SetReal {name} in initializationMode"));
         f.ok(f.exit_init(), "fmi2ExitInitializationMode");
         // Step mode: not allowed for a fixed parameter.
-        f.expect_error(f.set_real(vr, start), &format!("fmi2SetReal {name} in stepComplete"), &["fmi2SetReal", &format!("'{name}'"), "fixed", "state 'stepComplete'"]);
+        f.expect_error(
+            f.set_real(vr, start),
+            &format!("fmi2SetReal {name} in stepComplete"),
+            &["fmi2SetReal", &format!("'{name}'"), "fixed", "state 'stepComplete'"],
+        );
         assert_eq!(f.real(vr), other, "{}: rejected fmi2SetReal changed {name}", lib.id);
         f.assert_recovers();
         // fmi2Reset went back to the start value.
@@ -507,14 +543,22 @@ fn fixed_parameters_can_be_set_before_but_not_after_initialization() {
         // A fixed Integer parameter.
         let (ivr, iname, ival) = sp.fixed_int;
         let (_, before) = f.get_ints(&[ivr]);
-        f.expect_error(f.set_int(ivr, ival), &format!("fmi2SetInteger {iname} in stepComplete"), &["fmi2SetInteger", &format!("'{iname}'"), "fixed", "state 'stepComplete'"]);
+        f.expect_error(
+            f.set_int(ivr, ival),
+            &format!("fmi2SetInteger {iname} in stepComplete"),
+            &["fmi2SetInteger", &format!("'{iname}'"), "fixed", "state 'stepComplete'"],
+        );
         assert_eq!(f.get_ints(&[ivr]), (OK, before), "{}: rejected fmi2SetInteger changed {iname}", lib.id);
         f.assert_recovers();
     }
     // A fixed Boolean parameter of the plant.
     let f = Fmu::new(plant(), "fixed-bool");
     f.init();
-    f.expect_error(f.set_bool(pvr::start_in_equilibrium, false), "fmi2SetBoolean start_in_equilibrium in stepComplete", &["fmi2SetBoolean", "'start_in_equilibrium'", "fixed"]);
+    f.expect_error(
+        f.set_bool(pvr::start_in_equilibrium, false),
+        "fmi2SetBoolean start_in_equilibrium in stepComplete",
+        &["fmi2SetBoolean", "'start_in_equilibrium'", "fixed"],
+    );
     assert_eq!(f.get_bools(&[pvr::start_in_equilibrium]), (OK, vec![1]));
 
     // A tunable parameter of the controller may be set in step mode.
@@ -546,7 +590,11 @@ fn nan_and_infinite_inputs_are_rejected_and_not_stored() {
                 let good = 0.0055;
                 f.ok(f.set_real(vr, good), &format!("fmi2SetReal {name} = {good}"));
                 let other_before = if initialized { Some(f.real(vr2)) } else { None };
-                f.expect_error(f.set_real(vr, bad), &format!("fmi2SetReal {name} = {bad}"), &["fmi2SetReal", &format!("'{name}'"), "not a finite number"]);
+                f.expect_error(
+                    f.set_real(vr, bad),
+                    &format!("fmi2SetReal {name} = {bad}"),
+                    &["fmi2SetReal", &format!("'{name}'"), "not a finite number"],
+                );
                 // In the error state get-functions are allowed: the value was not stored.
                 assert_eq!(f.real(vr).to_bits(), good.to_bits(), "{}: {name} after rejected {bad}", lib.id);
 
@@ -556,7 +604,11 @@ fn nan_and_infinite_inputs_are_rejected_and_not_stored() {
                     f.init();
                 }
                 f.ok(f.set_real(vr, good), &format!("fmi2SetReal {name} = {good}"));
-                f.expect_error(f.set_reals(&[vr, vr2], &[2.0 * good, bad]), "fmi2SetReal with a bad second value", &["fmi2SetReal", "not a finite number"]);
+                f.expect_error(
+                    f.set_reals(&[vr, vr2], &[2.0 * good, bad]),
+                    "fmi2SetReal with a bad second value",
+                    &["fmi2SetReal", "not a finite number"],
+                );
                 assert_eq!(f.real(vr).to_bits(), good.to_bits(), "{}: {name} written by a rejected fmi2SetReal", lib.id);
                 if let Some(o) = other_before {
                     assert_eq!(f.real(vr2).to_bits(), o.to_bits(), "{}: second input written by a rejected fmi2SetReal", lib.id);
@@ -565,6 +617,19 @@ fn nan_and_infinite_inputs_are_rejected_and_not_stored() {
         }
         f.assert_recovers();
     }
+}
+
+/// A refused call changed nothing but the FMI state (stepComplete -> error): the serialized
+/// FMU states before and after differ only in the checksum and in the one byte that holds the
+/// state's index. (fmi2GetRealStatus, which would tell the time, is not allowed in the error
+/// state by the standard's table.)
+fn assert_only_the_state_changed(before: &[u8], after: &[u8], what: &str) {
+    assert_eq!(before.len(), after.len(), "{what}: the FMU state changed size");
+    let guid_len = u32::from_le_bytes(before[8..12].try_into().unwrap()) as usize;
+    let sum = 12 + guid_len..12 + guid_len + 8;
+    let diff: Vec<usize> = (0..before.len()).filter(|&i| before[i] != after[i] && !sum.contains(&i)).collect();
+    let (done, error) = (State::StepComplete as u8, State::Error as u8);
+    assert!(diff.len() == 1 && before[diff[0]] == done && after[diff[0]] == error, "{what}: bytes {diff:?} of the FMU state changed");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -578,9 +643,10 @@ fn do_step_rejects_zero_negative_and_nan_step_sizes() {
         for h in [0.0, -0.0, -H, f64::NAN, f64::INFINITY] {
             f.reinit();
             f.ok(f.step(0.0, H), "fmi2DoStep");
+            let before = f.state_bytes();
             f.expect_error(f.step(H, h), &format!("fmi2DoStep with h = {h}"), &["fmi2DoStep", "communicationStepSize"]);
             // The rejected step did not advance the FMU.
-            assert_eq!(f.last_successful_time(), H, "{}: last successful time after rejected h = {h}", lib.id);
+            assert_only_the_state_changed(&before, &f.state_bytes(), &format!("{}: rejected h = {h}", lib.id));
         }
         f.assert_recovers();
     }
@@ -594,8 +660,10 @@ fn do_step_rejects_a_communication_point_that_is_not_the_fmu_time() {
             f.reinit();
             f.ok(f.step(0.0, H), "fmi2DoStep");
             f.ok(f.step(H, H), "fmi2DoStep");
+            assert_eq!(f.last_successful_time(), H + H, "{}: last successful time", lib.id);
+            let before = f.state_bytes();
             f.expect_error(f.step(t, H), &format!("fmi2DoStep at t = {t} (FMU at {})", 2.0 * H), &["fmi2DoStep", "does not match"]);
-            assert_eq!(f.last_successful_time(), H + H, "{}: last successful time after rejected t = {t}", lib.id);
+            assert_only_the_state_changed(&before, &f.state_bytes(), &format!("{}: rejected t = {t}", lib.id));
         }
         f.reinit();
         f.expect_error(f.step(f64::NAN, H), "fmi2DoStep at t = NaN", &["fmi2DoStep", "currentCommunicationPoint"]);
@@ -677,9 +745,17 @@ fn value_references_of_another_type_are_errors() {
         f.expect_error(f.get_string(sp.output.0), "fmi2GetString of a Real", &["fmi2GetString", &format!("'{}'", sp.output.1), "Real"]);
 
         f.reinit();
-        f.expect_error(f.set_int(sp.input.0, 1), "fmi2SetInteger of a Real input", &["fmi2SetInteger", &format!("'{}'", sp.input.1), "Real"]);
+        f.expect_error(
+            f.set_int(sp.input.0, 1),
+            "fmi2SetInteger of a Real input",
+            &["fmi2SetInteger", &format!("'{}'", sp.input.1), "Real"],
+        );
         f.reinit();
-        f.expect_error(f.set_real(sp.fixed_int.0, 1.0), "fmi2SetReal of an Integer", &["fmi2SetReal", &format!("'{}'", sp.fixed_int.1), "Integer"]);
+        f.expect_error(
+            f.set_real(sp.fixed_int.0, 1.0),
+            "fmi2SetReal of an Integer",
+            &["fmi2SetReal", &format!("'{}'", sp.fixed_int.1), "Integer"],
+        );
         f.assert_recovers();
     }
     let f = Fmu::new(plant(), "typed-bool");
@@ -712,7 +788,11 @@ fn instantiate_rejects_wrong_guid_type_name_and_callbacks() {
 
         let name = unique_name(lib, "null-guid");
         let cname = CString::new(name.clone()).unwrap();
-        assert!(instantiate_raw(lib, Some(cname.as_c_str()), CO_SIMULATION, None, Some(&*cb)).is_null(), "{}: instantiated with GUID NULL", lib.id);
+        assert!(
+            instantiate_raw(lib, Some(cname.as_c_str()), CO_SIMULATION, None, Some(&*cb)).is_null(),
+            "{}: instantiated with GUID NULL",
+            lib.id
+        );
         let log = log_capture::take(&name);
         assert!(log.iter().any(|m| m.level == log::Level::Error && m.text.contains("GUID")), "{}: GUID NULL: {log:?}", lib.id);
 
@@ -729,15 +809,31 @@ fn instantiate_rejects_wrong_guid_type_name_and_callbacks() {
 
         // Null and empty instance names: NULL, and the error is logged (with an empty name).
         log_capture::take("");
-        assert!(instantiate_raw(lib, None, CO_SIMULATION, Some(lib.guid.as_c_str()), Some(&*cb)).is_null(), "{}: instantiated with instanceName NULL", lib.id);
-        assert!(instantiate_raw(lib, Some(c""), CO_SIMULATION, Some(lib.guid.as_c_str()), Some(&*cb)).is_null(), "{}: instantiated with instanceName \"\"", lib.id);
+        assert!(
+            instantiate_raw(lib, None, CO_SIMULATION, Some(lib.guid.as_c_str()), Some(&*cb)).is_null(),
+            "{}: instantiated with instanceName NULL",
+            lib.id
+        );
+        assert!(
+            instantiate_raw(lib, Some(c""), CO_SIMULATION, Some(lib.guid.as_c_str()), Some(&*cb)).is_null(),
+            "{}: instantiated with instanceName \"\"",
+            lib.id
+        );
         let log = log_capture::take("");
-        assert!(log.iter().filter(|m| m.level == log::Level::Error && m.text.contains("instanceName")).count() >= 2, "{}: null/empty instanceName: {log:?}", lib.id);
+        assert!(
+            log.iter().filter(|m| m.level == log::Level::Error && m.text.contains("instanceName")).count() >= 2,
+            "{}: null/empty instanceName: {log:?}",
+            lib.id
+        );
 
         // Null callback functions: NULL, no crash.
         let name = unique_name(lib, "null-callbacks");
         let cname = CString::new(name).unwrap();
-        assert!(instantiate_raw(lib, Some(cname.as_c_str()), CO_SIMULATION, Some(lib.guid.as_c_str()), None).is_null(), "{}: instantiated with functions NULL", lib.id);
+        assert!(
+            instantiate_raw(lib, Some(cname.as_c_str()), CO_SIMULATION, Some(lib.guid.as_c_str()), None).is_null(),
+            "{}: instantiated with functions NULL",
+            lib.id
+        );
 
         // Positive control: the same arguments with the right GUID and type work.
         let name = unique_name(lib, "good");
@@ -764,11 +860,31 @@ fn null_pointer_arrays_with_n_above_zero_are_errors() {
             f.ok(api.fmi2GetReal(f.c, null(), 0, null_mut()), "fmi2GetReal n = 0");
             f.ok(api.fmi2SetReal(f.c, null(), 0, null()), "fmi2SetReal n = 0");
 
-            f.expect_error(api.fmi2GetReal(f.c, null(), 1, r.as_mut_ptr()), "fmi2GetReal vr NULL", &["fmi2GetReal", "'vr'", "null pointer"]);
-            f.expect_error(api.fmi2GetReal(f.c, vr.as_ptr(), 1, null_mut()), "fmi2GetReal value NULL", &["fmi2GetReal", "'value'", "null pointer"]);
-            f.expect_error(api.fmi2GetInteger(f.c, null(), 1, i.as_mut_ptr()), "fmi2GetInteger vr NULL", &["fmi2GetInteger", "null pointer"]);
-            f.expect_error(api.fmi2GetInteger(f.c, ivr.as_ptr(), 1, null_mut()), "fmi2GetInteger value NULL", &["fmi2GetInteger", "null pointer"]);
-            f.expect_error(api.fmi2GetBoolean(f.c, null(), 1, i.as_mut_ptr()), "fmi2GetBoolean vr NULL", &["fmi2GetBoolean", "null pointer"]);
+            f.expect_error(
+                api.fmi2GetReal(f.c, null(), 1, r.as_mut_ptr()),
+                "fmi2GetReal vr NULL",
+                &["fmi2GetReal", "'vr'", "null pointer"],
+            );
+            f.expect_error(
+                api.fmi2GetReal(f.c, vr.as_ptr(), 1, null_mut()),
+                "fmi2GetReal value NULL",
+                &["fmi2GetReal", "'value'", "null pointer"],
+            );
+            f.expect_error(
+                api.fmi2GetInteger(f.c, null(), 1, i.as_mut_ptr()),
+                "fmi2GetInteger vr NULL",
+                &["fmi2GetInteger", "null pointer"],
+            );
+            f.expect_error(
+                api.fmi2GetInteger(f.c, ivr.as_ptr(), 1, null_mut()),
+                "fmi2GetInteger value NULL",
+                &["fmi2GetInteger", "null pointer"],
+            );
+            f.expect_error(
+                api.fmi2GetBoolean(f.c, null(), 1, i.as_mut_ptr()),
+                "fmi2GetBoolean vr NULL",
+                &["fmi2GetBoolean", "null pointer"],
+            );
             f.expect_error(api.fmi2GetString(f.c, null(), 1, s.as_mut_ptr()), "fmi2GetString vr NULL", &["fmi2GetString", "null pointer"]);
 
             let vin = [lib.spec.input.0];
@@ -799,9 +915,17 @@ fn null_pointer_arrays_with_n_above_zero_are_errors() {
             f.reinit();
             let mut st = null_mut();
             f.ok(f.get_state(&mut st), "fmi2GetFMUstate");
-            f.expect_error(api.fmi2SerializedFMUstateSize(f.c, st, null_mut()), "fmi2SerializedFMUstateSize size NULL", &["fmi2SerializedFMUstateSize"]);
+            f.expect_error(
+                api.fmi2SerializedFMUstateSize(f.c, st, null_mut()),
+                "fmi2SerializedFMUstateSize size NULL",
+                &["fmi2SerializedFMUstateSize"],
+            );
             f.reinit();
-            f.expect_error(api.fmi2DeSerializeFMUstate(f.c, null(), 16, &mut st), "fmi2DeSerializeFMUstate data NULL", &["fmi2DeSerializeFMUstate", "null pointer"]);
+            f.expect_error(
+                api.fmi2DeSerializeFMUstate(f.c, null(), 16, &mut st),
+                "fmi2DeSerializeFMUstate data NULL",
+                &["fmi2DeSerializeFMUstate", "null pointer"],
+            );
             f.reinit();
             f.expect_error(api.fmi2SetFMUstate(f.c, null_mut()), "fmi2SetFMUstate(NULL)", &["fmi2SetFMUstate"]);
             f.ok(f.free_state(&mut st), "fmi2FreeFMUstate");
@@ -921,7 +1045,8 @@ fn plant_fmu_state_rollback_is_bit_identical() {
 
 #[test]
 fn controller_fmu_state_rollback_is_bit_identical() {
-    let inputs = [(cvr::gap, 0.0051), (cvr::B, 0.15), (cvr::a_magnet, 0.1), (cvr::gap_ref, 0.005), (cvr::z_track, 0.0), (cvr::v_track, 0.0)];
+    let inputs =
+        [(cvr::gap, 0.0051), (cvr::B, 0.15), (cvr::a_magnet, 0.1), (cvr::gap_ref, 0.005), (cvr::z_track, 0.0), (cvr::v_track, 0.0)];
     // Communication steps of 1, 2 and 3 controller samples.
     check_rollback(controller(), &inputs, |k| [H, 2.0 * H, H, 3.0 * H][k % 4], &[cvr::u, cvr::B_des, cvr::F_des], 100, 200);
 }
@@ -939,11 +1064,20 @@ fn foreign_and_garbage_fmu_states_are_rejected() {
         a.ok(a.get_state(&mut sa), "fmi2GetFMUstate");
 
         // A state of another instance.
-        b.expect_error(b.set_state(sa), "fmi2SetFMUstate with another instance's state", &["fmi2SetFMUstate", "not a state of this instance"]);
-        assert_eq!(b.last_successful_time(), 0.0, "{}: a rejected fmi2SetFMUstate changed the instance", lib.id);
+        let before = b.state_bytes();
+        b.expect_error(
+            b.set_state(sa),
+            "fmi2SetFMUstate with another instance's state",
+            &["fmi2SetFMUstate", "not a state of this instance"],
+        );
+        assert_only_the_state_changed(&before, &b.state_bytes(), &format!("{}: a rejected fmi2SetFMUstate", lib.id));
         b.ok(b.reset(), "fmi2Reset");
         let mut sa_copy = sa;
-        b.expect_error(b.free_state(&mut sa_copy), "fmi2FreeFMUstate with another instance's state", &["fmi2FreeFMUstate", "not a state of this instance"]);
+        b.expect_error(
+            b.free_state(&mut sa_copy),
+            "fmi2FreeFMUstate with another instance's state",
+            &["fmi2FreeFMUstate", "not a state of this instance"],
+        );
         b.reinit();
         let (st, _) = b.serialized_size(sa);
         b.expect_error(st, "fmi2SerializedFMUstateSize with another instance's state", &["fmi2SerializedFMUstateSize"]);
@@ -954,10 +1088,18 @@ fn foreign_and_garbage_fmu_states_are_rejected() {
         // Garbage, truncated and other-FMU bytes.
         b.reinit();
         let mut s = null_mut();
-        b.expect_error(b.deserialize(b"this is not an FMU state, just some bytes", &mut s), "fmi2DeSerializeFMUstate(garbage)", &["fmi2DeSerializeFMUstate", "not an FMU state"]);
+        b.expect_error(
+            b.deserialize(b"this is not an FMU state, just some bytes", &mut s),
+            "fmi2DeSerializeFMUstate(garbage)",
+            &["fmi2DeSerializeFMUstate", "not an FMU state"],
+        );
         assert!(s.is_null(), "{}: a state was created from garbage", lib.id);
         b.reinit();
-        b.expect_error(b.deserialize(&bytes[..bytes.len() / 2], &mut s), "fmi2DeSerializeFMUstate(truncated)", &["fmi2DeSerializeFMUstate", "corrupt"]);
+        b.expect_error(
+            b.deserialize(&bytes[..bytes.len() / 2], &mut s),
+            "fmi2DeSerializeFMUstate(truncated)",
+            &["fmi2DeSerializeFMUstate", "corrupt"],
+        );
         assert!(s.is_null());
         b.reinit();
         b.expect_error(b.deserialize(&[], &mut s), "fmi2DeSerializeFMUstate(empty)", &["fmi2DeSerializeFMUstate"]);
@@ -969,7 +1111,11 @@ fn foreign_and_garbage_fmu_states_are_rejected() {
         c.ok(c.get_state(&mut sc), "fmi2GetFMUstate");
         let other_bytes = c.serialize(sc);
         b.reinit();
-        b.expect_error(b.deserialize(&other_bytes, &mut s), "fmi2DeSerializeFMUstate(bytes of the other FMU)", &["fmi2DeSerializeFMUstate", "another FMU"]);
+        b.expect_error(
+            b.deserialize(&other_bytes, &mut s),
+            "fmi2DeSerializeFMUstate(bytes of the other FMU)",
+            &["fmi2DeSerializeFMUstate", "another FMU"],
+        );
         assert!(s.is_null());
 
         // And the valid bytes are accepted by b.
@@ -1081,8 +1227,16 @@ fn call_traces(log: &[Msg]) -> Vec<String> {
 fn debug_logging_accepts_declared_and_rejects_unknown_categories() {
     for lib in both() {
         let f = Fmu::new(lib, "debug-logging");
-        f.expect_error(f.debug_logging(true, &["noSuchCategory"]), "fmi2SetDebugLogging(noSuchCategory)", &["fmi2SetDebugLogging", "noSuchCategory", "logEvents"]);
-        f.expect_error(f.debug_logging(true, &["logEvents", "noSuchCategory"]), "fmi2SetDebugLogging(logEvents, noSuchCategory)", &["noSuchCategory"]);
+        f.expect_error(
+            f.debug_logging(true, &["noSuchCategory"]),
+            "fmi2SetDebugLogging(noSuchCategory)",
+            &["fmi2SetDebugLogging", "noSuchCategory", "logEvents"],
+        );
+        f.expect_error(
+            f.debug_logging(true, &["logEvents", "noSuchCategory"]),
+            "fmi2SetDebugLogging(logEvents, noSuchCategory)",
+            &["noSuchCategory"],
+        );
         f.ok(f.reset(), "fmi2Reset");
         f.ok(f.debug_logging(true, &["logEvents"]), "fmi2SetDebugLogging(logEvents)");
         // Only logEvents is on: fmi2 calls are not traced.
@@ -1153,4 +1307,46 @@ fn log_events_category_delivers_plant_contact_events_only_when_enabled() {
     assert!(call_traces(&log_on).is_empty(), "only logEvents on, but calls traced");
     let log_off = off.log();
     assert!(log_off.is_empty(), "logging off: messages arrived: {log_off:?}");
+}
+
+/// ModelStructure of every packaged FMU (FMI 2.0 section 2.2.8): each output is listed once
+/// in `<Outputs>`, and every `dependencies` list of every section names variables in
+/// ascending index order, as the schema requires. The modelDescription reader enforces the
+/// same rule, so a master built on it refuses a description that breaks it (checked on one).
+#[test]
+fn every_dependency_list_of_every_fmu_is_in_ascending_order() {
+    let fmus = abi::packaged_fmus(&common::fmus().dir);
+    assert!(fmus.len() >= 5, "packaged FMUs: {fmus:?}");
+    let mut lists = 0;
+    for path in &fmus {
+        let lib = abi::load(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let md = &lib.md;
+        let outputs: Vec<usize> =
+            md.variables.iter().enumerate().filter(|(_, v)| v.causality == abi::Causality::Output).map(|(i, _)| i + 1).collect();
+        let listed: Vec<usize> = md.unknowns.iter().filter(|u| u.0 == "Outputs").map(|u| u.1).collect();
+        assert_eq!(listed, outputs, "{}: <Outputs> must list every output once, in order", md.model_name);
+        for (section, index, deps) in &md.unknowns {
+            if let Some(d) = deps {
+                lists += 1;
+                assert!(d.windows(2).all(|w| w[0] < w[1]), "{} {section} {index}: dependencies {d:?} not ascending", md.model_name);
+                assert!(d.iter().all(|&j| j >= 1 && j <= md.variables.len()), "{} {section} {index}: {d:?}", md.model_name);
+            }
+        }
+    }
+    assert!(lists > 20, "only {lists} dependency lists seen");
+    // The reader refuses the order the issue found in MaglevPlant's a_magnet.
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(&fmus[0]).unwrap()).unwrap();
+    let mut xml = String::new();
+    std::io::Read::read_to_string(&mut zip.by_name("modelDescription.xml").unwrap(), &mut xml).unwrap();
+    assert!(abi::parse_model_description(&xml).is_ok());
+    let at = xml.find("dependencies=\"").expect("a dependencies attribute") + "dependencies=\"".len();
+    let end = at + xml[at..].find('"').unwrap();
+    let mut list: Vec<&str> = xml[at..end].split(' ').collect();
+    if list.len() < 2 {
+        list.push("1");
+    }
+    list.reverse();
+    let broken = format!("{}{}{}", &xml[..at], list.join(" "), &xml[end..]);
+    let e = abi::parse_model_description(&broken).unwrap_err();
+    assert!(e.contains("ascending"), "{e}");
 }

@@ -44,7 +44,21 @@ fn help_lists_every_command_once() {
         .filter_map(|l| l.split_whitespace().next())
         .filter(|c| c.starts_with(|ch: char| ch.is_ascii_lowercase()))
         .collect();
-    let commands = ["fmu", "simulate", "poles", "sweep", "fit-force", "static-data", "ssp", "coupling", "interface", "bench", "diagnose", "synth-record", "help"];
+    let commands = [
+        "fmu",
+        "simulate",
+        "poles",
+        "sweep",
+        "fit-force",
+        "static-data",
+        "ssp",
+        "coupling",
+        "interface",
+        "bench",
+        "diagnose",
+        "synth-record",
+        "help",
+    ];
     for cmd in commands {
         assert_eq!(listed.iter().filter(|&&c| c == cmd).count(), 1, "'{cmd}' in:\n{text}");
     }
@@ -56,5 +70,9 @@ fn help_lists_every_command_once() {
 fn fmu_refuses_arguments() {
     let out = maglev().args(["fmu", "--release"]).output().unwrap();
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("fmu: unexpected argument '--release'"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("fmu: unexpected argument '--release'"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

@@ -63,7 +63,9 @@ fn ideal_current_loop_gives_d_ddot_equal_v_to_1e9_along_a_random_trajectory() {
     let (p, c) = plant_and_controller();
     let mut rng = Rng(0x5eed_0001_d00d_f00d);
     let seg: Vec<DemStimulus> = (0..40)
-        .map(|_| DemStimulus::measured(rng.uniform(0.0035, 0.0065), rng.uniform(0.0035, 0.0065), rng.uniform(0.0, 80.0), rng.uniform(0.0, 80.0)))
+        .map(|_| {
+            DemStimulus::measured(rng.uniform(0.0035, 0.0065), rng.uniform(0.0035, 0.0065), rng.uniform(0.0, 80.0), rng.uniform(0.0, 80.0))
+        })
         .collect();
     let stim = move |t: f64| seg[((t / 0.05) as usize).min(39)];
     let s = ds::find("dem-load").unwrap();
@@ -138,7 +140,13 @@ fn load_scenario_undisturbed_point_moves_at_most_a_fifth_under_decoupling() {
     let dec = ds::simulate(s, &p, &c, 0.0, &[]).unwrap();
     let pid = ds::simulate(s, &p, &c, 1.0, &[]).unwrap();
     let (pd, pp) = (ds::peak_deviations(&dec, s.t_disturbance), ds::peak_deviations(&pid, s.t_disturbance));
-    println!("dem-load peak |d - 5 mm| [um]: decoupling A {:.3} B {:.3}; PID A {:.3} B {:.3}", pd[0] * 1e6, pd[1] * 1e6, pp[0] * 1e6, pp[1] * 1e6);
+    println!(
+        "dem-load peak |d - 5 mm| [um]: decoupling A {:.3} B {:.3}; PID A {:.3} B {:.3}",
+        pd[0] * 1e6,
+        pd[1] * 1e6,
+        pp[0] * 1e6,
+        pp[1] * 1e6
+    );
     assert!(5.0 * pd[0] <= pp[0], "A moves {} um under decoupling, {} um under PID: less than 5x", pd[0] * 1e6, pp[0] * 1e6);
     // Nothing moves before the load arrives (both start in equilibrium).
     for t in [&dec, &pid] {
@@ -152,7 +160,8 @@ fn load_scenario_undisturbed_point_moves_at_most_a_fifth_under_decoupling() {
     let f2 = M * G / 2.0 + n2 * (L + SMALL_L) / (2.0 * SMALL_L) + n1 * (SMALL_L - L) / (2.0 * SMALL_L);
     let (i1, i2) = (0.005 * (f1 / k()).sqrt(), 0.005 * (f2 / k()).sqrt());
     for (name, t) in [("decoupling", &dec), ("PID", &pid)] {
-        for (c, want) in [("plant.d1", 0.005), ("plant.d2", 0.005), ("plant.i1", i1), ("plant.i2", i2), ("plant.F1", f1), ("plant.F2", f2)] {
+        for (c, want) in [("plant.d1", 0.005), ("plant.d2", 0.005), ("plant.i1", i1), ("plant.i2", i2), ("plant.F1", f1), ("plant.F2", f2)]
+        {
             let got = at(t, c, s.t_end);
             assert!((got - want).abs() <= 2e-4 * want, "{name}: final {c} = {got}, expected {want}");
         }
@@ -169,7 +178,13 @@ fn gap_scenario_undisturbed_point_moves_at_most_a_fifth_under_decoupling() {
     let dec = ds::simulate(s, &p, &c, 0.0, &[]).unwrap();
     let pid = ds::simulate(s, &p, &c, 1.0, &[]).unwrap();
     let (pd, pp) = (ds::peak_deviations(&dec, s.t_disturbance), ds::peak_deviations(&pid, s.t_disturbance));
-    println!("dem-gap peak |d - 5 mm| [um]: decoupling A {:.3} B {:.3}; PID A {:.3} B {:.3}", pd[0] * 1e6, pd[1] * 1e6, pp[0] * 1e6, pp[1] * 1e6);
+    println!(
+        "dem-gap peak |d - 5 mm| [um]: decoupling A {:.3} B {:.3}; PID A {:.3} B {:.3}",
+        pd[0] * 1e6,
+        pd[1] * 1e6,
+        pp[0] * 1e6,
+        pp[1] * 1e6
+    );
     assert!(5.0 * pd[1] <= pp[1], "B moves {} um under decoupling, {} um under PID: less than 5x", pd[1] * 1e6, pp[1] * 1e6);
     // A settles on its set-point at the end of each half-period.
     for (time, want) in [(4.49, 0.007), (6.99, 0.003), (9.49, 0.007)] {
@@ -199,7 +214,13 @@ fn unmeasured_load_offsets_follow_eq25_and_integral_action_removes_them() {
     let (cc, dd) = (1.0 / M + L * L / I, 1.0 / M - L * L / I);
     let t = ds::simulate_with(s, &p, &c, 0.0, &[], 2.5, ds::H, &stim).unwrap();
     let (e1, e2) = (at(&t, "plant.d1", 2.5) - 0.005, at(&t, "plant.d2", 2.5) - 0.005);
-    println!("unmeasured 20 N on B: offsets A {:.2} um, B {:.2} um; eq (25): {:.2} um, {:.2} um", e1 * 1e6, e2 * 1e6, dd * dn / 2500.0 * 1e6, cc * dn / 2500.0 * 1e6);
+    println!(
+        "unmeasured 20 N on B: offsets A {:.2} um, B {:.2} um; eq (25): {:.2} um, {:.2} um",
+        e1 * 1e6,
+        e2 * 1e6,
+        dd * dn / 2500.0 * 1e6,
+        cc * dn / 2500.0 * 1e6
+    );
     assert!((e2 - cc * dn / 2500.0).abs() < 1e-3 * (cc * dn / 2500.0), "B offset {e2}");
     assert!((e1 - dd * dn / 2500.0).abs() < 1e-3 * (dd * dn / 2500.0).abs(), "A offset {e1}");
     let t = ds::simulate_with(s, &p, &c, 0.0, &extra(&[("controller.k_int", 25000.0)]), 4.0, ds::H, &stim).unwrap();
@@ -291,10 +312,16 @@ fn contact_keeps_the_magnet_gaps_between_rail_and_skids() {
             sys.set_parameter(&format!("plant.{k}"), *v).unwrap();
         }
         let (uv1, uv2) = (sys.var("plant", "u1").unwrap(), sys.var("plant", "u2").unwrap());
-        sys.simulate(0.0, 0.5, 1e-4, &["plant.delta1", "plant.delta2", "plant.d1_dot", "plant.d2_dot", "plant.contact1", "plant.contact2"], &mut |_, s| {
-            s.set_real(&uv1, u1)?;
-            s.set_real(&uv2, 7.266)
-        })
+        sys.simulate(
+            0.0,
+            0.5,
+            1e-4,
+            &["plant.delta1", "plant.delta2", "plant.d1_dot", "plant.d2_dot", "plant.contact1", "plant.contact2"],
+            &mut |_, s| {
+                s.set_real(&uv1, u1)?;
+                s.set_real(&uv2, 7.266)
+            },
+        )
         .unwrap()
     };
     for t in [run(&[("start_in_equilibrium", 0.0)], 0.0), run(&[], 80.0)] {
@@ -304,7 +331,14 @@ fn contact_keeps_the_magnet_gaps_between_rail_and_skids() {
     }
     let landed = run(&[("start_in_equilibrium", 0.0)], 0.0);
     let end = landed.rows() - 1;
-    for (c, want) in [("plant.delta1", 0.01), ("plant.delta2", 0.01), ("plant.contact1", 2.0), ("plant.contact2", 2.0), ("plant.d1_dot", 0.0), ("plant.d2_dot", 0.0)] {
+    for (c, want) in [
+        ("plant.delta1", 0.01),
+        ("plant.delta2", 0.01),
+        ("plant.contact1", 2.0),
+        ("plant.contact2", 2.0),
+        ("plant.d1_dot", 0.0),
+        ("plant.d2_dot", 0.0),
+    ] {
         assert!((landed.col(c)[end] - want).abs() < 1e-12, "landed: {c} = {}", landed.col(c)[end]);
     }
     let pulled = run(&[], 80.0);
@@ -313,20 +347,32 @@ fn contact_keeps_the_magnet_gaps_between_rail_and_skids() {
 }
 
 /// The plant's default internal step (`h_max = 1e-4 s`, one RK4 substep per communication
-/// step) against a 100× finer one: both scenarios, decoupling and PID, with the 1 ms current
-/// loop (the fastest time scale), agree to within 10 pm at both sensors (measured 2e-13 m).
+/// step) against a 100× finer one: both scenarios, decoupling and PID (modes 0 and 1), each
+/// driving the coils through the 1 ms proportional current loop (the fastest time scale), agree
+/// to within 10 pm at both sensors. The runs must levitate and respond: no contact, and the
+/// disturbed point moves by more than 10 µm (so the comparison is of a moving trajectory).
 #[test]
 fn default_internal_step_is_within_10pm_of_a_100x_finer_one() {
     let (p, c) = plant_and_controller();
     for name in ["dem-load", "dem-gap"] {
         let s = ds::find(name).unwrap();
-        for mode in [2.0, 3.0] {
+        for mode in [0.0, 1.0] {
             let coarse = ds::simulate(s, &p, &c, mode, &[]).unwrap();
             let fine = ds::simulate(s, &p, &c, mode, &extra(&[("plant.h_max", 1e-6)])).unwrap();
+            for t in [&coarse, &fine] {
+                for col in ["plant.contact1", "plant.contact2"] {
+                    assert!(t.col(col).iter().all(|&x| x == 0.0), "{name}, mode {mode}: {col} touched a stop");
+                }
+            }
+            let moved = ds::peak_deviations(&coarse, 0.0);
+            assert!(moved[s.disturbed] > 1e-5, "{name}, mode {mode}: the disturbed point moved only {:e} m", moved[s.disturbed]);
             for col in ["plant.d1", "plant.d2"] {
                 let (a, b) = (coarse.col(col), fine.col(col));
                 let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
-                println!("{name}, mode {mode}: max |{col}(h_max 1e-4) - {col}(h_max 1e-6)| = {worst:.3e} m");
+                println!(
+                    "{name}, mode {mode}: max |{col}(h_max 1e-4) - {col}(h_max 1e-6)| = {worst:.3e} m (peak deviations {:.3e}, {:.3e} m)",
+                    moved[0], moved[1]
+                );
                 assert!(worst < 1e-11, "{name}, mode {mode}, {col}: {worst:e} m off the fine reference");
             }
         }

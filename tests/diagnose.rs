@@ -35,7 +35,8 @@ fn run_case(effect: &'static str, seed: u64, controller: synth::Controller, dist
         .filter(|(k, _)| k.as_str() != "force_model")
         .map(|(k, v)| (k.clone(), *v, fitted.iter().find(|p| &p.name == k).map_or(f64::NAN, |p| p.value)))
         .collect();
-    let second = dg.candidates.iter().find(|c| c.effect != dg.effect).map(|c| format!("{} {:.2}", c.label(), c.rho_holdout)).unwrap_or_default();
+    let second =
+        dg.candidates.iter().find(|c| c.effect != dg.effect).map(|c| format!("{} {:.2}", c.label(), c.rho_holdout)).unwrap_or_default();
     Outcome {
         effect,
         seed,
@@ -64,7 +65,10 @@ fn generated_records_name_the_hidden_effect() {
         cases.push(("none", seed, if seed <= 3 { synth::Controller::Fl } else { synth::Controller::Pd }));
     }
     let out: Vec<Outcome> = cases.par_iter().map(|&(e, s, c)| run_case(e, s, c, None)).collect();
-    println!("{:<20} {:>4} {:>3} {:<22} {:<20} {:<9} {:>9} {:>9} {:>6}  parameters (true / fitted)   runner-up", "effect", "seed", "ctl", "variant", "answer", "channel", "NRMSE0", "NRMSE1", "ratio");
+    println!(
+        "{:<20} {:>4} {:>3} {:<22} {:<20} {:<9} {:>9} {:>9} {:>6}  parameters (true / fitted)   runner-up",
+        "effect", "seed", "ctl", "variant", "answer", "channel", "NRMSE0", "NRMSE1", "ratio"
+    );
     for o in &out {
         let ps: Vec<String> = o.params.iter().map(|(k, t, f)| format!("{k} {t:.4e}/{f:.4e}")).collect();
         println!(
@@ -91,7 +95,15 @@ fn generated_records_name_the_hidden_effect() {
         assert_eq!(o.answer, "none", "none case seed {} ({}) was named {}", o.seed, o.controller.name(), o.answer);
     }
     for o in &named {
-        assert!(o.nrmse_after <= o.nrmse_before / 3.0, "{} seed {}: held-out NRMSE of {} {:.5} -> {:.5}, not a third", o.effect, o.seed, o.channel, o.nrmse_before, o.nrmse_after);
+        assert!(
+            o.nrmse_after <= o.nrmse_before / 3.0,
+            "{} seed {}: held-out NRMSE of {} {:.5} -> {:.5}, not a third",
+            o.effect,
+            o.seed,
+            o.channel,
+            o.nrmse_before,
+            o.nrmse_after
+        );
     }
     // The one-parameter effects come back at their true size.
     for o in named.iter().filter(|o| o.params.len() == 1) {
@@ -108,10 +120,40 @@ fn an_effect_outside_the_library_is_unexplained() {
     assert_eq!(o.answer, "unexplained");
 }
 
-fn shared(name: &str) -> PathBuf {
+/// The project's example records (examples/records, made by `make.sh` there).
+fn example(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/records").join(name)
+}
+
+/// The value of `name` under `[hidden.parameters]` of a truth file.
+fn truth_param(truth: &Path, name: &str) -> f64 {
+    let text = std::fs::read_to_string(truth).unwrap_or_else(|e| panic!("{}: {e}", truth.display()));
+    let t: fmi2_interface::toml::Value = text.parse().unwrap_or_else(|e| panic!("{}: {e}", truth.display()));
+    t["hidden"]["parameters"][name].as_float().unwrap_or_else(|| panic!("{}: no hidden parameter {name}", truth.display()))
+}
+
+/// `../shared/data/<name>` (records of an outside simulator, beside the repository on the
+/// developers' machines only), or `None` with a note on the terminal that the test did not
+/// run: written past the test harness's capture, so a passing run says what it skipped.
+fn shared(test: &str, name: &str) -> Option<PathBuf> {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(name);
-    assert!(p.is_file(), "{} is missing: the example records live in ../shared/data beside the repository", p.display());
-    p
+    if p.is_file() {
+        return Some(p);
+    }
+    use std::io::Write;
+    let _ = writeln!(
+        std::io::stderr(),
+        "note: {test} NOT RUN: {} is not beside the repository (outside-simulator records; optional)",
+        p.display()
+    );
+    None
+}
+
+/// Read a record and diagnose it against a named base model, with the default options.
+fn diagnose_file(path: &Path, base: &str) -> diagnose::Diagnosis {
+    let rec = record::read(path).unwrap_or_else(|e| panic!("{e}"));
+    diagnose::diagnose(&rec, &PlantParams::base(base).unwrap(), &diagnose::Options::default())
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 fn param(d: &diagnose::Diagnosis, name: &str) -> f64 {
@@ -119,10 +161,69 @@ fn param(d: &diagnose::Diagnosis, name: &str) -> f64 {
     d.candidates[i].params.iter().find(|p| p.name == name).unwrap_or_else(|| panic!("no parameter {name}")).value
 }
 
+fn gunzip(path: &Path) -> Vec<u8> {
+    let mut out = Vec::new();
+    std::io::Read::read_to_end(&mut flate2::read::GzDecoder::new(std::fs::File::open(path).unwrap()), &mut out).unwrap();
+    out
+}
+
+/// The committed example records are exactly what `examples/records/make.sh` (that is,
+/// `maglev synth-record`) makes today: same samples to the last digit, same truth files.
+#[test]
+fn example_records_are_what_synth_record_makes() {
+    let dir = tmpdir("examples");
+    let r = Command::new("bash")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/records/make.sh"))
+        .arg(&dir)
+        .env("MAGLEV", env!("CARGO_BIN_EXE_maglev"))
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "make.sh: {}", String::from_utf8_lossy(&r.stderr));
+    let mut n = 0;
+    for e in std::fs::read_dir(example("")).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        let (committed, made) = (example(&name), dir.join(&name));
+        if name.ends_with(".csv.gz") {
+            assert!(gunzip(&committed) == gunzip(&made), "{name}: the committed record is not what make.sh makes (run it and commit)");
+            n += 1;
+        } else if name.ends_with(".toml") {
+            assert_eq!(std::fs::read_to_string(&committed).unwrap(), std::fs::read_to_string(&made).unwrap(), "{name}");
+        }
+    }
+    assert_eq!(n, 3, "example records");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The example records give the answers hidden in them: the paper's force law with its k1, k2
+/// against the empirical model, the 0.2 mm gap-sensor bias, and nothing under the PD firmware.
+#[test]
+fn example_records_give_their_answers() {
+    let d = diagnose_file(&example("rig_flux_leakage.csv.gz"), "rig-empirical");
+    let (k1, k2) = (param(&d, "k1"), param(&d, "k2"));
+    let truth = example("rig_flux_leakage.truth.toml");
+    let (t1, t2) = (truth_param(&truth, "k1"), truth_param(&truth, "k2"));
+    println!("{}: k1 = {k1} ({t1}), k2 = {k2} ({t2}); NRMSE {:.4} -> {:.4}", d.effect, d.nrmse_before, d.nrmse_after);
+    assert_eq!(d.effect, "flux_leakage");
+    assert!(((k1 - t1) / t1).abs() < 0.01, "k1 = {k1}, hidden {t1}");
+    assert!(((k2 - t2) / t2).abs() < 0.02, "k2 = {k2}, hidden {t2}");
+    assert!(d.nrmse_after <= d.nrmse_before / 3.0);
+
+    let d = diagnose_file(&example("rig_sensor_bias.csv.gz"), "rig-fitted");
+    let (b, t) = (param(&d, "gap_sensor_bias"), truth_param(&example("rig_sensor_bias.truth.toml"), "gap_sensor_bias"));
+    println!("{}: gap_sensor_bias = {b} ({t}); NRMSE {:.4} -> {:.4}", d.effect, d.nrmse_before, d.nrmse_after);
+    assert_eq!(d.effect, "sensor_bias");
+    assert!((b - t).abs() < 0.01 * t, "bias = {b} m, hidden {t}");
+    assert!(d.nrmse_after <= d.nrmse_before / 3.0);
+
+    let d = diagnose_file(&example("rig_pd_none.csv.gz"), "rig-fitted");
+    println!("rig_pd_none: {} ({})", d.effect, d.reason);
+    assert_eq!(d.effect, "none");
+}
+
 #[test]
 fn shared_flux_leakage_example_gives_the_papers_k1_k2() {
-    let rec = record::read(&shared("rig_flux_leakage.csv")).unwrap();
-    let d = diagnose::diagnose(&rec, &PlantParams::base("rig-empirical").unwrap(), &diagnose::Options::default()).unwrap();
+    let Some(path) = shared("shared_flux_leakage_example_gives_the_papers_k1_k2", "rig_flux_leakage.csv") else { return };
+    let d = diagnose_file(&path, "rig-empirical");
     let (k1, k2) = (param(&d, "k1"), param(&d, "k2"));
     println!("{}: k1 = {k1}, k2 = {k2}; NRMSE {:.4} -> {:.4}", d.effect, d.nrmse_before, d.nrmse_after);
     assert_eq!(d.effect, "flux_leakage");
@@ -133,8 +234,8 @@ fn shared_flux_leakage_example_gives_the_papers_k1_k2() {
 
 #[test]
 fn shared_sensor_bias_example_gives_0_2_mm() {
-    let rec = record::read(&shared("rig_sensor_bias.csv")).unwrap();
-    let d = diagnose::diagnose(&rec, &PlantParams::base("rig-fitted").unwrap(), &diagnose::Options::default()).unwrap();
+    let Some(path) = shared("shared_sensor_bias_example_gives_0_2_mm", "rig_sensor_bias.csv") else { return };
+    let d = diagnose_file(&path, "rig-fitted");
     let b = param(&d, "gap_sensor_bias");
     println!("{}: gap_sensor_bias = {b}; NRMSE {:.4} -> {:.4}", d.effect, d.nrmse_before, d.nrmse_after);
     assert_eq!(d.effect, "sensor_bias");
@@ -152,7 +253,10 @@ fn one_rk4_step_per_sample_is_accurate_enough() {
     let one = shoot::predict(&m, &d, 0, s.record.len(), &shoot::Setup::default());
     let ten = shoot::predict(&m, &d, 0, s.record.len(), &shoot::Setup { substeps: 10, ..Default::default() });
     for &c in &d.channels {
-        let worst = (0..s.record.len()).filter(|&k| one.y[c as usize][k].is_finite()).map(|k| (one.y[c as usize][k] - ten.y[c as usize][k]).abs()).fold(0.0, f64::max);
+        let worst = (0..s.record.len())
+            .filter(|&k| one.y[c as usize][k].is_finite())
+            .map(|k| (one.y[c as usize][k] - ten.y[c as usize][k]).abs())
+            .fold(0.0, f64::max);
         println!("{}: max difference {worst:.3e} ({:.4} sigma)", c.name(), worst / d.sigma(c));
         assert!(worst < 0.02 * d.sigma(c), "{}: one vs ten RK4 steps differ by {worst:e}", c.name());
     }
@@ -184,17 +288,43 @@ fn bad_input_is_refused_with_file_line_and_column() {
     let dir = tmpdir("bad");
     let good = minimal_csv(10000);
     let cases: Vec<(&str, String, &str)> = vec![
-        ("missing_column", good.replace("time,gap_ref,u,gap,B,i", "time,gap_ref,u,gap,i").replace(",0.152,1.46", ",1.46"), "line 1: missing required column 'B'"),
-        ("non_monotonic", good.replacen("0.0005,", "0.0003,", 1), "line 7, column 1 ('time'): time 0.0003 s is not after the previous row's 0.0004 s"),
-        ("nan", good.replacen("0.0002,0.005,4.8,0.005,", "0.0002,0.005,4.8,NaN,", 1), "line 4, column 4 ('gap'): 'NaN' is not a finite number"),
-        ("short_row", good.replacen("0.0002,0.005,4.8,0.005,0.152,1.46", "0.0002,0.005,4.8,0.005,0.152", 1), "line 4: short row: 5 fields, the header has 6 (column 6 'i' onwards missing)"),
+        (
+            "missing_column",
+            good.replace("time,gap_ref,u,gap,B,i", "time,gap_ref,u,gap,i").replace(",0.152,1.46", ",1.46"),
+            "line 1: missing required column 'B'",
+        ),
+        (
+            "non_monotonic",
+            good.replacen("0.0005,", "0.0003,", 1),
+            "line 7, column 1 ('time'): time 0.0003 s is not after the previous row's 0.0004 s",
+        ),
+        (
+            "nan",
+            good.replacen("0.0002,0.005,4.8,0.005,", "0.0002,0.005,4.8,NaN,", 1),
+            "line 4, column 4 ('gap'): 'NaN' is not a finite number",
+        ),
+        (
+            "short_row",
+            good.replacen("0.0002,0.005,4.8,0.005,0.152,1.46", "0.0002,0.005,4.8,0.005,0.152", 1),
+            "line 4: short row: 5 fields, the header has 6 (column 6 'i' onwards missing)",
+        ),
         ("empty", String::new(), "the file is empty"),
     ];
     for (name, text, expect) in cases {
         let csv = dir.join(format!("{name}.csv"));
         std::fs::write(&csv, text).unwrap();
         let out = dir.join(format!("out_{name}"));
-        let r = maglev(&["diagnose", "--data", csv.to_str().unwrap(), "--base", "rig-fitted", "--out", out.to_str().unwrap(), "--no-build", "--quiet"]);
+        let r = maglev(&[
+            "diagnose",
+            "--data",
+            csv.to_str().unwrap(),
+            "--base",
+            "rig-fitted",
+            "--out",
+            out.to_str().unwrap(),
+            "--no-build",
+            "--quiet",
+        ]);
         let err = String::from_utf8_lossy(&r.stderr);
         assert!(!r.status.success(), "{name}: accepted");
         assert!(err.contains(&format!("{}: {expect}", csv.display())), "{name}: error does not name file, line and column:\n{err}");
@@ -202,11 +332,24 @@ fn bad_input_is_refused_with_file_line_and_column() {
         // An existing DIR is left as it was.
         std::fs::create_dir_all(&out).unwrap();
         std::fs::write(out.join("keep.txt"), "earlier result").unwrap();
-        let r = maglev(&["diagnose", "--data", csv.to_str().unwrap(), "--base", "rig-fitted", "--out", out.to_str().unwrap(), "--no-build", "--quiet"]);
+        let r = maglev(&[
+            "diagnose",
+            "--data",
+            csv.to_str().unwrap(),
+            "--base",
+            "rig-fitted",
+            "--out",
+            out.to_str().unwrap(),
+            "--no-build",
+            "--quiet",
+        ]);
         assert!(!r.status.success());
         let left: Vec<_> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(left, vec![std::ffi::OsString::from("keep.txt")], "{name}: DIR changed");
-        assert!(std::fs::read_dir(&dir).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().contains("partial")), "{name}: a staging directory was left behind");
+        assert!(
+            std::fs::read_dir(&dir).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().contains("partial")),
+            "{name}: a staging directory was left behind"
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -222,9 +365,29 @@ fn updated_fmu_carries_the_fitted_parameters() {
     let r = maglev(&["synth-record", "--effect", "sensor_bias", "--seed", "7", "--duration", "6", "--out", csv.to_str().unwrap()]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let out = dir.join("diag");
-    let r = maglev(&["diagnose", "--data", csv.to_str().unwrap(), "--base", "rig-fitted", "--out", out.to_str().unwrap(), "--no-build", "--quiet"]);
+    let r = maglev(&[
+        "diagnose",
+        "--data",
+        csv.to_str().unwrap(),
+        "--base",
+        "rig-fitted",
+        "--out",
+        out.to_str().unwrap(),
+        "--no-build",
+        "--quiet",
+    ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    for f in ["report.json", "report.md", "params.toml", "MaglevPlant.fmu", "compare.png", "residual_time.png", "residual_gap.png", "residual_spectrum.png", "xcorr.png"] {
+    for f in [
+        "report.json",
+        "report.md",
+        "params.toml",
+        "MaglevPlant.fmu",
+        "compare.png",
+        "residual_time.png",
+        "residual_gap.png",
+        "residual_spectrum.png",
+        "xcorr.png",
+    ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
@@ -251,7 +414,17 @@ fn updated_fmu_carries_the_fitted_parameters() {
     }
     // Against the updated parameters nothing is left to explain.
     let again = dir.join("again");
-    let r = maglev(&["diagnose", "--data", csv.to_str().unwrap(), "--base", out.join("params.toml").to_str().unwrap(), "--out", again.to_str().unwrap(), "--no-build", "--quiet"]);
+    let r = maglev(&[
+        "diagnose",
+        "--data",
+        csv.to_str().unwrap(),
+        "--base",
+        out.join("params.toml").to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+        "--no-build",
+        "--quiet",
+    ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let j2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(again.join("report.json")).unwrap()).unwrap();
     assert_eq!(j2["effect"], "none", "{}", j2["reason"]);

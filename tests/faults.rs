@@ -199,7 +199,13 @@ fn an_input_stuck_at_nan_is_an_error_with_a_message_and_reset_recovers() {
 #[test]
 fn enormous_steps_are_refused_at_once_and_the_instance_recovers() {
     // 1e4 s at h_max = 1e-4 s: 1e8 substeps, above the limit of 2e7.
-    for (id, h) in [("MaglevPlant", 1e4), ("MaglevPlant", 1e300), ("LevitationController", 1e4), ("LevitationController", 1e300), ("LevitationController", f64::MAX)] {
+    for (id, h) in [
+        ("MaglevPlant", 1e4),
+        ("MaglevPlant", 1e300),
+        ("LevitationController", 1e4),
+        ("LevitationController", 1e300),
+        ("LevitationController", f64::MAX),
+    ] {
         let l = lib(id);
         let s = Slave::new(l, &format!("huge-{id}-{h}"), false).unwrap();
         s.initialize(0.0).unwrap();
@@ -302,7 +308,9 @@ fn two_versions_of_the_plant_with_different_guids_work_in_one_process() {
     // Each binary accepts only its own GUID.
     let cb = abi::callbacks();
     let n = std::ffi::CString::new("cross-guid").unwrap();
-    let wrong = unsafe { v2.b.fmi2Instantiate(n.as_ptr(), fmi::fmi2::binding::fmi2Type_fmi2CoSimulation, v1.guid.as_ptr(), std::ptr::null(), &*cb, 0, 0) };
+    let wrong = unsafe {
+        v2.b.fmi2Instantiate(n.as_ptr(), fmi::fmi2::binding::fmi2Type_fmi2CoSimulation, v1.guid.as_ptr(), std::ptr::null(), &*cb, 0, 0)
+    };
     assert!(wrong.is_null(), "the variant binary accepted the GUID of the other version");
     let probe = Slave::new(&v2, "version-2-probe", false).unwrap();
     probe.initialize(0.0).unwrap();
@@ -334,7 +342,8 @@ fn the_same_fmu_loaded_100_times_in_one_process_gives_independent_instances() {
     for l in all_libs() {
         // 100 separate unpackings and dlopens of the same .fmu, one instance each.
         let libs: Vec<Loaded> = (0..100).map(|_| abi::load(&l.path).unwrap()).collect();
-        let slaves: Vec<Slave> = libs.iter().enumerate().map(|(k, x)| Slave::new(x, &format!("load-{}-{k}", l.id()), false).unwrap()).collect();
+        let slaves: Vec<Slave> =
+            libs.iter().enumerate().map(|(k, x)| Slave::new(x, &format!("load-{}-{k}", l.id()), false).unwrap()).collect();
         let ins = l.md.select(Ty::Real, Causality::Input);
         let outs = l.md.select(Ty::Real, Causality::Output);
         let first = ins.first().expect("an input");

@@ -14,15 +14,18 @@
 //! documented behaviour (README, "Bad input"): NaN/inf or out-of-[min, max] values,
 //! zero/negative/NaN step sizes, a communication point other than the FMU's time, a step past
 //! stopTime, unknown value references and unknown log categories are fmi2Error; a rejected
-//! call changes no value; fmi2Get*Status is answered in the error state too; FMU-state bytes
-//! that were not produced by this FMU (truncated, corrupted, foreign) are refused.
+//! call changes no value; FMU-state bytes that were not produced by this FMU (truncated,
+//! corrupted, foreign) are refused.
 //!
 //! Physics-dependent answers: with every variable at its start value ("untainted") a step of
 //! at most 10 ms, initialization and every get must succeed; once a hostile but legal value
 //! was set (huge, subnormal, random) initialization and steps may answer fmi2OK, fmi2Discard
-//! or fmi2Error (all documented), never anything else, never crash or hang. Every fmi2Error on
-//! a live instance must come with an error message through the logger. After any successful
-//! step or initialization, every Real output is finite.
+//! or fmi2Error (all documented), never anything else, never crash or hang; a get that has to
+//! recompute outputs from hostile inputs may answer fmi2Error too. Every fmi2Error on a live
+//! instance must come with an error message through the logger. Every output an FMU hands
+//! out with fmi2OK outside the error state is finite and within its [min, max]: after every
+//! successful step or initialization all outputs are read and checked, and so is every
+//! output any get returns.
 //!
 //! 100 000 calls per FMU by default; `MAGLEV_FUZZ_CALLS` for longer runs, `MAGLEV_FUZZ_SEED`
 //! for another sequence (the seed is printed, and every failure names the seed and the call).
@@ -143,9 +146,8 @@ mod table {
     pub const SET: &[St] = &[Instantiated, Init, StepComplete];
     pub const FMU_STATE: &[St] = ALL;
     pub const DO_STEP: &[St] = &[StepComplete];
-    /// fmi2Get*Status: stepComplete, stepFailed, terminated by the table; this project also
-    /// answers in the error state (documented), so a master can read the last successful time.
-    pub const STATUS: &[St] = &[StepComplete, StepFailed, Terminated, Error];
+    /// fmi2Get*Status: stepComplete, stepInProgress, stepFailed, terminated; not in error.
+    pub const STATUS: &[St] = &[StepComplete, StepFailed, Terminated];
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -188,6 +190,16 @@ impl Model {
     fn fresh(lib: &Loaded) -> Model {
         Model { st: Instantiated, time: 0.0, start: 0.0, stop: None, values: start_values(lib), tainted: false }
     }
+}
+
+/// An output value handed out with fmi2OK: finite (Real) and within the declared [min, max].
+/// Variables that are not outputs pass (their values are checked against what was set).
+fn output_ok(v: &Var, ty: Ty, r: f64, i: i32) -> bool {
+    if v.causality != Causality::Output {
+        return true;
+    }
+    let x = if ty == Ty::Real { r } else { i as f64 };
+    x.is_finite() && v.min.is_none_or(|lo| x >= lo) && v.max.is_none_or(|hi| x <= hi)
 }
 
 /// May `v` be set in state `st`? (Footnotes of the fmi2SetXXX row of the table in 4.2.4.)
@@ -331,6 +343,18 @@ impl<'a> Fuzz<'a> {
         }
     }
 
+    /// A value reference of the type that may be set in `st` (the inputs and tunable
+    /// parameters in stepComplete): sets that pass, so that hostile but legal values reach
+    /// the model between steps. Falls back to [`Self::vr`] where none is settable.
+    fn settable_vr(&mut self, ty: Ty, st: St) -> u32 {
+        let ok: Vec<u32> = self.vars_of(ty).iter().filter(|v| settable(v, st)).map(|v| v.vr).collect();
+        if ok.is_empty() {
+            self.vr(ty)
+        } else {
+            *self.rng.pick(&ok)
+        }
+    }
+
     fn real_value(&mut self, v: Option<&Var>) -> f64 {
         let start = v.and_then(|v| v.start_f64()).unwrap_or(0.0);
         match self.rng.below(24) {
@@ -338,10 +362,22 @@ impl<'a> Fuzz<'a> {
             10 => f64::NAN,
             11 => f64::INFINITY,
             12 => f64::NEG_INFINITY,
-            13 => if self.rng.chance(50) { f64::MAX } else { -f64::MAX },
+            13 => {
+                if self.rng.chance(50) {
+                    f64::MAX
+                } else {
+                    -f64::MAX
+                }
+            }
             14 => 5e-324 * (1 + self.rng.below(1000)) as f64,
             15 => f64::MIN_POSITIVE / 3.0,
-            16 => if self.rng.chance(50) { 1e300 } else { -1e300 },
+            16 => {
+                if self.rng.chance(50) {
+                    1e300
+                } else {
+                    -1e300
+                }
+            }
             17 => -0.0,
             18 => start * (1.0 + self.rng.uniform(-1e-3, 1e-3)),
             19 => v.and_then(|v| v.min).unwrap_or(-1.0),
@@ -370,7 +406,13 @@ impl<'a> Fuzz<'a> {
             28 => 5e-324,
             29 => 1e-310,
             30 => 1e-12,
-            31 => if self.rng.chance(50) { 0.0 } else { -0.0 },
+            31 => {
+                if self.rng.chance(50) {
+                    0.0
+                } else {
+                    -0.0
+                }
+            }
             32 => -self.rng.uniform(1e-6, 1.0),
             33 => *self.rng.pick(&[f64::NAN, f64::INFINITY, f64::NEG_INFINITY]),
             34 | 35 => *self.rng.pick(&[1e6, 1e10, 1e100, 1e300, f64::MAX]),
@@ -389,7 +431,14 @@ impl<'a> Fuzz<'a> {
         let cb = abi::callbacks();
         let wrong_guid = CString::new("{00000000-0000-0000-0000-000000000000}").unwrap();
         let empty = CString::new("").unwrap();
-        let (name_p, ty, guid_p, cb_p, valid, what): (*const c_char, b::fmi2Type, *const c_char, *const b::fmi2CallbackFunctions, bool, &str) = match self.rng.below(12) {
+        let (name_p, ty, guid_p, cb_p, valid, what): (
+            *const c_char,
+            b::fmi2Type,
+            *const c_char,
+            *const b::fmi2CallbackFunctions,
+            bool,
+            &str,
+        ) = match self.rng.below(12) {
             0 => (null(), b::fmi2Type_fmi2CoSimulation, lib.guid.as_ptr(), &*cb, false, "name NULL"),
             1 => (empty.as_ptr(), b::fmi2Type_fmi2CoSimulation, lib.guid.as_ptr(), &*cb, false, "name empty"),
             2 => (cname.as_ptr(), b::fmi2Type_fmi2ModelExchange, lib.guid.as_ptr(), &*cb, false, "ModelExchange"),
@@ -406,7 +455,9 @@ impl<'a> Fuzz<'a> {
         let counts = self.counts.entry("fmi2Instantiate").or_default();
         counts[if c.is_null() { 2 } else { 0 }] += 1;
         match (valid, c.is_null()) {
-            (true, false) => self.insts.push(Inst { c, name, m: Model::fresh(lib), states: Vec::new(), freed: Vec::new(), _cb: cb, _cname: cname }),
+            (true, false) => {
+                self.insts.push(Inst { c, name, m: Model::fresh(lib), states: Vec::new(), freed: Vec::new(), _cb: cb, _cname: cname })
+            }
             (false, true) => {}
             (true, true) => self.fail("fmi2Instantiate with valid arguments returned NULL"),
             (false, false) => {
@@ -459,11 +510,16 @@ impl<'a> Fuzz<'a> {
                 let vrs: Vec<u32> = (0..n).map(|_| self.vr(ty)).collect();
                 let null_vr = n > 0 && self.rng.chance(3);
                 let null_val = n > 0 && self.rng.chance(3);
-                let valid_vrs = vrs.iter().all(|&r| lib.md.by_vr(ty, r).is_some() || (ty == Ty::Integer && lib.md.by_vr(Ty::Enumeration, r).is_some()));
+                let valid_vrs =
+                    vrs.iter().all(|&r| lib.md.by_vr(ty, r).is_some() || (ty == Ty::Integer && lib.md.by_vr(Ty::Enumeration, r).is_some()));
                 let mut rv = vec![f64::NAN; n];
                 let mut iv = vec![i32::MIN; n];
                 let mut sv: Vec<*const c_char> = vec![null(); n];
-                self.note(format!("fmi2Get{ty:?}({vrs:?}{}{}) in {st:?}", if null_vr { ", vr NULL" } else { "" }, if null_val { ", value NULL" } else { "" }));
+                self.note(format!(
+                    "fmi2Get{ty:?}({vrs:?}{}{}) in {st:?}",
+                    if null_vr { ", vr NULL" } else { "" },
+                    if null_val { ", value NULL" } else { "" }
+                ));
                 let vp = if null_vr { null() } else { vrs.as_ptr() };
                 let s = unsafe {
                     match ty {
@@ -475,10 +531,17 @@ impl<'a> Fuzz<'a> {
                 };
                 let ok_possible = allowed_in(table::GET) && valid_vrs && !null_vr && !null_val;
                 let m = &self.insts[k].m;
-                // In initialization mode a get computes the outputs from the values set:
-                // with hostile values that may fail.
-                let may_fail = m.st == Init && m.tainted;
-                let allowed: &[Status] = if !ok_possible { &[ERROR] } else if may_fail { &[OK, ERROR] } else { &[OK] };
+                // In initialization mode and after a set in stepComplete a get computes the
+                // outputs from the values set: with hostile values that may fail (an output
+                // would leave its domain).
+                let may_fail = matches!(m.st, Init | StepComplete) && m.tainted;
+                let allowed: &[Status] = if !ok_possible {
+                    &[ERROR]
+                } else if may_fail {
+                    &[OK, ERROR]
+                } else {
+                    &[OK]
+                };
                 self.expect(k, ["fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetString"][choice as usize], s, allowed, before);
                 if s == OK {
                     self.check_values(k, ty, &vrs, &rv, &iv);
@@ -488,10 +551,17 @@ impl<'a> Fuzz<'a> {
             4..=7 => {
                 let ty = [Ty::Real, Ty::Integer, Ty::Boolean, Ty::String][(choice - 4) as usize];
                 let n = self.rng.below(5) as usize;
-                let vrs: Vec<u32> = (0..n).map(|_| self.vr(ty)).collect();
-                let vars: Vec<Option<&Var>> = vrs.iter().map(|&r| lib.md.by_vr(ty, r).or_else(|| if ty == Ty::Integer { lib.md.by_vr(Ty::Enumeration, r) } else { None })).collect();
+                let only_settable = self.rng.chance(50);
+                let vrs: Vec<u32> = (0..n).map(|_| if only_settable { self.settable_vr(ty, st) } else { self.vr(ty) }).collect();
+                let vars: Vec<Option<&Var>> = vrs
+                    .iter()
+                    .map(|&r| lib.md.by_vr(ty, r).or_else(|| if ty == Ty::Integer { lib.md.by_vr(Ty::Enumeration, r) } else { None }))
+                    .collect();
                 let rv: Vec<f64> = vars.iter().map(|v| self.real_value(*v)).collect();
-                let iv: Vec<i32> = vars.iter().map(|v| if ty == Ty::Boolean { *self.rng.pick(&[0, 1, 1, 0, 2, -1]) } else { self.int_value(*v) }).collect();
+                let iv: Vec<i32> = vars
+                    .iter()
+                    .map(|v| if ty == Ty::Boolean { *self.rng.pick(&[0, 1, 1, 0, 2, -1]) } else { self.int_value(*v) })
+                    .collect();
                 let strings: Vec<CString> = (0..n).map(|_| CString::new("x").unwrap()).collect();
                 let sp: Vec<*const c_char> = strings.iter().map(|s| s.as_ptr()).collect();
                 let null_vr = n > 0 && self.rng.chance(3);
@@ -519,14 +589,22 @@ impl<'a> Fuzz<'a> {
                         Some(v) => {
                             settable(v, st)
                                 && match ty {
-                                    Ty::Real => rv[j].is_finite() && v.min.is_none_or(|lo| rv[j] >= lo) && v.max.is_none_or(|hi| rv[j] <= hi),
+                                    Ty::Real => {
+                                        rv[j].is_finite() && v.min.is_none_or(|lo| rv[j] >= lo) && v.max.is_none_or(|hi| rv[j] <= hi)
+                                    }
                                     Ty::Integer => v.min.is_none_or(|lo| iv[j] as f64 >= lo) && v.max.is_none_or(|hi| iv[j] as f64 <= hi),
                                     _ => true,
                                 }
                         }
                     };
                 }
-                self.expect(k, ["fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean", "fmi2SetString"][(choice - 4) as usize], s, if ok { &[OK] } else { &[ERROR] }, before);
+                self.expect(
+                    k,
+                    ["fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean", "fmi2SetString"][(choice - 4) as usize],
+                    s,
+                    if ok { &[OK] } else { &[ERROR] },
+                    before,
+                );
                 if s == OK {
                     let m = &mut self.insts[k].m;
                     for (j, v) in vars.iter().enumerate() {
@@ -544,6 +622,13 @@ impl<'a> Fuzz<'a> {
                         };
                         m.tainted |= !same;
                         m.values.insert((v.ty, v.vr), new);
+                    }
+                    // A master reads the outputs after setting the inputs: they are computed
+                    // from the values set (an fmi2Error if one would leave its domain), and
+                    // any value handed out with fmi2OK is finite and in range.
+                    if matches!(st, Init | StepComplete) && n > 0 {
+                        let tainted = self.insts[k].m.tainted;
+                        self.read_outputs(k, "after a set", tainted);
                     }
                 }
             }
@@ -567,7 +652,11 @@ impl<'a> Fuzz<'a> {
                     5 => f64::NAN,
                     _ => start + 1e6,
                 };
-                self.note(format!("fmi2SetupExperiment(tol {}{tol}, start {start}, stop {}{stop}) in {st:?}", if tol_def { "" } else { "undef " }, if stop_def { "" } else { "undef " }));
+                self.note(format!(
+                    "fmi2SetupExperiment(tol {}{tol}, start {start}, stop {}{stop}) in {st:?}",
+                    if tol_def { "" } else { "undef " },
+                    if stop_def { "" } else { "undef " }
+                ));
                 let s = unsafe { api.fmi2SetupExperiment(c, tol_def as i32, tol, start, stop_def as i32, stop) };
                 let ok = allowed_in(table::SETUP_EXPERIMENT)
                     && start.is_finite()
@@ -599,7 +688,13 @@ impl<'a> Fuzz<'a> {
             17 => {
                 self.note(format!("fmi2EnterInitializationMode in {st:?}"));
                 let s = unsafe { api.fmi2EnterInitializationMode(c) };
-                let allowed: &[Status] = if !allowed_in(table::ENTER_INIT) { &[ERROR] } else if self.insts[k].m.tainted { &[OK, ERROR] } else { &[OK] };
+                let allowed: &[Status] = if !allowed_in(table::ENTER_INIT) {
+                    &[ERROR]
+                } else if self.insts[k].m.tainted {
+                    &[OK, ERROR]
+                } else {
+                    &[OK]
+                };
                 self.expect(k, "fmi2EnterInitializationMode", s, allowed, before);
                 if s == OK {
                     let m = &mut self.insts[k].m;
@@ -611,7 +706,13 @@ impl<'a> Fuzz<'a> {
             18 => {
                 self.note(format!("fmi2ExitInitializationMode in {st:?}"));
                 let s = unsafe { api.fmi2ExitInitializationMode(c) };
-                let allowed: &[Status] = if !allowed_in(table::EXIT_INIT) { &[ERROR] } else if self.insts[k].m.tainted { &[OK, ERROR] } else { &[OK] };
+                let allowed: &[Status] = if !allowed_in(table::EXIT_INIT) {
+                    &[ERROR]
+                } else if self.insts[k].m.tainted {
+                    &[OK, ERROR]
+                } else {
+                    &[OK]
+                };
                 self.expect(k, "fmi2ExitInitializationMode", s, allowed, before);
                 if s == OK {
                     self.insts[k].m.st = StepComplete;
@@ -635,9 +736,17 @@ impl<'a> Fuzz<'a> {
                 let mut v = [0.0f64];
                 let (name, s) = unsafe {
                     match which {
-                        0 => ("fmi2GetDirectionalDerivative", api.fmi2GetDirectionalDerivative(c, vr.as_ptr(), 1, vr.as_ptr(), 1, v.as_ptr(), v.as_mut_ptr())),
-                        1 => ("fmi2SetRealInputDerivatives", api.fmi2SetRealInputDerivatives(c, vr.as_ptr(), 1, order.as_ptr(), v.as_ptr())),
-                        2 => ("fmi2GetRealOutputDerivatives", api.fmi2GetRealOutputDerivatives(c, vr.as_ptr(), 1, order.as_ptr(), v.as_mut_ptr())),
+                        0 => (
+                            "fmi2GetDirectionalDerivative",
+                            api.fmi2GetDirectionalDerivative(c, vr.as_ptr(), 1, vr.as_ptr(), 1, v.as_ptr(), v.as_mut_ptr()),
+                        ),
+                        1 => {
+                            ("fmi2SetRealInputDerivatives", api.fmi2SetRealInputDerivatives(c, vr.as_ptr(), 1, order.as_ptr(), v.as_ptr()))
+                        }
+                        2 => (
+                            "fmi2GetRealOutputDerivatives",
+                            api.fmi2GetRealOutputDerivatives(c, vr.as_ptr(), 1, order.as_ptr(), v.as_mut_ptr()),
+                        ),
                         _ => ("fmi2CancelStep", api.fmi2CancelStep(c)),
                     }
                 };
@@ -674,7 +783,11 @@ impl<'a> Fuzz<'a> {
             .iter()
             .map(|v| {
                 let s0 = v.start_f64().unwrap_or(0.0);
-                if self.rng.chance(90) { s0 } else { s0 + self.rng.uniform(-1e-3, 1e-3) * s0.abs().max(1e-3) }
+                if self.rng.chance(90) {
+                    s0
+                } else {
+                    s0 + self.rng.uniform(-1e-3, 1e-3) * s0.abs().max(1e-3)
+                }
             })
             .collect();
         self.note(format!("exchange: fmi2SetReal(inputs = {xs:?})"));
@@ -732,23 +845,47 @@ impl<'a> Fuzz<'a> {
         }
     }
 
-    /// Every Real output finite (the FMU promises it after a successful step/initialization).
+    /// Every output, Real and Integer, finite and within its [min, max] (the FMU promises it
+    /// after a successful step or initialization).
     fn check_outputs_finite(&mut self, k: usize, when: &str) {
-        let outs: Vec<u32> = self.lib.md.select(Ty::Real, Causality::Output).iter().map(|v| v.vr).collect();
-        let mut y = vec![0.0; outs.len()];
+        self.read_outputs(k, when, false);
+    }
+
+    /// Read every output; with `may_fail` the FMU may refuse (fmi2Error: the instance is then
+    /// in the error state), else it must answer fmi2OK. Whatever it hands out with fmi2OK must
+    /// pass [`output_ok`].
+    fn read_outputs(&mut self, k: usize, when: &str, may_fail: bool) {
+        let allowed: &[Status] = if may_fail { &[OK, ERROR] } else { &[OK] };
+        let reals: Vec<&Var> = self.lib.md.select(Ty::Real, Causality::Output);
+        let ints: Vec<&Var> = [Ty::Integer, Ty::Enumeration].iter().flat_map(|&t| self.lib.md.select(t, Causality::Output)).collect();
+        let (rvr, ivr): (Vec<u32>, Vec<u32>) = (reals.iter().map(|v| v.vr).collect(), ints.iter().map(|v| v.vr).collect());
+        let mut y = vec![0.0; rvr.len()];
+        let mut n = vec![0i32; ivr.len()];
         let before = errors_logged(&self.insts[k].name).0;
-        let s = unsafe { self.lib.b.fmi2GetReal(self.insts[k].c, outs.as_ptr(), outs.len(), y.as_mut_ptr()) };
-        self.expect(k, "fmi2GetReal", s, &[OK], before);
-        if let Some((j, v)) = y.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            let name = &self.lib.md.select(Ty::Real, Causality::Output)[j].name;
-            self.fail(&format!("{when}: output {name} = {v}"));
+        let s = unsafe { self.lib.b.fmi2GetReal(self.insts[k].c, rvr.as_ptr(), rvr.len(), y.as_mut_ptr()) };
+        self.expect(k, "fmi2GetReal", s, allowed, before);
+        if s != OK {
+            return;
+        }
+        let s = unsafe { self.lib.b.fmi2GetInteger(self.insts[k].c, ivr.as_ptr(), ivr.len(), n.as_mut_ptr()) };
+        self.expect(k, "fmi2GetInteger", s, &[OK], before);
+        let bad = reals.iter().zip(&y).find(|(v, &x)| !output_ok(v, Ty::Real, x, 0)).map(|(v, x)| format!("{} = {x}", v.name));
+        let bad = bad
+            .or_else(|| ints.iter().zip(&n).find(|(v, &i)| !output_ok(v, Ty::Integer, 0.0, i)).map(|(v, i)| format!("{} = {i}", v.name)));
+        if let Some(what) = bad {
+            self.fail(&format!("{when}: output {what}"));
         }
     }
 
     /// Values read back equal the values set (or the start values); outputs finite while untainted.
     fn check_values(&mut self, k: usize, ty: Ty, vrs: &[u32], rv: &[f64], iv: &[i32]) {
         for (j, &r) in vrs.iter().enumerate() {
-            let var = self.lib.md.by_vr(ty, r).or_else(|| if ty == Ty::Integer { self.lib.md.by_vr(Ty::Enumeration, r) } else { None }).expect("valid vr");
+            let var = self
+                .lib
+                .md
+                .by_vr(ty, r)
+                .or_else(|| if ty == Ty::Integer { self.lib.md.by_vr(Ty::Enumeration, r) } else { None })
+                .expect("valid vr");
             let got = match ty {
                 Ty::Real => Val::R(rv[j]),
                 Ty::Boolean => Val::B(iv[j] != 0),
@@ -762,8 +899,9 @@ impl<'a> Fuzz<'a> {
                 if !same {
                     self.fail(&format!("{} read back as {got:?}, expected {want:?}", var.name));
                 }
-            } else if ty == Ty::Real && !self.insts[k].m.tainted && self.insts[k].m.st != Error && !rv[j].is_finite() {
-                self.fail(&format!("{} = {} with every variable at its start value", var.name, rv[j]));
+            } else if self.insts[k].m.st != Error && !output_ok(var, ty, rv[j], iv[j]) {
+                let v = if ty == Ty::Real { rv[j].to_string() } else { iv[j].to_string() };
+                self.fail(&format!("{} = {v} handed out with fmi2OK (tainted: {})", var.name, self.insts[k].m.tainted));
             }
         }
     }
@@ -776,8 +914,13 @@ impl<'a> Fuzz<'a> {
             0..=5 if !mine.is_empty() => mine[self.rng.below(mine.len() as u64) as usize].0,
             6 if !self.insts[k].freed.is_empty() => *self.rng.pick(&self.insts[k].freed),
             7 => {
-                let others: Vec<b::fmi2FMUstate> = self.insts.iter().enumerate().filter(|(j, _)| *j != k).flat_map(|(_, i)| i.states.iter().map(|s| s.0)).collect();
-                if others.is_empty() { null_mut() } else { *self.rng.pick(&others) }
+                let others: Vec<b::fmi2FMUstate> =
+                    self.insts.iter().enumerate().filter(|(j, _)| *j != k).flat_map(|(_, i)| i.states.iter().map(|s| s.0)).collect();
+                if others.is_empty() {
+                    null_mut()
+                } else {
+                    *self.rng.pick(&others)
+                }
             }
             8 => 0x10 as b::fmi2FMUstate,
             _ => null_mut(),
@@ -911,7 +1054,8 @@ impl<'a> Fuzz<'a> {
         let was = p;
         self.note(format!("fmi2DeSerializeFMUstate({what}, {} bytes, *state = {p:?}) in {st:?}", bytes.len()));
         let data = if null_data { null() } else { bytes.as_ptr() as *const c_char };
-        let s = unsafe { self.lib.b.fmi2DeSerializeFMUstate(self.insts[k].c, data, bytes.len(), if null_arg { null_mut() } else { &mut p }) };
+        let s =
+            unsafe { self.lib.b.fmi2DeSerializeFMUstate(self.insts[k].c, data, bytes.len(), if null_arg { null_mut() } else { &mut p }) };
         let ok = allowed_in_tbl(table::FMU_STATE, st) && !null_data && !null_arg && model.is_some();
         self.expect(k, "fmi2DeSerializeFMUstate", s, if ok { &[OK] } else { &[ERROR] }, before);
         if s == OK {
@@ -926,7 +1070,13 @@ impl<'a> Fuzz<'a> {
         let cats = &self.lib.md.log_categories;
         let n = self.rng.below(3) as usize;
         let names: Vec<CString> = (0..n)
-            .map(|_| if self.rng.chance(85) && !cats.is_empty() { CString::new(self.rng.pick(cats).as_str()).unwrap() } else { CString::new("noSuchCategory").unwrap() })
+            .map(|_| {
+                if self.rng.chance(85) && !cats.is_empty() {
+                    CString::new(self.rng.pick(cats).as_str()).unwrap()
+                } else {
+                    CString::new("noSuchCategory").unwrap()
+                }
+            })
             .collect();
         let ptrs: Vec<*const c_char> = names.iter().map(|c| c.as_ptr()).collect();
         let on = self.rng.chance(50);
@@ -935,7 +1085,13 @@ impl<'a> Fuzz<'a> {
         self.note(format!("fmi2SetDebugLogging({on}, {names:?}) in {st:?}"));
         let s = unsafe { self.lib.b.fmi2SetDebugLogging(self.insts[k].c, on as i32, n, if null_arr { null() } else { ptrs.as_ptr() }) };
         let known = names.iter().all(|c| cats.iter().any(|k| k.as_str() == c.to_str().unwrap()));
-        self.expect(k, "fmi2SetDebugLogging", s, if allowed_in_tbl(table::SET_DEBUG_LOGGING, st) && known && !null_arr { &[OK] } else { &[ERROR] }, before);
+        self.expect(
+            k,
+            "fmi2SetDebugLogging",
+            s,
+            if allowed_in_tbl(table::SET_DEBUG_LOGGING, st) && known && !null_arr { &[OK] } else { &[ERROR] },
+            before,
+        );
     }
 
     fn status(&mut self, k: usize, st: St, before: u64) {
@@ -964,7 +1120,8 @@ impl<'a> Fuzz<'a> {
         // GetStatus(DoStepStatus) is an error, GetStringStatus(PendingStatus) answers "".
         let defined = matches!((which, kind), (1, 2) | (3, 3) | (4, 1));
         let ok = allowed_in_tbl(table::STATUS, st) && defined && !null_v;
-        let name = ["fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus", "fmi2GetStringStatus"][which as usize];
+        let name =
+            ["fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus", "fmi2GetStringStatus"][which as usize];
         self.expect(k, name, s, if ok { &[OK] } else { &[ERROR] }, before);
         if s == OK && which == 1 && r.to_bits() != self.insts[k].m.time.to_bits() {
             let t = self.insts[k].m.time;
@@ -1121,7 +1278,15 @@ fn random_fmi_call_sequences_follow_the_standard_for_every_fmu() {
             eprintln!("  {k:<30} {:>7} {:>5} {:>7} {:>3}", c[0], c[1], c[2], c[3]);
         }
         // Every kind of call was exercised, and both outcomes of the important ones.
-        for name in ["fmi2DoStep", "fmi2SetReal", "fmi2GetReal", "fmi2SetFMUstate", "fmi2DeSerializeFMUstate", "fmi2SetupExperiment", "fmi2Terminate"] {
+        for name in [
+            "fmi2DoStep",
+            "fmi2SetReal",
+            "fmi2GetReal",
+            "fmi2SetFMUstate",
+            "fmi2DeSerializeFMUstate",
+            "fmi2SetupExperiment",
+            "fmi2Terminate",
+        ] {
             let c = f.counts.get(name).copied().unwrap_or_default();
             assert!(c[0] > 0 && c[2] > 0, "{}: {name} was not exercised with both fmi2OK and fmi2Error: {c:?}", lib.id());
         }

@@ -11,7 +11,9 @@ const R: f64 = 3.3;
 fn clamped_plant(gap0: f64, force_model: i32) -> System {
     let mut sys = System::new();
     sys.add("plant", &common::fmus().plant).unwrap();
-    for (k, v) in [("fix_magnet", 1.0), ("track_model", 0.0), ("start_in_equilibrium", 0.0), ("gap0", gap0), ("force_model", force_model as f64)] {
+    for (k, v) in
+        [("fix_magnet", 1.0), ("track_model", 0.0), ("start_in_equilibrium", 0.0), ("gap0", gap0), ("force_model", force_model as f64)]
+    {
         sys.set_parameter(&format!("plant.{k}"), v).unwrap();
     }
     sys
@@ -23,9 +25,7 @@ fn coil_current_follows_the_analytic_first_order_rise() {
     let (gap, u) = (0.006, 5.0);
     let mut sys = clamped_plant(gap, 3);
     let uvar = sys.var("plant", "u").unwrap();
-    let t = sys
-        .simulate(0.0, 0.3, 1e-4, &["plant.i", "plant.gap", "plant.B"], &mut |_, s| s.set_real(&uvar, u))
-        .unwrap();
+    let t = sys.simulate(0.0, 0.3, 1e-4, &["plant.i", "plant.gap", "plant.B"], &mut |_, s| s.set_real(&uvar, u)).unwrap();
     let tau = MU0 * N * N * S / (2.0 * gap * R);
     let (time, i) = (t.col("time"), t.col("plant.i"));
     let i_inf = u / R;
@@ -51,9 +51,9 @@ fn force_output_is_the_chosen_law() {
     let gap = 0.005;
     type Law = fn(f64, f64) -> f64;
     let laws: [(i32, Law); 4] = [
-        (0, |b, _| S * b * b / MU0),                    // eq (2)
-        (1, |b, d| 0.077141 * b * b / (d * d)),         // eq (16)
-        (2, |b, d| 15.672928 * b * b / d),              // eq (19)
+        (0, |b, _| S * b * b / MU0),                      // eq (2)
+        (1, |b, d| 0.077141 * b * b / (d * d)),           // eq (16)
+        (2, |b, d| 15.672928 * b * b / d),                // eq (19)
         (3, |b, d| 19.955073 * b * b / (d + 0.00135773)), // eq (21)
     ];
     for (code, law) in laws {

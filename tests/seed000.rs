@@ -30,6 +30,31 @@ fn poles_of_the_ideal_fl_loop_are_the_papers_within_1e_3() {
     assert!((r.dc_gain - 1.0).abs() < 1e-4, "set-point to gap DC gain {}", r.dc_gain);
 }
 
+/// The paper's main claim (eq 41–44): on the elastic track, with the track states known, the
+/// feedback-linearizing law makes the magnet-and-track loop exactly the linear system of
+/// eq (44): the same four poles as on the rigid track, and no trace of the track's own mode
+/// (13.8 Hz, ω1 = √(k_t/m2) = 86.7 rad/s, undamped here), whose response a linear law on the
+/// gap alone would carry. Identified through the FMUs from the set-point and from forces on
+/// the magnet and on the track, with the gap, the flux and the track displacement measured.
+#[test]
+fn exact_linearization_on_the_elastic_track_gives_the_eq44_poles() {
+    let f = common::fmus();
+    let cfg = poles::standard_configs().into_iter().find(|c| c.label == "elastic-ideal").unwrap();
+    assert!(cfg.elastic);
+    let r = poles::identify(&cfg, &f.plant, &f.controller).unwrap();
+    for (paper, got, rel) in r.match_paper() {
+        assert!(rel < 1e-3, "paper pole {paper} vs identified {got}: rel. diff {rel:.2e}; all poles {:?}", r.poles);
+    }
+    let omega1 = (20000.0f64 / 2.66).sqrt();
+    for p in &r.poles {
+        let paper = poles::PAPER_POLES.iter().any(|q| (p - q).norm() / q.norm() < 1e-3);
+        assert!(paper || p.re < -500.0, "pole {p} is neither one of eq (44) nor fast; all poles {:?}", r.poles);
+        assert!((p.norm() - omega1).abs() > 5.0 || paper, "the track mode (|s| = {omega1:.1}) is left in the loop: {p}");
+    }
+    assert_eq!(r.poles.iter().filter(|p| p.re > -500.0).count(), 4, "{:?}", r.poles);
+    assert!((r.dc_gain - 1.0).abs() < 1e-4, "set-point to gap DC gain {}", r.dc_gain);
+}
+
 #[test]
 fn poles_of_the_shipped_loop_are_stable_and_show_what_the_ideal_leaves_out() {
     let f = common::fmus();
@@ -47,7 +72,8 @@ fn poles_of_the_shipped_loop_are_stable_and_show_what_the_ideal_leaves_out() {
 fn square_wave_tracks_without_overshoot_and_flux_follows() {
     let runs = run("square-wave");
     let t = &runs[0].1;
-    let (time, gap, r, b, bd) = (t.col("time"), t.col("plant.gap"), t.col("controller.gap_ref"), t.col("plant.B"), t.col("controller.B_des"));
+    let (time, gap, r, b, bd) =
+        (t.col("time"), t.col("plant.gap"), t.col("controller.gap_ref"), t.col("plant.B"), t.col("controller.B_des"));
     // Edges at 0.5 (5 -> 6 mm), 1.5 (6 -> 4), 2.5 (4 -> 6), ... 5.5 (4 -> 6).
     let mut edges = 0;
     for (k, tt) in time.iter().enumerate().skip(1) {
@@ -85,7 +111,12 @@ fn weight_drop_gap_back_within_02mm_03s_after_the_impact() {
     let t = &runs[0].1;
     let (time, gap, zt, ft) = (t.col("time"), t.col("plant.gap"), t.col("plant.z_track"), t.col("plant.F_track"));
     // The impact really happens: 0.70 N s in the pulse, the track pushed down.
-    let impulse: f64 = ft.windows(2).zip(&time).filter(|(_, tt)| **tt >= scenarios::DROP_TIME && **tt < scenarios::DROP_TIME + 0.005).map(|(w, _)| (w[0] - 0.6 * 9.81) * 1e-4).sum();
+    let impulse: f64 = ft
+        .windows(2)
+        .zip(&time)
+        .filter(|(_, tt)| **tt >= scenarios::DROP_TIME && **tt < scenarios::DROP_TIME + 0.005)
+        .map(|(w, _)| (w[0] - 0.6 * 9.81) * 1e-4)
+        .sum();
     assert!((impulse - 0.6 * (2.0f64 * 9.81 * 0.07).sqrt()).abs() < 0.02, "impulse {impulse} N s");
     assert!(metrics::max_deviation(&time, &zt, scenarios::DROP_TIME, 1.6, zt[0]) > 1e-3, "the track moved by more than 1 mm");
     let dev = metrics::max_deviation(&time, &gap, scenarios::DROP_TIME + 0.3, 1.6, 0.005);
@@ -163,7 +194,8 @@ fn force_fit_on_plant_fmu_static_data_recovers_k1_k2_and_ranks_eq21_first() {
 fn track_states_from_a_biased_accelerometer_stay_within_02mm_for_20s() {
     let runs = run("estimator-bias");
     let t = &runs[0].1;
-    let (time, gap, zt, ze, b) = (t.col("time"), t.col("plant.gap"), t.col("plant.z_track"), t.col("controller.z_track_est"), t.col("controller.a_bias_est"));
+    let (time, gap, zt, ze, b) =
+        (t.col("time"), t.col("plant.gap"), t.col("plant.z_track"), t.col("controller.z_track_est"), t.col("controller.a_bias_est"));
     assert!(time[time.len() - 1] >= 20.0 - 1e-9);
     let err = zt.iter().zip(&ze).map(|(a, e)| (a - e).abs()).fold(0.0, f64::max);
     assert!(err < 0.2e-3, "track-state estimate off by {:.3} mm", err * 1e3);

@@ -20,7 +20,7 @@ maglev coupling [--steps H1,H2,...] [--no-build]\n                              
 maglev interface <ModelIdentifier>      print the variable table (Markdown) of an FMU\n  \
 maglev bench [--steps N] [--quick] [--no-python] [--no-instructions] [--no-build]\n                                          ns per doStep of every FMU (C ABI), real-time factors, vs pythonfmu/fmpy and scipy\n  \
 maglev diagnose --data FILE.csv --base rig-empirical|rig-fitted|PARAMS.toml [--out DIR] [--holdout F] [--no-build]\n                                          compare a rig record with a base model, name the missing effect,\n                                          write the updated MaglevPlant.fmu, params.toml, report.json/.md (DIR: diagnosis/)\n  \
-maglev synth-record --effect NAME|none --seed N --out FILE.csv [--duration S] [--base rig-fitted|rig-empirical] [--controller fl|pd]\n                                          generate a closed-loop rig record with a hidden effect (printed, and in FILE.truth.toml)\n  \
+maglev synth-record --effect NAME|none --seed N --out FILE.csv[.gz] [--duration S] [--base rig-fitted|rig-empirical] [--controller fl|pd] [--set NAME=VALUE]...\n                                          generate a closed-loop rig record with a hidden effect (printed, and in FILE.truth.toml;\n                                          --set fixes a parameter of the effect instead of drawing it)\n  \
 maglev help                             this text\n\nSCENARIOS:\n",
     );
     for sc in scenarios::ALL {
@@ -115,10 +115,7 @@ fn run(args: &[String]) -> Result<(), String> {
         }
         "interface" => {
             let id = args.get(1).ok_or("interface: name a model (MaglevPlant, LevitationController, DemPlant, DemController)")?;
-            let spec = maglev_fmu::models::ALL
-                .iter()
-                .find(|s| s.model_identifier == id)
-                .ok_or_else(|| format!("unknown model '{id}'"))?;
+            let spec = maglev_fmu::models::ALL.iter().find(|s| s.model_identifier == id).ok_or_else(|| format!("unknown model '{id}'"))?;
             let iface = fmi2_interface::Interface::from_toml(spec.interface_toml)?;
             print!("{}", iface.markdown_table());
             Ok(())
@@ -133,7 +130,10 @@ fn run(args: &[String]) -> Result<(), String> {
                     "--no-build" => build = false,
                     "--steps" => {
                         let list = it.next().ok_or("--steps needs a comma-separated list of steps in seconds")?;
-                        steps = list.split(',').map(|x| x.trim().parse::<f64>().map_err(|e| format!("--steps: '{x}': {e}"))).collect::<Result<_, _>>()?;
+                        steps = list
+                            .split(',')
+                            .map(|x| x.trim().parse::<f64>().map_err(|e| format!("--steps: '{x}': {e}")))
+                            .collect::<Result<_, _>>()?;
                         if let Some(bad) = steps.iter().find(|h| !(**h > 0.0 && h.is_finite())) {
                             return Err(format!("--steps: {bad} is not a positive step"));
                         }
@@ -206,7 +206,10 @@ fn run(args: &[String]) -> Result<(), String> {
                 for (k, v) in &extra {
                     println!("  with {k} = {v}");
                 }
-                println!("{:<10} {:<11} {:>12} {:>12}   undisturbed point: PID / decoupling", "scenario", "controller", "point A", "point B");
+                println!(
+                    "{:<10} {:<11} {:>12} {:>12}   undisturbed point: PID / decoupling",
+                    "scenario", "controller", "point A", "point B"
+                );
                 for sc in dem_list {
                     let (s, files) = dem_scenarios::run(sc, &plant, &ctrl, &out, &extra, ideal_current)?;
                     for (c, (label, _)) in dem_scenarios::CONTROLLERS.iter().enumerate() {
@@ -274,7 +277,14 @@ fn run(args: &[String]) -> Result<(), String> {
         }
         "sweep" => {
             let o = parse(rest, &["nk", "nd", "k-min", "k-max", "d-max", "t-end"])?;
-            let grid = sweep::Grid::new(o.get("k-min", 2e3)?, o.get("k-max", 1e5)?, o.get("nk", 30)?, o.get("d-max", 2e-3)?, o.get("nd", 9)?, o.get("t-end", 3.0)?)?;
+            let grid = sweep::Grid::new(
+                o.get("k-min", 2e3)?,
+                o.get("k-max", 1e5)?,
+                o.get("nk", 30)?,
+                o.get("d-max", 2e-3)?,
+                o.get("nd", 9)?,
+                o.get("t-end", 3.0)?,
+            )?;
             let (plant, ctrl) = fmus(o.build)?;
             let ctrls = sweep::pd_and_fl();
             let cells = sweep::run(&grid, &ctrls, &plant, &ctrl, true);
@@ -297,18 +307,32 @@ fn run(args: &[String]) -> Result<(), String> {
         }
         "fit-force" => {
             let o = parse(rest, &["data", "mass", "pole-area"])?;
-            let data = o.opt("data").ok_or("fit-force: give --data FILE (CSV with columns gap [m], B [T], F [N]; or --mass KG for F = m1 g)")?;
+            let data =
+                o.opt("data").ok_or("fit-force: give --data FILE (CSV with columns gap [m], B [T], F [N]; or --mass KG for F = m1 g)")?;
             let weight = match o.opt("mass") {
                 Some(m) => Some(m.parse::<f64>().map_err(|_| format!("--mass {m}: not a number"))? * maglev_fmu::physics::G),
                 None => None,
             };
             let d = fit_force::read_csv(Path::new(data), weight)?;
             let fits = fit_force::fit_all(&d, o.get("pole-area", 0.0019)?)?;
-            println!("{} rows from {data}, gaps {:.3}-{:.3} mm", d.len(), 1e3 * d.gap.iter().copied().fold(f64::INFINITY, f64::min), 1e3 * d.gap.iter().copied().fold(0.0, f64::max));
+            println!(
+                "{} rows from {data}, gaps {:.3}-{:.3} mm",
+                d.len(),
+                1e3 * d.gap.iter().copied().fold(f64::INFINITY, f64::min),
+                1e3 * d.gap.iter().copied().fold(0.0, f64::max)
+            );
             println!("{:<5} {:<9} {:>14} {:>14} {:>12}  parameters", "rank", "model", "max rel err", "rms rel err", "at gap [mm]");
             for (k, f) in fits.iter().enumerate() {
                 let rank = if f.fitted { format!("{}", k + 1) } else { "ref".into() };
-                println!("{:<5} {:<9} {:>13.3}% {:>13.3}% {:>12.3}  {}", rank, f.equation, 100.0 * f.max_rel_error, 100.0 * f.rms_rel_error, 1e3 * f.gap_of_max, f.parameters());
+                println!(
+                    "{:<5} {:<9} {:>13.3}% {:>13.3}% {:>12.3}  {}",
+                    rank,
+                    f.equation,
+                    100.0 * f.max_rel_error,
+                    100.0 * f.rms_rel_error,
+                    1e3 * f.gap_of_max,
+                    f.parameters()
+                );
             }
             let png = o.out.join("fit-force.png");
             fit_force::plot(&d, &fits, &png)?;
@@ -319,7 +343,14 @@ fn run(args: &[String]) -> Result<(), String> {
             let o = parse(rest, &["noise", "samples", "seed", "force-model"])?;
             let (plant, _) = fmus(o.build)?;
             let gaps: Vec<f64> = (0..=25).map(|k| 3e-3 + 2e-4 * k as f64).collect();
-            let d = fit_force::static_data_from_plant(&plant, &gaps, o.get("samples", 400)?, o.get("noise", 0.005)?, o.get("force-model", 3)?, o.get("seed", 1)?)?;
+            let d = fit_force::static_data_from_plant(
+                &plant,
+                &gaps,
+                o.get("samples", 400)?,
+                o.get("noise", 0.005)?,
+                o.get("force-model", 3)?,
+                o.get("seed", 1)?,
+            )?;
             let path = o.out.join("static-data.csv");
             let path = match o.positional.first() {
                 Some(p) => PathBuf::from(p),
@@ -401,8 +432,15 @@ fn run_ssp(args: &[String]) -> Result<(), String> {
     ssp::write(&spec, &package::fmu_dir(), &out)?;
     println!("wrote {}", out.display());
     if let Some(csv) = csv {
-        let record: Vec<&str> = if beam { crossing::RECORD.to_vec() } else { vec!["plant.gap", "plant.z_track", "plant.F_load", "controller.u", "plant.contact"] };
-        let t = spec.simulate(&package::fmu_dir(), maglev_fmu::master::Ordering::Jacobi, &record, |_| maglev_fmu::scenarios::Stimulus { gap_ref: 0.005, ..Default::default() })?;
+        let record: Vec<&str> = if beam {
+            crossing::RECORD.to_vec()
+        } else {
+            vec!["plant.gap", "plant.z_track", "plant.F_load", "controller.u", "plant.contact"]
+        };
+        let t = spec.simulate(&package::fmu_dir(), maglev_fmu::master::Ordering::Jacobi, &record, |_| maglev_fmu::scenarios::Stimulus {
+            gap_ref: 0.005,
+            ..Default::default()
+        })?;
         t.write_csv(&csv)?;
         println!("wrote {}", csv.display());
     }
@@ -436,7 +474,14 @@ fn diagnose(args: &[String]) -> Result<(), String> {
     let t0 = std::time::Instant::now();
     let rec = record::read(&data)?;
     let d = diagnose::shoot::Data::new(&rec);
-    eprintln!("{}: {} samples at {} s, {:.1} s; channels {}", data.display(), rec.len(), rec.dt, rec.duration(), d.channels.iter().map(|c| c.name()).collect::<Vec<_>>().join(", "));
+    eprintln!(
+        "{}: {} samples at {} Hz, {:.1} s; channels {}",
+        data.display(),
+        rec.len(),
+        format!("{:.6}", 1.0 / rec.dt).trim_end_matches('0').trim_end_matches('.'),
+        rec.duration(),
+        d.channels.iter().map(|c| c.name()).collect::<Vec<_>>().join(", ")
+    );
     let diag = diagnose::diagnose(&rec, &base, &opts)?;
     let files = report::write_all(&diag, &d, &base_label, &out, report::FmuSource::Build { build })?;
     println!("effect: {}", diag.effect);
@@ -458,7 +503,16 @@ fn diagnose(args: &[String]) -> Result<(), String> {
     );
     println!("{:<32} {:>9} {:>10} {:>8} {:>10} {:>10} {:>7}", "candidate", "rho hold", "dBIC", "rho fit", "NRMSE", "mean NRMSE", "time");
     for c in &diag.candidates {
-        println!("{:<32} {:>9.3} {:>10.0} {:>8.3} {:>10.5} {:>10.5} {:>6.1}s", c.label(), c.rho_holdout, c.delta_bic, c.rho_fit, c.nrmse_holdout, c.nrmse_mean_holdout, c.seconds);
+        println!(
+            "{:<32} {:>9.3} {:>10.0} {:>8.3} {:>10.5} {:>10.5} {:>6.1}s",
+            c.label(),
+            c.rho_holdout,
+            c.delta_bic,
+            c.rho_fit,
+            c.nrmse_holdout,
+            c.nrmse_mean_holdout,
+            c.seconds
+        );
     }
     for f in files {
         println!("wrote {}", f.display());
@@ -487,6 +541,12 @@ fn synth_record(args: &[String]) -> Result<(), String> {
                 }
             }
             "--out" => out = Some(PathBuf::from(val("a CSV file")?)),
+            "--set" => {
+                let kv = val("NAME=VALUE")?;
+                let (k, v) = kv.split_once('=').ok_or_else(|| format!("--set {kv}: expected NAME=VALUE"))?;
+                let x: f64 = v.parse().map_err(|_| format!("--set {kv}: '{v}' is not a number"))?;
+                o.set.push((k.to_string(), x));
+            }
             s => return Err(format!("synth-record: unknown argument '{s}'\n\n{}", help())),
         }
     }
@@ -496,13 +556,25 @@ fn synth_record(args: &[String]) -> Result<(), String> {
     }
     let s = synth::synth(&o)?;
     s.record.write_csv(&out)?;
-    let mut truth = format!("# Hidden in {}: effect = {} {}\n# diagnose against base = {}\n[hidden]\neffect = \"{}\"\nvariant = \"{}\"\nbase = \"{}\"\nseed = {}\ncontroller = \"{}\"\n[hidden.parameters]\n", out.display(), s.effect, s.variant, s.base_name, s.effect, s.variant, s.base_name, o.seed, o.controller.name());
+    let file = out.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+    let mut truth = format!("# Hidden in {file}: effect = {} {}\n# diagnose against base = {}\n[hidden]\neffect = \"{}\"\nvariant = \"{}\"\nbase = \"{}\"\nseed = {}\ncontroller = \"{}\"\nduration = {:?}\n[hidden.parameters]\n", s.effect, s.variant, s.base_name, s.effect, s.variant, s.base_name, o.seed, o.controller.name(), o.duration);
     for (k, v) in &s.effect_params {
         truth.push_str(&format!("{k} = {v:e}\n"));
     }
-    let truth_path = out.with_extension("truth.toml");
+    let stem = file.strip_suffix(".gz").unwrap_or(&file);
+    let truth_path = out.with_file_name(format!("{}.truth.toml", stem.strip_suffix(".csv").unwrap_or(stem)));
     std::fs::write(&truth_path, &truth).map_err(|e| format!("{}: {e}", truth_path.display()))?;
-    println!("wrote {} ({} samples, {:.1} s); hidden: {} {} {:?} (draw {}); diagnose against --base {}", out.display(), s.record.len(), s.record.duration(), s.effect, s.variant, s.effect_params, s.attempts, s.base_name);
+    println!(
+        "wrote {} ({} samples, {:.1} s); hidden: {} {} {:?} (draw {}); diagnose against --base {}",
+        out.display(),
+        s.record.len(),
+        s.record.duration(),
+        s.effect,
+        s.variant,
+        s.effect_params,
+        s.attempts,
+        s.base_name
+    );
     println!("wrote {}", truth_path.display());
     Ok(())
 }

@@ -178,7 +178,9 @@ mod tests {
         let geo = DemGeometry::TABLE1;
         let k = force_constant(663.0, 0.0015);
         let c = Decoupling::new(&geo, k);
-        for &(d1, d2, n1, n2, v1, v2) in &[(0.005, 0.005, 36.5, 36.5, 0.0, 0.0), (0.0042, 0.0061, 10.0, 60.0, 3.0, -2.0), (0.007, 0.003, 0.0, 0.0, -4.0, 5.0)] {
+        for &(d1, d2, n1, n2, v1, v2) in
+            &[(0.005, 0.005, 36.5, 36.5, 0.0, 0.0), (0.0042, 0.0061, 10.0, 60.0, 3.0, -2.0), (0.007, 0.003, 0.0, 0.0, -4.0, 5.0)]
+        {
             let (i1, i2) = c.currents(d1, d2, n1, n2, v1, v2);
             let (g1, g2) = geo.magnet_gaps(d1, d2);
             let (a1, a2) = geo.accelerations(force(k, i1, g1), force(k, i2, g2), n1, n2);

@@ -111,13 +111,7 @@ pub struct TrackLaw {
 impl TrackConstants {
     pub fn compile(&self) -> TrackLaw {
         let w2 = self.omega * self.omega;
-        TrackLaw {
-            c: self.c(),
-            c_w2: self.c() * w2,
-            z1_offset: self.z1_ref(0.0),
-            m_w2: self.modal_mass * w2,
-            m1_over_w2: self.m1 / w2,
-        }
+        TrackLaw { c: self.c(), c_w2: self.c() * w2, z1_offset: self.z1_ref(0.0), m_w2: self.modal_mass * w2, m1_over_w2: self.m1 / w2 }
     }
 }
 
@@ -150,10 +144,59 @@ pub fn z_rigid(gap: f64, gap_rate: f64, f: f64, f_dot: f64, m1: f64) -> [f64; 4]
 mod tests {
     use super::*;
 
+    /// Largest real part of the roots of `s⁴ + a4 s³ + a3 s² + a2 s + a1`: the eigenvalues
+    /// of its companion matrix (an independent check of the Routh conditions).
+    fn largest_real_part(g: &Gains) -> f64 {
+        let c = nalgebra::Matrix4::new(-g.a4, -g.a3, -g.a2, -g.a1, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+        c.complex_eigenvalues().iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// One case per Routh condition of erratum 3, each failing that condition alone where it
+    /// can: (1) a coefficient not positive, (3) `a4 a3 a2 > a2² + a4² a1` alone. Condition (2)
+    /// `a4 a3 > a2` cannot fail alone: with positive coefficients `a4 a3 ≤ a2` gives
+    /// `a4 a3 a2 ≤ a2² < a2² + a4² a1`, so (3) fails with it. Each verdict is checked against
+    /// the roots.
     #[test]
-    fn paper_gains_are_hurwitz() {
-        assert!(Gains::PAPER.hurwitz());
-        assert!(!Gains { a1: 5e6, a2: 4e5, a3: 8200.0, a4: 10.0 }.hurwitz());
+    fn each_routh_condition_is_needed() {
+        let p = Gains::PAPER;
+        let cond2 = |g: &Gains| g.a4 * g.a3 > g.a2;
+        let cond3 = |g: &Gains| g.a4 * g.a3 * g.a2 > g.a2 * g.a2 + g.a4 * g.a4 * g.a1;
+        assert!(p.hurwitz() && largest_real_part(&p) < 0.0);
+        // (1): a1 < 0 (a root at s > 0); (2) and (3) still hold.
+        let g1 = Gains { a1: -1e5, ..p };
+        assert!(cond2(&g1) && cond3(&g1) && !g1.hurwitz());
+        // (2) with (3): a4 small.
+        let g2 = Gains { a4: 10.0, ..p };
+        assert!(!cond2(&g2) && !cond3(&g2) && !g2.hurwitz());
+        // (3) alone: a1 large (a4² a1 = 2.88e11 > a4 a3 a2 − a2² = 2.336e11).
+        let g3 = Gains { a1: 2e7, ..p };
+        assert!(cond2(&g3) && !cond3(&g3) && !g3.hurwitz());
+        for g in [g1, g2, g3] {
+            assert!(largest_real_part(&g) > 0.0, "{g:?}: the roots say stable");
+        }
+        // Just inside (3): stable by both.
+        let g4 = Gains { a1: 1.6e7, ..p };
+        assert!(g4.hurwitz() && largest_real_part(&g4) < 0.0);
+        // Many random gains: the conditions and the roots agree.
+        let mut x = 0x2545_f491_4f6c_dd1d_u64;
+        let mut u = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..2000 {
+            let g = Gains {
+                a1: p.a1 * 10f64.powf(4.0 * u() - 2.0),
+                a2: p.a2 * 10f64.powf(2.0 * u() - 1.0),
+                a3: p.a3 * 10f64.powf(2.0 * u() - 1.0),
+                a4: p.a4 * 10f64.powf(2.0 * u() - 1.0),
+            };
+            let re = largest_real_part(&g);
+            if re.abs() > 1e-6 * g.a4 {
+                assert_eq!(g.hurwitz(), re < 0.0, "{g:?}: largest real part {re}");
+            }
+        }
     }
 
     #[test]

@@ -1,5 +1,6 @@
-//! A measured rig record (the data logger's CSV, `../shared/data/README.md` format): reader
-//! with errors that name the file, line and column, and a writer for generated records.
+//! A measured rig record in the data logger's CSV format (README, "Diagnosing a rig record"),
+//! plain or gzip-compressed: reader with errors that name the file, line and column, and a
+//! writer for generated records.
 //!
 //! Columns (SI units, one header line, comma separated, constant sample period): required
 //! `time, gap_ref, u, gap, B, i`; optional `F_track, a_magnet, z_track, v_track`. Other
@@ -93,7 +94,13 @@ impl Record {
         }
         let tmp = path.with_extension(format!("csv.{}.part", std::process::id()));
         let f = std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
-        let mut w = std::io::BufWriter::new(f);
+        // `.gz`: gzip-compressed, as rig logs are often archived (read back transparently).
+        let sink: Box<dyn Write> = if is_gz_path(path) {
+            Box::new(flate2::write::GzEncoder::new(f, flate2::Compression::best()))
+        } else {
+            Box::new(f)
+        };
+        let mut w = std::io::BufWriter::new(sink);
         let io = |e: std::io::Error| format!("{}: {e}", tmp.display());
         let cols = self.columns();
         writeln!(w, "{}", cols.join(",")).map_err(io)?;
@@ -114,14 +121,25 @@ impl Record {
             writeln!(w, "{line}").map_err(io)?;
         }
         w.flush().map_err(io)?;
-        drop(w);
+        drop(w.into_inner().map_err(|e| io(e.into_error()))?);
         std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
     }
 }
 
-/// Read a record; every error names the file, and where it applies the line and column.
+fn is_gz_path(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e == "gz")
+}
+
+/// Read a record (CSV, or gzip-compressed CSV); every error names the file, and where it
+/// applies the line and column.
 pub fn read(path: &Path) -> Result<Record, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let mut bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    if bytes.starts_with(&[0x1f, 0x8b]) {
+        let mut plain = Vec::with_capacity(bytes.len() * 4);
+        std::io::Read::read_to_end(&mut flate2::read::MultiGzDecoder::new(&bytes[..]), &mut plain)
+            .map_err(|e| format!("{}: gzip data is corrupt or truncated: {e}", path.display()))?;
+        bytes = plain;
+    }
     let text = String::from_utf8(bytes).map_err(|e| format!("{}: not UTF-8 text (byte {})", path.display(), e.utf8_error().valid_up_to()))?;
     parse(&text, path)
 }

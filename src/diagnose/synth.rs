@@ -67,11 +67,14 @@ pub struct Options {
     /// An unmodelled disturbance force on the magnet (amplitude [N], frequency [Hz]), not
     /// logged: an effect outside the library.
     pub disturbance: Option<(f64, f64)>,
+    /// Parameters of the hidden effect fixed instead of drawn (`--set k1=19.955073`): they
+    /// replace or add to the draw, and are listed among the effect's parameters.
+    pub set: Vec<(String, f64)>,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { effect: "none".into(), seed: 1, duration: 12.0, base: None, controller: Controller::Fl, noise: NOISE, disturbance: None }
+        Options { effect: "none".into(), seed: 1, duration: 12.0, base: None, controller: Controller::Fl, noise: NOISE, disturbance: None, set: Vec::new() }
     }
 }
 
@@ -286,7 +289,8 @@ pub fn synth(opts: &Options) -> Result<Synth, String> {
     // is replaced by the next draw of the same seeded stream.
     let mut last_err = String::new();
     for attempt in 1..=MAX_ATTEMPTS {
-        let (variant, changes) = draw(&opts.effect, &base, &base_name, &mut rng)?;
+        let (variant, mut changes) = draw(&opts.effect, &base, &base_name, &mut rng)?;
+        changes.extend(opts.set.iter().cloned());
         let mut truth = base.clone();
         for (k, v) in &changes {
             truth.set(k, *v)?;

@@ -14,9 +14,10 @@
 //! the wrong state) is checked here and answered with fmi2Error.
 #![allow(clippy::missing_safety_doc)]
 
-use super::instance::{Instance, Snapshot, State};
+use super::calls::{Call, State};
+use super::instance::{Instance, Snapshot};
 use super::logger::{Logger, LoggerFn, Status};
-use super::{Model, Variables, VarType};
+use super::{Model, VarType, Variables};
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -77,8 +78,9 @@ unsafe fn component<'a, M: Model>(c: Fmi2Component) -> Option<&'a mut Component<
     Some(comp)
 }
 
-/// Run `f` on the instance; translate `Err` and panics into a logged fmi2Error.
-fn with<M: Model>(c: Fmi2Component, call: &str, f: impl FnOnce(&mut Component<M>) -> Result<Status, String>) -> Fmi2Status {
+/// Run `f` on the instance if the standard's table allows `call` in its state; translate
+/// `Err` and panics into a logged fmi2Error.
+fn with<M: Model>(c: Fmi2Component, call: Call, f: impl FnOnce(&mut Component<M>) -> Result<Status, String>) -> Fmi2Status {
     let res = catch_unwind(AssertUnwindSafe(|| {
         let Some(comp) = (unsafe { component::<M>(c) }) else {
             return FMI2_ERROR;
@@ -86,8 +88,8 @@ fn with<M: Model>(c: Fmi2Component, call: &str, f: impl FnOnce(&mut Component<M>
         if comp.inst.state == State::Fatal {
             return FMI2_FATAL;
         }
-        comp.inst.trace(call);
-        match f(comp) {
+        comp.inst.trace(call.name());
+        match call.check(comp.inst.state).and_then(|()| f(comp)) {
             Ok(s) => s as i32,
             Err(msg) => {
                 comp.inst.log.error(&msg);
@@ -107,7 +109,7 @@ fn with<M: Model>(c: Fmi2Component, call: &str, f: impl FnOnce(&mut Component<M>
             // The instance may be inconsistent after a panic: only reset or free from here.
             let _ = catch_unwind(AssertUnwindSafe(|| {
                 if let Some(comp) = unsafe { component::<M>(c) } {
-                    comp.inst.log.error(&format!("{call}: internal error (panic caught): {what}"));
+                    comp.inst.log.error(&format!("{}: internal error (panic caught): {what}", call.name()));
                     comp.inst.state = State::Error;
                 }
             }));
@@ -164,7 +166,8 @@ fn apply_start_overrides<V: Variables>(vars: &mut V, resource_location: Option<&
         let bad = || format!("{}:{}: expected 'name = value', got '{line}'", path.display(), n + 1);
         let (name, value) = line.split_once('=').ok_or_else(bad)?;
         let (name, value) = (name.trim(), value.trim());
-        let vr = V::INFO.iter().position(|i| i.name == name).ok_or_else(|| format!("{}:{}: no variable '{name}'", path.display(), n + 1))? as u32;
+        let vr = V::INFO.iter().position(|i| i.name == name).ok_or_else(|| format!("{}:{}: no variable '{name}'", path.display(), n + 1))?
+            as u32;
         let ok = match V::INFO[vr as usize].ty {
             VarType::Real => value.parse::<f64>().ok().filter(|v| v.is_finite()).map(|v| vars.set_real(vr, v)),
             VarType::Integer => value.parse::<i32>().ok().map(|v| vars.set_integer(vr, v)),
@@ -273,7 +276,7 @@ pub unsafe fn free_instance<M: Model>(c: Fmi2Component) {
 }
 
 pub unsafe fn set_debug_logging<M: Model>(c: Fmi2Component, on: c_int, n: usize, cats: *const *const c_char) -> Fmi2Status {
-    with::<M>(c, "fmi2SetDebugLogging", |comp| {
+    with::<M>(c, Call::SetDebugLogging, |comp| {
         let list = unsafe { slice(cats, n) }.ok_or_else(|| null("fmi2SetDebugLogging", "categories"))?;
         let mut names = Vec::with_capacity(n);
         for &p in list {
@@ -284,28 +287,33 @@ pub unsafe fn set_debug_logging<M: Model>(c: Fmi2Component, on: c_int, n: usize,
     })
 }
 
-pub unsafe fn setup_experiment<M: Model>(c: Fmi2Component, tol_defined: c_int, tol: f64, start: f64, stop_defined: c_int, stop: f64) -> Fmi2Status {
-    with::<M>(c, "fmi2SetupExperiment", |comp| {
-        comp.inst
-            .setup_experiment((tol_defined != 0).then_some(tol), start, (stop_defined != 0).then_some(stop))
-            .map(|_| Status::Ok)
+pub unsafe fn setup_experiment<M: Model>(
+    c: Fmi2Component,
+    tol_defined: c_int,
+    tol: f64,
+    start: f64,
+    stop_defined: c_int,
+    stop: f64,
+) -> Fmi2Status {
+    with::<M>(c, Call::SetupExperiment, |comp| {
+        comp.inst.setup_experiment((tol_defined != 0).then_some(tol), start, (stop_defined != 0).then_some(stop)).map(|_| Status::Ok)
     })
 }
 
 pub unsafe fn enter_initialization_mode<M: Model>(c: Fmi2Component) -> Fmi2Status {
-    with::<M>(c, "fmi2EnterInitializationMode", |comp| comp.inst.enter_initialization_mode().map(|_| Status::Ok))
+    with::<M>(c, Call::EnterInitializationMode, |comp| comp.inst.enter_initialization_mode().map(|_| Status::Ok))
 }
 
 pub unsafe fn exit_initialization_mode<M: Model>(c: Fmi2Component) -> Fmi2Status {
-    with::<M>(c, "fmi2ExitInitializationMode", |comp| comp.inst.exit_initialization_mode().map(|_| Status::Ok))
+    with::<M>(c, Call::ExitInitializationMode, |comp| comp.inst.exit_initialization_mode().map(|_| Status::Ok))
 }
 
 pub unsafe fn terminate<M: Model>(c: Fmi2Component) -> Fmi2Status {
-    with::<M>(c, "fmi2Terminate", |comp| comp.inst.terminate().map(|_| Status::Ok))
+    with::<M>(c, Call::Terminate, |comp| comp.inst.terminate().map(|_| Status::Ok))
 }
 
 pub unsafe fn reset<M: Model>(c: Fmi2Component) -> Fmi2Status {
-    with::<M>(c, "fmi2Reset", |comp| {
+    with::<M>(c, Call::Reset, |comp| {
         comp.inst.reset()?;
         comp.inst.vars = comp.defaults.clone();
         comp.inst.model = M::new(&comp.inst.vars);
@@ -317,7 +325,13 @@ pub unsafe fn reset<M: Model>(c: Fmi2Component) -> Fmi2Status {
 /// then the instance's own fast path; anything else (and any failed check) goes the full way,
 /// which names the problem. Panics are caught here too (none can happen on this path).
 #[inline(always)]
-unsafe fn fast<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, values_null: bool, f: impl FnOnce(&mut Instance<M>, &[u32]) -> bool) -> bool {
+unsafe fn fast<M: Model>(
+    c: Fmi2Component,
+    vr: *const c_uint,
+    n: usize,
+    values_null: bool,
+    f: impl FnOnce(&mut Instance<M>, &[u32]) -> bool,
+) -> bool {
     if vr.is_null() || values_null || n == 0 {
         return false;
     }
@@ -338,7 +352,7 @@ pub unsafe fn get_real<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, 
 /// fmi2GetReal the full way (out of line, so that the step path saves no registers).
 #[inline(never)]
 unsafe fn get_real_full<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *mut f64) -> Fmi2Status {
-    with::<M>(c, "fmi2GetReal", |comp| {
+    with::<M>(c, Call::GetReal, |comp| {
         let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2GetReal", "vr"))?;
         let out = unsafe { slice_mut(v, n) }.ok_or_else(|| null("fmi2GetReal", "value"))?;
         comp.inst.get_real(vr, out).map(|_| Status::Ok)
@@ -346,7 +360,7 @@ unsafe fn get_real_full<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize,
 }
 
 pub unsafe fn get_integer<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *mut c_int) -> Fmi2Status {
-    with::<M>(c, "fmi2GetInteger", |comp| {
+    with::<M>(c, Call::GetInteger, |comp| {
         let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2GetInteger", "vr"))?;
         let out = unsafe { slice_mut(v, n) }.ok_or_else(|| null("fmi2GetInteger", "value"))?;
         comp.inst.get_integer(vr, out).map(|_| Status::Ok)
@@ -354,7 +368,7 @@ pub unsafe fn get_integer<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usiz
 }
 
 pub unsafe fn get_boolean<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *mut c_int) -> Fmi2Status {
-    with::<M>(c, "fmi2GetBoolean", |comp| {
+    with::<M>(c, Call::GetBoolean, |comp| {
         let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2GetBoolean", "vr"))?;
         let out = unsafe { slice_mut(v, n) }.ok_or_else(|| null("fmi2GetBoolean", "value"))?;
         // No allocation on the step path: a stack buffer for the usual few values.
@@ -375,10 +389,9 @@ pub unsafe fn get_boolean<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usiz
 }
 
 pub unsafe fn get_string<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *mut *const c_char) -> Fmi2Status {
-    with::<M>(c, "fmi2GetString", |comp| {
+    with::<M>(c, Call::GetString, |comp| {
         let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2GetString", "vr"))?;
         let out = unsafe { slice_mut(v, n) }.ok_or_else(|| null("fmi2GetString", "value"))?;
-        comp.inst.require_get("fmi2GetString")?;
         comp.strings.clear();
         for &r in vr {
             let s = comp.inst.get_string_checked(r)?;
@@ -401,7 +414,7 @@ pub unsafe fn set_real<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, 
 /// fmi2SetReal the full way (out of line, so that the step path saves no registers).
 #[inline(never)]
 unsafe fn set_real_full<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *const f64) -> Fmi2Status {
-    with::<M>(c, "fmi2SetReal", |comp| {
+    with::<M>(c, Call::SetReal, |comp| {
         let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2SetReal", "vr"))?;
         let vals = unsafe { slice(v, n) }.ok_or_else(|| null("fmi2SetReal", "value"))?;
         comp.inst.set_real(vr, vals).map(|_| Status::Ok)
@@ -409,7 +422,7 @@ unsafe fn set_real_full<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize,
 }
 
 pub unsafe fn set_integer<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *const c_int) -> Fmi2Status {
-    with::<M>(c, "fmi2SetInteger", |comp| {
+    with::<M>(c, Call::SetInteger, |comp| {
         let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2SetInteger", "vr"))?;
         let vals = unsafe { slice(v, n) }.ok_or_else(|| null("fmi2SetInteger", "value"))?;
         comp.inst.set_integer(vr, vals).map(|_| Status::Ok)
@@ -417,7 +430,7 @@ pub unsafe fn set_integer<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usiz
 }
 
 pub unsafe fn set_boolean<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *const c_int) -> Fmi2Status {
-    with::<M>(c, "fmi2SetBoolean", |comp| {
+    with::<M>(c, Call::SetBoolean, |comp| {
         let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2SetBoolean", "vr"))?;
         let vals = unsafe { slice(v, n) }.ok_or_else(|| null("fmi2SetBoolean", "value"))?;
         let mut stack = [false; 32];
@@ -436,7 +449,7 @@ pub unsafe fn set_boolean<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usiz
 }
 
 pub unsafe fn set_string<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *const *const c_char) -> Fmi2Status {
-    with::<M>(c, "fmi2SetString", |comp| {
+    with::<M>(c, Call::SetString, |comp| {
         let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2SetString", "vr"))?;
         let ptrs = unsafe { slice(v, n) }.ok_or_else(|| null("fmi2SetString", "value"))?;
         let mut vals = Vec::with_capacity(n);
@@ -448,8 +461,7 @@ pub unsafe fn set_string<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize
 }
 
 pub unsafe fn get_fmu_state<M: Model>(c: Fmi2Component, state: *mut *mut c_void) -> Fmi2Status {
-    with::<M>(c, "fmi2GetFMUstate", |comp| {
-        comp.inst.require_state_call("fmi2GetFMUstate")?;
+    with::<M>(c, Call::GetFMUstate, |comp| {
         if state.is_null() {
             return Err(null("fmi2GetFMUstate", "FMUstate"));
         }
@@ -471,8 +483,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: Fmi2Component, state: *mut *mut c_void)
 }
 
 pub unsafe fn set_fmu_state<M: Model>(c: Fmi2Component, state: *mut c_void) -> Fmi2Status {
-    with::<M>(c, "fmi2SetFMUstate", |comp| {
-        comp.inst.require_state_call("fmi2SetFMUstate")?;
+    with::<M>(c, Call::SetFMUstate, |comp| {
         let p = state as *mut Snapshot<M>;
         if p.is_null() || !comp.inst.owns(p) {
             return Err("fmi2SetFMUstate: FMUstate is null or not a state of this instance".into());
@@ -484,7 +495,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: Fmi2Component, state: *mut c_void) -> F
 }
 
 pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut *mut c_void) -> Fmi2Status {
-    with::<M>(c, "fmi2FreeFMUstate", |comp| {
+    with::<M>(c, Call::FreeFMUstate, |comp| {
         if state.is_null() {
             return Err(null("fmi2FreeFMUstate", "FMUstate"));
         }
@@ -503,7 +514,7 @@ pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut *mut c_void
 }
 
 pub unsafe fn serialized_fmu_state_size<M: Model>(c: Fmi2Component, state: *mut c_void, size: *mut usize) -> Fmi2Status {
-    with::<M>(c, "fmi2SerializedFMUstateSize", |comp| {
+    with::<M>(c, Call::SerializedFMUstateSize, |comp| {
         let p = state as *mut Snapshot<M>;
         if p.is_null() || !comp.inst.owns(p) || size.is_null() {
             return Err("fmi2SerializedFMUstateSize: FMUstate is not a state of this instance, or size is null".into());
@@ -515,14 +526,17 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(c: Fmi2Component, state: *mut 
 }
 
 pub unsafe fn serialize_fmu_state<M: Model>(c: Fmi2Component, state: *mut c_void, out: *mut c_char, size: usize) -> Fmi2Status {
-    with::<M>(c, "fmi2SerializeFMUstate", |comp| {
+    with::<M>(c, Call::SerializeFMUstate, |comp| {
         let p = state as *mut Snapshot<M>;
         if p.is_null() || !comp.inst.owns(p) {
             return Err("fmi2SerializeFMUstate: FMUstate is not a state of this instance".into());
         }
         let bytes = comp.inst.serialize(unsafe { &*p })?;
         if bytes.len() > size {
-            return Err(format!("fmi2SerializeFMUstate: buffer of {size} bytes, state needs {} (ask fmi2SerializedFMUstateSize)", bytes.len()));
+            return Err(format!(
+                "fmi2SerializeFMUstate: buffer of {size} bytes, state needs {} (ask fmi2SerializedFMUstateSize)",
+                bytes.len()
+            ));
         }
         let dst = unsafe { slice_mut(out as *mut u8, bytes.len()) }.ok_or_else(|| null("fmi2SerializeFMUstate", "serializedState"))?;
         dst.copy_from_slice(&bytes);
@@ -531,8 +545,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(c: Fmi2Component, state: *mut c_void
 }
 
 pub unsafe fn deserialize_fmu_state<M: Model>(c: Fmi2Component, data: *const c_char, size: usize, state: *mut *mut c_void) -> Fmi2Status {
-    with::<M>(c, "fmi2DeSerializeFMUstate", |comp| {
-        comp.inst.require_state_call("fmi2DeSerializeFMUstate")?;
+    with::<M>(c, Call::DeSerializeFMUstate, |comp| {
         let bytes = unsafe { slice(data as *const u8, size) }.ok_or_else(|| null("fmi2DeSerializeFMUstate", "serializedState"))?;
         if state.is_null() {
             return Err(null("fmi2DeSerializeFMUstate", "FMUstate"));
@@ -551,49 +564,33 @@ pub unsafe fn deserialize_fmu_state<M: Model>(c: Fmi2Component, data: *const c_c
 }
 
 pub unsafe fn get_directional_derivative<M: Model>(c: Fmi2Component) -> Fmi2Status {
-    with::<M>(c, "fmi2GetDirectionalDerivative", |_| {
+    with::<M>(c, Call::GetDirectionalDerivative, |_| {
         Err("fmi2GetDirectionalDerivative: not provided (providesDirectionalDerivative = false)".into())
     })
 }
 
 pub unsafe fn set_real_input_derivatives<M: Model>(c: Fmi2Component) -> Fmi2Status {
-    with::<M>(c, "fmi2SetRealInputDerivatives", |_| {
-        Err("fmi2SetRealInputDerivatives: not supported (canInterpolateInputs = false)".into())
-    })
+    with::<M>(c, Call::SetRealInputDerivatives, |_| Err("fmi2SetRealInputDerivatives: not supported (canInterpolateInputs = false)".into()))
 }
 
 pub unsafe fn get_real_output_derivatives<M: Model>(c: Fmi2Component) -> Fmi2Status {
-    with::<M>(c, "fmi2GetRealOutputDerivatives", |_| {
+    with::<M>(c, Call::GetRealOutputDerivatives, |_| {
         Err("fmi2GetRealOutputDerivatives: not supported (maxOutputDerivativeOrder = 0)".into())
     })
 }
 
 pub unsafe fn do_step<M: Model>(c: Fmi2Component, t: f64, h: f64, _no_set_prior: c_int) -> Fmi2Status {
-    with::<M>(c, "fmi2DoStep", |comp| comp.inst.do_step(t, h))
+    with::<M>(c, Call::DoStep, |comp| comp.inst.do_step(t, h))
 }
 
 pub unsafe fn cancel_step<M: Model>(c: Fmi2Component) -> Fmi2Status {
-    with::<M>(c, "fmi2CancelStep", |comp| {
-        Err(format!(
-            "fmi2CancelStep: no asynchronous step is running (fmi2DoStep is synchronous; state '{}')",
-            comp.inst.state.name()
-        ))
+    with::<M>(c, Call::CancelStep, |comp| {
+        Err(format!("fmi2CancelStep: no asynchronous step is running (fmi2DoStep is synchronous; state '{}')", comp.inst.state.name()))
     })
 }
 
-const STATUS_STATES: &[State] = &[State::StepComplete, State::StepFailed, State::StepCanceled, State::Terminated, State::Error];
-
-fn status_state_check<M: Model>(comp: &Component<M>, call: &str) -> Result<(), String> {
-    if STATUS_STATES.contains(&comp.inst.state) {
-        Ok(())
-    } else {
-        Err(format!("{call} is not allowed in state '{}'", comp.inst.state.name()))
-    }
-}
-
 pub unsafe fn get_status<M: Model>(c: Fmi2Component, kind: c_int, value: *mut c_int) -> Fmi2Status {
-    with::<M>(c, "fmi2GetStatus", |comp| {
-        status_state_check(comp, "fmi2GetStatus")?;
+    with::<M>(c, Call::GetStatus, |_| {
         if value.is_null() {
             return Err(null("fmi2GetStatus", "value"));
         }
@@ -608,8 +605,7 @@ pub unsafe fn get_status<M: Model>(c: Fmi2Component, kind: c_int, value: *mut c_
 }
 
 pub unsafe fn get_real_status<M: Model>(c: Fmi2Component, kind: c_int, value: *mut f64) -> Fmi2Status {
-    with::<M>(c, "fmi2GetRealStatus", |comp| {
-        status_state_check(comp, "fmi2GetRealStatus")?;
+    with::<M>(c, Call::GetRealStatus, |comp| {
         if value.is_null() {
             return Err(null("fmi2GetRealStatus", "value"));
         }
@@ -623,8 +619,7 @@ pub unsafe fn get_real_status<M: Model>(c: Fmi2Component, kind: c_int, value: *m
 }
 
 pub unsafe fn get_integer_status<M: Model>(c: Fmi2Component, kind: c_int, value: *mut c_int) -> Fmi2Status {
-    with::<M>(c, "fmi2GetIntegerStatus", |comp| {
-        status_state_check(comp, "fmi2GetIntegerStatus")?;
+    with::<M>(c, Call::GetIntegerStatus, |_| {
         if value.is_null() {
             return Err(null("fmi2GetIntegerStatus", "value"));
         }
@@ -633,8 +628,7 @@ pub unsafe fn get_integer_status<M: Model>(c: Fmi2Component, kind: c_int, value:
 }
 
 pub unsafe fn get_boolean_status<M: Model>(c: Fmi2Component, kind: c_int, value: *mut c_int) -> Fmi2Status {
-    with::<M>(c, "fmi2GetBooleanStatus", |comp| {
-        status_state_check(comp, "fmi2GetBooleanStatus")?;
+    with::<M>(c, Call::GetBooleanStatus, |_| {
         if value.is_null() {
             return Err(null("fmi2GetBooleanStatus", "value"));
         }
@@ -649,8 +643,7 @@ pub unsafe fn get_boolean_status<M: Model>(c: Fmi2Component, kind: c_int, value:
 }
 
 pub unsafe fn get_string_status<M: Model>(c: Fmi2Component, kind: c_int, value: *mut *const c_char) -> Fmi2Status {
-    with::<M>(c, "fmi2GetStringStatus", |comp| {
-        status_state_check(comp, "fmi2GetStringStatus")?;
+    with::<M>(c, Call::GetStringStatus, |_| {
         if value.is_null() {
             return Err(null("fmi2GetStringStatus", "value"));
         }
@@ -676,73 +669,181 @@ macro_rules! export_fmi2 {
             type M = $model;
 
             #[no_mangle]
-            pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char { x::get_types_platform() }
+            pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+                x::get_types_platform()
+            }
             #[no_mangle]
-            pub extern "C" fn fmi2GetVersion() -> *const c_char { x::get_version() }
+            pub extern "C" fn fmi2GetVersion() -> *const c_char {
+                x::get_version()
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetDebugLogging(c: *mut c_void, on: c_int, n: usize, cats: *const *const c_char) -> c_int { unsafe { x::set_debug_logging::<M>(c, on, n, cats) } }
+            pub unsafe extern "C" fn fmi2SetDebugLogging(c: *mut c_void, on: c_int, n: usize, cats: *const *const c_char) -> c_int {
+                unsafe { x::set_debug_logging::<M>(c, on, n, cats) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2Instantiate(name: *const c_char, ty: c_int, guid: *const c_char, res: *const c_char, f: *const x::CallbackFunctions, visible: c_int, logging: c_int) -> *mut c_void { unsafe { x::instantiate::<M>(name, ty, guid, res, f, visible, logging) } }
+            pub unsafe extern "C" fn fmi2Instantiate(
+                name: *const c_char,
+                ty: c_int,
+                guid: *const c_char,
+                res: *const c_char,
+                f: *const x::CallbackFunctions,
+                visible: c_int,
+                logging: c_int,
+            ) -> *mut c_void {
+                unsafe { x::instantiate::<M>(name, ty, guid, res, f, visible, logging) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2FreeInstance(c: *mut c_void) { unsafe { x::free_instance::<M>(c) } }
+            pub unsafe extern "C" fn fmi2FreeInstance(c: *mut c_void) {
+                unsafe { x::free_instance::<M>(c) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetupExperiment(c: *mut c_void, tol_def: c_int, tol: f64, start: f64, stop_def: c_int, stop: f64) -> c_int { unsafe { x::setup_experiment::<M>(c, tol_def, tol, start, stop_def, stop) } }
+            pub unsafe extern "C" fn fmi2SetupExperiment(
+                c: *mut c_void,
+                tol_def: c_int,
+                tol: f64,
+                start: f64,
+                stop_def: c_int,
+                stop: f64,
+            ) -> c_int {
+                unsafe { x::setup_experiment::<M>(c, tol_def, tol, start, stop_def, stop) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> c_int { unsafe { x::enter_initialization_mode::<M>(c) } }
+            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> c_int {
+                unsafe { x::enter_initialization_mode::<M>(c) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> c_int { unsafe { x::exit_initialization_mode::<M>(c) } }
+            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> c_int {
+                unsafe { x::exit_initialization_mode::<M>(c) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> c_int { unsafe { x::terminate::<M>(c) } }
+            pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> c_int {
+                unsafe { x::terminate::<M>(c) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2Reset(c: *mut c_void) -> c_int { unsafe { x::reset::<M>(c) } }
+            pub unsafe extern "C" fn fmi2Reset(c: *mut c_void) -> c_int {
+                unsafe { x::reset::<M>(c) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetReal(c: *mut c_void, vr: *const c_uint, n: usize, v: *mut f64) -> c_int { unsafe { x::get_real::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2GetReal(c: *mut c_void, vr: *const c_uint, n: usize, v: *mut f64) -> c_int {
+                unsafe { x::get_real::<M>(c, vr, n, v) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetInteger(c: *mut c_void, vr: *const c_uint, n: usize, v: *mut c_int) -> c_int { unsafe { x::get_integer::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2GetInteger(c: *mut c_void, vr: *const c_uint, n: usize, v: *mut c_int) -> c_int {
+                unsafe { x::get_integer::<M>(c, vr, n, v) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetBoolean(c: *mut c_void, vr: *const c_uint, n: usize, v: *mut c_int) -> c_int { unsafe { x::get_boolean::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2GetBoolean(c: *mut c_void, vr: *const c_uint, n: usize, v: *mut c_int) -> c_int {
+                unsafe { x::get_boolean::<M>(c, vr, n, v) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetString(c: *mut c_void, vr: *const c_uint, n: usize, v: *mut *const c_char) -> c_int { unsafe { x::get_string::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2GetString(c: *mut c_void, vr: *const c_uint, n: usize, v: *mut *const c_char) -> c_int {
+                unsafe { x::get_string::<M>(c, vr, n, v) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetReal(c: *mut c_void, vr: *const c_uint, n: usize, v: *const f64) -> c_int { unsafe { x::set_real::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2SetReal(c: *mut c_void, vr: *const c_uint, n: usize, v: *const f64) -> c_int {
+                unsafe { x::set_real::<M>(c, vr, n, v) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetInteger(c: *mut c_void, vr: *const c_uint, n: usize, v: *const c_int) -> c_int { unsafe { x::set_integer::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2SetInteger(c: *mut c_void, vr: *const c_uint, n: usize, v: *const c_int) -> c_int {
+                unsafe { x::set_integer::<M>(c, vr, n, v) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetBoolean(c: *mut c_void, vr: *const c_uint, n: usize, v: *const c_int) -> c_int { unsafe { x::set_boolean::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2SetBoolean(c: *mut c_void, vr: *const c_uint, n: usize, v: *const c_int) -> c_int {
+                unsafe { x::set_boolean::<M>(c, vr, n, v) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetString(c: *mut c_void, vr: *const c_uint, n: usize, v: *const *const c_char) -> c_int { unsafe { x::set_string::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2SetString(c: *mut c_void, vr: *const c_uint, n: usize, v: *const *const c_char) -> c_int {
+                unsafe { x::set_string::<M>(c, vr, n, v) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetFMUstate(c: *mut c_void, s: *mut *mut c_void) -> c_int { unsafe { x::get_fmu_state::<M>(c, s) } }
+            pub unsafe extern "C" fn fmi2GetFMUstate(c: *mut c_void, s: *mut *mut c_void) -> c_int {
+                unsafe { x::get_fmu_state::<M>(c, s) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetFMUstate(c: *mut c_void, s: *mut c_void) -> c_int { unsafe { x::set_fmu_state::<M>(c, s) } }
+            pub unsafe extern "C" fn fmi2SetFMUstate(c: *mut c_void, s: *mut c_void) -> c_int {
+                unsafe { x::set_fmu_state::<M>(c, s) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2FreeFMUstate(c: *mut c_void, s: *mut *mut c_void) -> c_int { unsafe { x::free_fmu_state::<M>(c, s) } }
+            pub unsafe extern "C" fn fmi2FreeFMUstate(c: *mut c_void, s: *mut *mut c_void) -> c_int {
+                unsafe { x::free_fmu_state::<M>(c, s) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: *mut c_void, s: *mut c_void, size: *mut usize) -> c_int { unsafe { x::serialized_fmu_state_size::<M>(c, s, size) } }
+            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: *mut c_void, s: *mut c_void, size: *mut usize) -> c_int {
+                unsafe { x::serialized_fmu_state_size::<M>(c, s, size) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SerializeFMUstate(c: *mut c_void, s: *mut c_void, out: *mut c_char, size: usize) -> c_int { unsafe { x::serialize_fmu_state::<M>(c, s, out, size) } }
+            pub unsafe extern "C" fn fmi2SerializeFMUstate(c: *mut c_void, s: *mut c_void, out: *mut c_char, size: usize) -> c_int {
+                unsafe { x::serialize_fmu_state::<M>(c, s, out, size) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: *mut c_void, data: *const c_char, size: usize, s: *mut *mut c_void) -> c_int { unsafe { x::deserialize_fmu_state::<M>(c, data, size, s) } }
+            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+                c: *mut c_void,
+                data: *const c_char,
+                size: usize,
+                s: *mut *mut c_void,
+            ) -> c_int {
+                unsafe { x::deserialize_fmu_state::<M>(c, data, size, s) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(c: *mut c_void, _vu: *const c_uint, _nu: usize, _vk: *const c_uint, _nk: usize, _dvk: *const f64, _dvu: *mut f64) -> c_int { unsafe { x::get_directional_derivative::<M>(c) } }
+            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+                c: *mut c_void,
+                _vu: *const c_uint,
+                _nu: usize,
+                _vk: *const c_uint,
+                _nk: usize,
+                _dvk: *const f64,
+                _dvu: *mut f64,
+            ) -> c_int {
+                unsafe { x::get_directional_derivative::<M>(c) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(c: *mut c_void, _vr: *const c_uint, _n: usize, _order: *const c_int, _v: *const f64) -> c_int { unsafe { x::set_real_input_derivatives::<M>(c) } }
+            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+                c: *mut c_void,
+                _vr: *const c_uint,
+                _n: usize,
+                _order: *const c_int,
+                _v: *const f64,
+            ) -> c_int {
+                unsafe { x::set_real_input_derivatives::<M>(c) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(c: *mut c_void, _vr: *const c_uint, _n: usize, _order: *const c_int, _v: *mut f64) -> c_int { unsafe { x::get_real_output_derivatives::<M>(c) } }
+            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+                c: *mut c_void,
+                _vr: *const c_uint,
+                _n: usize,
+                _order: *const c_int,
+                _v: *mut f64,
+            ) -> c_int {
+                unsafe { x::get_real_output_derivatives::<M>(c) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2DoStep(c: *mut c_void, t: f64, h: f64, no_set_prior: c_int) -> c_int { unsafe { x::do_step::<M>(c, t, h, no_set_prior) } }
+            pub unsafe extern "C" fn fmi2DoStep(c: *mut c_void, t: f64, h: f64, no_set_prior: c_int) -> c_int {
+                unsafe { x::do_step::<M>(c, t, h, no_set_prior) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2CancelStep(c: *mut c_void) -> c_int { unsafe { x::cancel_step::<M>(c) } }
+            pub unsafe extern "C" fn fmi2CancelStep(c: *mut c_void) -> c_int {
+                unsafe { x::cancel_step::<M>(c) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetStatus(c: *mut c_void, kind: c_int, v: *mut c_int) -> c_int { unsafe { x::get_status::<M>(c, kind, v) } }
+            pub unsafe extern "C" fn fmi2GetStatus(c: *mut c_void, kind: c_int, v: *mut c_int) -> c_int {
+                unsafe { x::get_status::<M>(c, kind, v) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetRealStatus(c: *mut c_void, kind: c_int, v: *mut f64) -> c_int { unsafe { x::get_real_status::<M>(c, kind, v) } }
+            pub unsafe extern "C" fn fmi2GetRealStatus(c: *mut c_void, kind: c_int, v: *mut f64) -> c_int {
+                unsafe { x::get_real_status::<M>(c, kind, v) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetIntegerStatus(c: *mut c_void, kind: c_int, v: *mut c_int) -> c_int { unsafe { x::get_integer_status::<M>(c, kind, v) } }
+            pub unsafe extern "C" fn fmi2GetIntegerStatus(c: *mut c_void, kind: c_int, v: *mut c_int) -> c_int {
+                unsafe { x::get_integer_status::<M>(c, kind, v) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetBooleanStatus(c: *mut c_void, kind: c_int, v: *mut c_int) -> c_int { unsafe { x::get_boolean_status::<M>(c, kind, v) } }
+            pub unsafe extern "C" fn fmi2GetBooleanStatus(c: *mut c_void, kind: c_int, v: *mut c_int) -> c_int {
+                unsafe { x::get_boolean_status::<M>(c, kind, v) }
+            }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetStringStatus(c: *mut c_void, kind: c_int, v: *mut *const c_char) -> c_int { unsafe { x::get_string_status::<M>(c, kind, v) } }
+            pub unsafe extern "C" fn fmi2GetStringStatus(c: *mut c_void, kind: c_int, v: *mut *const c_char) -> c_int {
+                unsafe { x::get_string_status::<M>(c, kind, v) }
+            }
         }
     };
 }

@@ -1,40 +1,15 @@
 //! One FMU instance: the FMI 2.0 Co-Simulation state machine around a [`Model`].
 //!
-//! Every method returns `Err(message)` for a call the standard does not allow; the C layer
-//! logs the message, answers fmi2Error and moves the instance to the `Error` state, from
-//! which only get-functions, `fmi2Reset` and `fmi2FreeInstance` are allowed (FMI 2.0 4.2.4).
+//! The C layer ([`super::export`]) checks each call against the standard's table
+//! ([`super::calls`]) before it reaches a method here; a method returns `Err(message)` for
+//! arguments the standard (or this project's documented rules) does not allow. The C layer
+//! logs the message, answers fmi2Error and moves the instance to the `Error` state.
 
+use super::calls::Call;
+pub use super::calls::State;
 use super::logger::{Logger, Status, CAT_CALLS, CAT_DISCARD};
 use super::{Causality, Initial, Model, StepError, VarType, Variability, Variables};
 use serde::{Deserialize, Serialize};
-
-/// States of the FMI 2.0 Co-Simulation state machine (FMI 2.0 figure 4.2.4).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum State {
-    Instantiated,
-    InitializationMode,
-    StepComplete,
-    StepFailed,
-    StepCanceled,
-    Terminated,
-    Error,
-    Fatal,
-}
-
-impl State {
-    pub fn name(self) -> &'static str {
-        match self {
-            State::Instantiated => "instantiated",
-            State::InitializationMode => "initializationMode",
-            State::StepComplete => "stepComplete",
-            State::StepFailed => "stepFailed",
-            State::StepCanceled => "stepCanceled",
-            State::Terminated => "terminated",
-            State::Error => "error",
-            State::Fatal => "fatal",
-        }
-    }
-}
 
 /// What `fmi2GetFMUstate` saves and `fmi2SetFMUstate` restores.
 #[derive(Clone, Serialize, Deserialize)]
@@ -73,21 +48,14 @@ pub struct Instance<M: Model> {
 }
 
 /// Everything fmi2SetReal checks of one variable, as one mask and two compares: the states in
-/// which it may be set ([`Instance::check_settable`] and the call's own state list, one bit per
-/// [`State`]) and its range, `min`/`max` or `∓f64::MAX` without, so that NaN and ±inf fail the
+/// which it may be set ([`Instance::check_settable`] within the states of fmi2SetReal's row of
+/// the table, one bit per [`State`]) and its range, `min`/`max` or `∓f64::MAX` without, so that NaN and ±inf fail the
 /// same compares. Non-Real value references allow no state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct RealSetRule {
-    states: u8,
+    states: u16,
     lo: f64,
     hi: f64,
-}
-
-impl State {
-    #[inline(always)]
-    fn bit(self) -> u8 {
-        1 << self as u8
-    }
 }
 
 // Raw pointers in `saved` point to boxes this instance owns exclusively.
@@ -146,17 +114,6 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    /// Inlined with its constant list of states, so the check is a few compares on the
-    /// step path; the message is built out of line, only on error.
-    #[inline(always)]
-    fn require(&self, call: &str, allowed: &[State]) -> R {
-        if allowed.contains(&self.state) {
-            Ok(())
-        } else {
-            Err(not_allowed(call, self.state, allowed))
-        }
-    }
-
     #[inline]
     pub fn trace(&self, msg: &str) {
         if self.log.calls_enabled() {
@@ -165,7 +122,6 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> R {
-        self.require("fmi2SetupExperiment", &[State::Instantiated])?;
         if !start.is_finite() {
             return Err(format!("fmi2SetupExperiment: startTime {start} is not finite"));
         }
@@ -187,7 +143,6 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn enter_initialization_mode(&mut self) -> R {
-        self.require("fmi2EnterInitializationMode", &[State::Instantiated])?;
         self.state = State::InitializationMode;
         self.time = self.start_time;
         self.model.initialize(&mut self.vars, &self.log)?;
@@ -197,7 +152,6 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn exit_initialization_mode(&mut self) -> R {
-        self.require("fmi2ExitInitializationMode", &[State::InitializationMode])?;
         self.model.initialize(&mut self.vars, &self.log)?;
         self.check_outputs("fmi2ExitInitializationMode")?;
         self.dirty = false;
@@ -206,25 +160,12 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn terminate(&mut self) -> R {
-        self.require("fmi2Terminate", &[State::StepComplete, State::StepFailed, State::StepCanceled])?;
         self.state = State::Terminated;
         Ok(())
     }
 
     /// fmi2Reset: back to `Instantiated` with the start values; saved FMU states stay valid.
     pub fn reset(&mut self) -> R {
-        self.require(
-            "fmi2Reset",
-            &[
-                State::Instantiated,
-                State::InitializationMode,
-                State::StepComplete,
-                State::StepFailed,
-                State::StepCanceled,
-                State::Terminated,
-                State::Error,
-            ],
-        )?;
         self.vars = M::Vars::default();
         self.model = M::new(&self.vars);
         self.state = State::Instantiated;
@@ -235,15 +176,6 @@ impl<M: Model> Instance<M> {
         self.dirty = true;
         Ok(())
     }
-
-    const GET_STATES: &'static [State] = &[
-        State::InitializationMode,
-        State::StepComplete,
-        State::StepFailed,
-        State::StepCanceled,
-        State::Terminated,
-        State::Error,
-    ];
 
     #[inline(always)]
     fn info(&self, vr: u32, ty: VarType, call: &str) -> R<&'static super::VarInfo> {
@@ -271,7 +203,10 @@ impl<M: Model> Instance<M> {
                 self.model.initialize(&mut self.vars, &self.log)?;
                 self.check_outputs("initialization with the values set")?;
             }
-            State::StepComplete => self.model.update_outputs(&mut self.vars),
+            State::StepComplete => {
+                self.model.update_outputs(&mut self.vars);
+                self.check_outputs("outputs recomputed from the values set")?;
+            }
             _ => {}
         }
         self.dirty = false;
@@ -290,7 +225,6 @@ impl<M: Model> Instance<M> {
 
     #[inline(always)]
     pub fn get_real(&mut self, vr: &[u32], out: &mut [f64]) -> R {
-        self.require("fmi2GetReal", Self::GET_STATES)?;
         self.refresh()?;
         self.read_reals(vr, out).or_else(|r| self.info(r, VarType::Real, "fmi2GetReal").map(|_| ()))
     }
@@ -306,7 +240,6 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_integer(&mut self, vr: &[u32], out: &mut [i32]) -> R {
-        self.require("fmi2GetInteger", Self::GET_STATES)?;
         self.refresh()?;
         for (k, &r) in vr.iter().enumerate() {
             self.info(r, VarType::Integer, "fmi2GetInteger")?;
@@ -316,7 +249,6 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_boolean(&mut self, vr: &[u32], out: &mut [bool]) -> R {
-        self.require("fmi2GetBoolean", Self::GET_STATES)?;
         self.refresh()?;
         for (k, &r) in vr.iter().enumerate() {
             self.info(r, VarType::Boolean, "fmi2GetBoolean")?;
@@ -325,27 +257,15 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    /// The state check of the get functions alone (fmi2GetString with no value references
-    /// must still be refused where a get is not allowed).
-    pub fn require_get(&self, call: &str) -> R {
-        self.require(call, Self::GET_STATES)
-    }
-
     pub fn get_string_checked(&mut self, vr: u32) -> R<String> {
-        self.require("fmi2GetString", Self::GET_STATES)?;
         self.refresh()?;
         self.info(vr, VarType::String, "fmi2GetString")?;
         Ok(self.vars.get_string(vr).expect("generated accessor covers every String").to_owned())
     }
 
-    const SET_STATES: &'static [State] = SET_STATES;
-
     /// Validate all values first, then write them all: a rejected call changes nothing.
     #[inline(always)]
     pub fn set_real(&mut self, vr: &[u32], values: &[f64]) -> R {
-        // The call's own state test first: a call with no values must still be refused where
-        // setting is not allowed.
-        self.require("fmi2SetReal", Self::SET_STATES)?;
         if !self.set_real_checked(vr, values) {
             return self.set_real_rejected(vr, values);
         }
@@ -357,9 +277,10 @@ impl<M: Model> Instance<M> {
     #[inline(always)]
     fn set_real_checked(&mut self, vr: &[u32], values: &[f64]) -> bool {
         let bit = self.state.bit();
-        let ok = vr.iter().zip(values).all(|(&r, &v)| {
-            self.real_set.get(r as usize).is_some_and(|rule| rule.states & bit != 0 && v >= rule.lo && v <= rule.hi)
-        });
+        let ok = vr
+            .iter()
+            .zip(values)
+            .all(|(&r, &v)| self.real_set.get(r as usize).is_some_and(|rule| rule.states & bit != 0 && v >= rule.lo && v <= rule.hi));
         if ok {
             for (&r, &v) in vr.iter().zip(values) {
                 self.vars.set_real(r, v);
@@ -388,7 +309,7 @@ impl<M: Model> Instance<M> {
     #[cold]
     #[inline(never)]
     fn set_real_rejected(&self, vr: &[u32], values: &[f64]) -> R {
-        // The call's state was checked by the caller.
+        // The call's state was checked on entry (the table of `calls`).
         for (&r, &v) in vr.iter().zip(values) {
             let info = self.info(r, VarType::Real, "fmi2SetReal")?;
             self.check_settable(info, "fmi2SetReal")?;
@@ -401,7 +322,6 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn set_integer(&mut self, vr: &[u32], values: &[i32]) -> R {
-        self.require("fmi2SetInteger", Self::SET_STATES)?;
         for (&r, &v) in vr.iter().zip(values) {
             let info = self.info(r, VarType::Integer, "fmi2SetInteger")?;
             self.check_settable(info, "fmi2SetInteger")?;
@@ -415,7 +335,6 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn set_boolean(&mut self, vr: &[u32], values: &[bool]) -> R {
-        self.require("fmi2SetBoolean", Self::SET_STATES)?;
         for &r in vr {
             let info = self.info(r, VarType::Boolean, "fmi2SetBoolean")?;
             self.check_settable(info, "fmi2SetBoolean")?;
@@ -428,7 +347,6 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn set_string(&mut self, vr: &[u32], values: &[String]) -> R {
-        self.require("fmi2SetString", Self::SET_STATES)?;
         for &r in vr {
             let info = self.info(r, VarType::String, "fmi2SetString")?;
             self.check_settable(info, "fmi2SetString")?;
@@ -443,7 +361,6 @@ impl<M: Model> Instance<M> {
     /// fmi2DoStep. `Ok(Status::Discard)` when the model refused the step (state unchanged).
     #[inline(always)]
     pub fn do_step(&mut self, t: f64, h: f64) -> R<Status> {
-        self.require("fmi2DoStep", &[State::StepComplete])?;
         if !t.is_finite() {
             return Err(format!("fmi2DoStep: currentCommunicationPoint {t} is not finite"));
         }
@@ -509,20 +426,6 @@ impl<M: Model> Instance<M> {
         self.last_successful_time = s.time;
     }
 
-    pub const STATE_STATES: &'static [State] = &[
-        State::Instantiated,
-        State::InitializationMode,
-        State::StepComplete,
-        State::StepFailed,
-        State::StepCanceled,
-        State::Terminated,
-        State::Error,
-    ];
-
-    pub fn require_state_call(&self, call: &str) -> R {
-        self.require(call, Self::STATE_STATES)
-    }
-
     pub fn owns(&self, p: *mut Snapshot<M>) -> bool {
         self.saved.contains(&p)
     }
@@ -585,16 +488,6 @@ fn fnv1a64(bytes: &[u8]) -> u64 {
 
 #[cold]
 #[inline(never)]
-fn not_allowed(call: &str, state: State, allowed: &[State]) -> String {
-    format!(
-        "{call} is not allowed in state '{}' (allowed in: {})",
-        state.name(),
-        allowed.iter().map(|s| s.name()).collect::<Vec<_>>().join(", ")
-    )
-}
-
-#[cold]
-#[inline(never)]
 fn bad_vr(call: &str, vr: u32, ty: VarType, info: Option<&super::VarInfo>, n: usize) -> String {
     match info {
         Some(i) => format!("{call}: value reference {vr} is '{}', a {:?}, not a {:?}", i.name, i.ty, ty),
@@ -614,8 +507,6 @@ fn not_settable(info: &super::VarInfo, call: &str, state: State) -> String {
     )
 }
 
-const SET_STATES: &[State] = &[State::Instantiated, State::InitializationMode, State::StepComplete];
-
 #[inline]
 /// May a variable be set in this state (FMI 2.0 2.2.7, the table of when variables can be set)?
 fn settable(info: &super::VarInfo, state: State) -> bool {
@@ -634,11 +525,11 @@ fn settable(info: &super::VarInfo, state: State) -> bool {
     }
 }
 
-/// [`RealSetRule`] of one variable: the states of [`SET_STATES`] in which it is [`settable`],
-/// and its range.
+/// [`RealSetRule`] of one variable: the states of fmi2SetReal's row in which it is
+/// [`settable`], and its range.
 fn real_set_rule(info: &super::VarInfo) -> RealSetRule {
     let states = if info.ty == VarType::Real {
-        SET_STATES.iter().filter(|&&s| settable(info, s)).fold(0, |m, s| m | s.bit())
+        State::ALL.iter().filter(|&&s| s.allows(Call::SetReal) && settable(info, s)).fold(0, |m, s| m | s.bit())
     } else {
         0
     };
@@ -682,17 +573,6 @@ pub fn step_error_status(e: &StepError) -> Status {
 mod tests {
     use super::*;
 
-    const ALL_STATES: [State; 8] = [
-        State::Instantiated,
-        State::InitializationMode,
-        State::StepComplete,
-        State::StepFailed,
-        State::StepCanceled,
-        State::Terminated,
-        State::Error,
-        State::Fatal,
-    ];
-
     /// fmi2SetReal's one-mask-two-compares rule accepts exactly what the checks one by one
     /// accept (state list, settable, finite, min/max), for every variable of every FMU we ship,
     /// in every state, at values inside, at and beyond the bounds, and non-finite.
@@ -712,10 +592,10 @@ mod tests {
             for b in [info.min, info.max].into_iter().flatten() {
                 values.extend([b, b.next_up(), b.next_down()]);
             }
-            for state in ALL_STATES {
+            for state in State::ALL {
                 for &v in &values {
                     let full = info.ty == VarType::Real
-                        && SET_STATES.contains(&state)
+                        && Call::SetReal.check(state).is_ok()
                         && settable(info, state)
                         && v.is_finite()
                         && check_range(info, v, "test").is_ok();
@@ -744,10 +624,21 @@ mod tests {
             let marker = 12345.678 + vr as f64;
             assert!(v.set_real(vr, marker));
             assert_eq!(v.get_real(vr), Some(marker), "'{}'", info.name);
-            assert!(format!("{v:?}").contains(&format!(" {}: {marker:?},", info.name)) || format!("{v:?}").contains(&format!(" {}: {marker:?} }}", info.name)), "'{}' not set by name", info.name);
+            assert!(
+                format!("{v:?}").contains(&format!(" {}: {marker:?},", info.name))
+                    || format!("{v:?}").contains(&format!(" {}: {marker:?} }}", info.name)),
+                "'{}' not set by name",
+                info.name
+            );
             for (other, oi) in V::INFO.iter().enumerate() {
                 if oi.ty == VarType::Real && other as u32 != vr {
-                    assert_eq!(v.get_real(other as u32).map(f64::to_bits), base.get_real(other as u32).map(f64::to_bits), "setting '{}' changed '{}'", info.name, oi.name);
+                    assert_eq!(
+                        v.get_real(other as u32).map(f64::to_bits),
+                        base.get_real(other as u32).map(f64::to_bits),
+                        "setting '{}' changed '{}'",
+                        info.name,
+                        oi.name
+                    );
                 }
             }
             n += 1;
@@ -772,14 +663,15 @@ mod tests {
         assert!(n > 100, "{n} Reals");
     }
 
-    /// fmi2SetReal with no values is still refused where setting is not allowed (the fuzz
-    /// test found the empty call slipping past the per-value fast path).
+    /// The step paths of fmi2GetReal/fmi2SetReal take only stepComplete, where the table
+    /// allows both calls (anything else goes the full way, through the table).
     #[test]
-    fn set_real_with_no_values_checks_the_state() {
+    fn the_step_paths_run_only_where_the_table_allows_them() {
+        assert!(State::StepComplete.allows(Call::GetReal) && State::StepComplete.allows(Call::SetReal));
         let mut inst = Instance::<crate::models::plant::MaglevPlant>::new(Logger::silent());
-        for state in ALL_STATES {
+        for state in State::ALL {
             inst.state = state;
-            assert_eq!(inst.set_real(&[], &[]).is_ok(), SET_STATES.contains(&state), "{}", state.name());
+            assert_eq!(inst.set_real_fast(&[], &[]), state == State::StepComplete, "{}", state.name());
         }
     }
 }

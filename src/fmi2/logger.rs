@@ -42,9 +42,16 @@ pub struct Logger {
 unsafe impl Send for Logger {}
 
 impl Logger {
-    pub fn new(callback: Option<LoggerFn>, env: *mut c_void, instance_name: &str, logging_on: bool, categories: &'static [&'static str]) -> Logger {
+    pub fn new(
+        callback: Option<LoggerFn>,
+        env: *mut c_void,
+        instance_name: &str,
+        logging_on: bool,
+        categories: &'static [&'static str],
+    ) -> Logger {
         let name = CString::new(instance_name.replace('\0', "")).unwrap_or_default();
-        let mut l = Logger { callback, env, instance_name: name, logging_on, enabled: vec![true; categories.len()], categories, calls_on: false };
+        let mut l =
+            Logger { callback, env, instance_name: name, logging_on, enabled: vec![true; categories.len()], categories, calls_on: false };
         l.update_cache();
         l
     }

@@ -9,11 +9,13 @@
 //! Split as in the Reference FMUs: `model.c` ~ a [`Model`] impl, `config.h` ~ the interface
 //! table, `fmi2Functions.c` ~ this module.
 
+pub mod calls;
 pub mod export;
 pub mod instance;
 pub mod logger;
 
-pub use instance::{Instance, State};
+pub use calls::{Call, State};
+pub use instance::Instance;
 pub use logger::{Logger, Status};
 
 /// Variable type of the FMI 2.0 interface.

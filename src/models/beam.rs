@@ -90,7 +90,10 @@ impl Model for GuidewayBeam {
         std::mem::swap(&mut self.state, &mut self.scratch);
         let on = p.on_span(self.state.t);
         if on != was_on && log.enabled("logEvents") {
-            log.info("logEvents", &format!("load {} the span at x = {:.6} m", if on { "entered" } else { "left" }, p.load_position(self.state.t)));
+            log.info(
+                "logEvents",
+                &format!("load {} the span at x = {:.6} m", if on { "entered" } else { "left" }, p.load_position(self.state.t)),
+            );
         }
         Self::write_outputs(&p, &self.state, v);
         Ok(())

@@ -18,8 +18,8 @@ use crate::control::observer::{self, Observer};
 use crate::control::{flux_loop, pd};
 use crate::fmi2::{Logger, Model, StepError};
 use crate::physics::force::{ForceLaw, InverseLaw};
-use crate::physics::G;
 use crate::physics::track;
+use crate::physics::G;
 use serde::{Deserialize, Serialize};
 
 #[allow(clippy::all)]

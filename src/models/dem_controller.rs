@@ -72,7 +72,11 @@ impl DemController {
             1 => (Law::Pid, false),
             2 => (Law::Decoupling, true),
             3 => (Law::Pid, true),
-            m => return Err(format!("mode = {m}: expected 0 (decoupling), 1 (PID), 2 (decoupling, ideal current loop) or 3 (PID, ideal current loop)")),
+            m => {
+                return Err(format!(
+                    "mode = {m}: expected 0 (decoupling), 1 (PID), 2 (decoupling, ideal current loop) or 3 (PID, ideal current loop)"
+                ))
+            }
         };
         let outer = OuterGains { k11: v.k11, k12: v.k12, r1: v.R1, k_int: v.k_int };
         if law == Law::Decoupling && !outer.stable() {

@@ -64,7 +64,14 @@ impl MaglevPlant {
     }
 
     pub fn inputs(v: &Vars) -> RigInputs {
-        RigInputs { u: v.u, f_track: v.F_track, f_magnet: v.F_magnet, z_track_in: v.z_track_in, v_track_in: v.v_track_in, a_track_in: v.a_track_in }
+        RigInputs {
+            u: v.u,
+            f_track: v.F_track,
+            f_magnet: v.F_magnet,
+            z_track_in: v.z_track_in,
+            v_track_in: v.v_track_in,
+            a_track_in: v.a_track_in,
+        }
     }
 
     fn write_outputs(&self, k: &RigKernel, v: &mut Vars) {

@@ -120,7 +120,12 @@ impl Oscillator {
         let (s, c) = (wd * dt).sin_cos();
         let r = zeta * omega / wd;
         let w2 = omega * omega;
-        Oscillator { a: [[e * (c + r * s), e * s / wd], [-e * w2 * s / wd, e * (c - r * s)]], inv_w2: 1.0 / w2, ramp_lag: 2.0 * zeta / (w2 * omega), dt }
+        Oscillator {
+            a: [[e * (c + r * s), e * s / wd], [-e * w2 * s / wd, e * (c - r * s)]],
+            inv_w2: 1.0 / w2,
+            ramp_lag: 2.0 * zeta / (w2 * omega),
+            dt,
+        }
     }
 
     /// Advance `(q, q̇)` over `dt` under the modal force per modal mass `f0 + f1 τ`
@@ -295,7 +300,14 @@ impl BeamParams {
     /// At rest, undeflected, at `t = 0`, with the load input `force_n` and the other load
     /// `f_ext_n` applied from now on.
     pub fn rest(&self, force_n: f64, f_ext_n: f64) -> BeamState {
-        BeamState { q: vec![0.0; self.n_modes], qd: vec![0.0; self.n_modes], t: 0.0, f_prev: force_n, h_prev: 0.0, f_end: force_n + f_ext_n }
+        BeamState {
+            q: vec![0.0; self.n_modes],
+            qd: vec![0.0; self.n_modes],
+            t: 0.0,
+            f_prev: force_n,
+            h_prev: 0.0,
+            f_end: force_n + f_ext_n,
+        }
     }
 
     /// Statically deflected under `force_n + f_ext_n` at the start position `x0`, at `t = 0`.
@@ -431,7 +443,17 @@ mod tests {
     use super::*;
 
     fn rig_beam(n: usize) -> BeamParams {
-        BeamParams { ei: 20000.0 / PI.powi(4), rho_a: 2.66, span: 1.0, n_modes: n, zeta: 0.02, x0: 0.25, speed: 0.0, h_max: 1e-5, hold: LoadHold::Hold }
+        BeamParams {
+            ei: 20000.0 / PI.powi(4),
+            rho_a: 2.66,
+            span: 1.0,
+            n_modes: n,
+            zeta: 0.02,
+            x0: 0.25,
+            speed: 0.0,
+            h_max: 1e-5,
+            hold: LoadHold::Hold,
+        }
     }
 
     #[test]
@@ -508,7 +530,12 @@ mod tests {
                 // sin(iπx/L) itself is only known to the rounding of its argument, ~ iπ ε.
                 let k_i = i as f64 * PI;
                 let tol = 4.0 * k_i * f64::EPSILON;
-                assert!((shape[k] - mode_shape_on_span(i, x, 1.0)).abs() < tol, "phi_{i}({x}): {} vs {}", shape[k], mode_shape_on_span(i, x, 1.0));
+                assert!(
+                    (shape[k] - mode_shape_on_span(i, x, 1.0)).abs() < tol,
+                    "phi_{i}({x}): {} vs {}",
+                    shape[k],
+                    mode_shape_on_span(i, x, 1.0)
+                );
                 assert!((slope[k] - mode_slope_on_span(i, x, 1.0)).abs() < tol * k_i, "phi_{i}'({x})");
             }
         }
@@ -544,7 +571,8 @@ mod tests {
             b.step(&mut s, 60.0 + k as f64, 1.0, 1e-4).unwrap();
             let o = b.outputs(&s);
             let x = b.load_position(s.t);
-            let want = [x, b.deflection(&s, x), b.load_point_rate(&s), b.load_point_acceleration(&s), b.deflection(&s, 0.5), b.velocity(&s, 0.5)];
+            let want =
+                [x, b.deflection(&s, x), b.load_point_rate(&s), b.load_point_acceleration(&s), b.deflection(&s, 0.5), b.velocity(&s, 0.5)];
             let got = [o.x_load, o.z_load, o.v_load, o.a_load, o.z_mid, o.v_mid];
             for (g, w) in got.iter().zip(want) {
                 assert!((g - w).abs() <= 1e-12 * w.abs().max(1e-9), "{got:?} vs {want:?}");

@@ -63,7 +63,12 @@ impl DemGeometry {
             l_sensor,
             l_magnet,
             // Eq (4).
-            coef: Coefficients { a: 1.0 / m + big_l * l / i_pitch, b: 1.0 / m - big_l * l / i_pitch, c: 1.0 / m + big_l * big_l / i_pitch, d: 1.0 / m - big_l * big_l / i_pitch },
+            coef: Coefficients {
+                a: 1.0 / m + big_l * l / i_pitch,
+                b: 1.0 / m - big_l * l / i_pitch,
+                c: 1.0 / m + big_l * big_l / i_pitch,
+                d: 1.0 / m - big_l * big_l / i_pitch,
+            },
             // Eq (5).
             p: (big_l + l) / (2.0 * big_l),
             q: (big_l - l) / (2.0 * big_l),
@@ -94,7 +99,10 @@ impl DemGeometry {
     pub fn validate(&self) -> Result<(), String> {
         let g = self;
         if !(g.m > 0.0 && g.i_pitch > 0.0 && g.l_sensor > 0.0 && g.l_magnet > 0.0) {
-            return Err(format!("need m > 0, I > 0, L > 0, l > 0 (got m = {}, I = {}, L = {}, l = {})", g.m, g.i_pitch, g.l_sensor, g.l_magnet));
+            return Err(format!(
+                "need m > 0, I > 0, L > 0, l > 0 (got m = {}, I = {}, L = {}, l = {})",
+                g.m, g.i_pitch, g.l_sensor, g.l_magnet
+            ));
         }
         if !(g.l_magnet < g.l_sensor) {
             // P, Q of eq (5) need l < L for Q > 0; l = L makes the sensors sit on the magnets.

@@ -106,7 +106,10 @@ impl RigParams {
     pub fn validate(&self) -> Result<(), String> {
         let p = self;
         if !(p.m1 > 0.0 && p.n_turns > 0.0 && p.s_m2 > 0.0 && p.r_ohm >= 0.0) {
-            return Err(format!("need m1 > 0, N > 0, S > 0, R >= 0 (got m1 = {}, N = {}, S = {}, R = {})", p.m1, p.n_turns, p.s_m2, p.r_ohm));
+            return Err(format!(
+                "need m1 > 0, N > 0, S > 0, R >= 0 (got m1 = {}, N = {}, S = {}, R = {})",
+                p.m1, p.n_turns, p.s_m2, p.r_ohm
+            ));
         }
         if !(p.gap_min > 0.0 && p.gap_min < p.gap_land) {
             return Err(format!("need 0 < gap_min < gap_land (got gap_min = {}, gap_land = {})", p.gap_min, p.gap_land));
@@ -124,8 +127,12 @@ impl RigParams {
             return Err("a second track mode (f_mode2 > 0) needs track_model 0 or 1, not 2 (external)".into());
         }
         match p.force {
-            ForceLaw::Fitted { k1, k2 } if !(k1 > 0.0 && k2 > -p.gap_min) => Err(format!("eq (21) needs k1 > 0 and k2 > -gap_min (got k1 = {k1}, k2 = {k2})")),
-            ForceLaw::GapSquared { k } | ForceLaw::GapInverse { k } if !(k > 0.0) => Err(format!("the force coefficient must be > 0 (got {k})")),
+            ForceLaw::Fitted { k1, k2 } if !(k1 > 0.0 && k2 > -p.gap_min) => {
+                Err(format!("eq (21) needs k1 > 0 and k2 > -gap_min (got k1 = {k1}, k2 = {k2})"))
+            }
+            ForceLaw::GapSquared { k } | ForceLaw::GapInverse { k } if !(k > 0.0) => {
+                Err(format!("the force coefficient must be > 0 (got {k})"))
+            }
             _ => Ok(()),
         }
     }
@@ -165,7 +172,11 @@ impl RigParams {
     #[inline]
     pub fn magnetizing_current(&self, b: f64, gap: f64) -> f64 {
         let gap = gap.max(GAP_FLOOR);
-        let i = if self.l_core == 0.0 { coil::current(b, gap, self.n_turns) } else { coil::current_with_core(b, gap, self.n_turns, self.l_core) };
+        let i = if self.l_core == 0.0 {
+            coil::current(b, gap, self.n_turns)
+        } else {
+            coil::current_with_core(b, gap, self.n_turns, self.l_core)
+        };
         if self.b_sat > 0.0 {
             i * coil::saturation_factor(b, self.b_sat)
         } else {
@@ -243,8 +254,7 @@ impl RigParams {
                 // Magnet and track move together; the magnetic force is internal.
                 (Track::OneMode { modal_mass, omega, zeta }, None) => {
                     let mt = self.magnet_mass();
-                    let a = (mt * G + inp.f_magnet + inp.f_track
-                        - modal_mass * (omega * omega * x[W] + 2.0 * zeta * omega * x[W_DOT]))
+                    let a = (mt * G + inp.f_magnet + inp.f_track - modal_mass * (omega * omega * x[W] + 2.0 * zeta * omega * x[W_DOT]))
                         / (mt + modal_mass);
                     (a, a, 0.0)
                 }

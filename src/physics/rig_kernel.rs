@@ -355,7 +355,8 @@ mod tests {
                 let mode = [Contact::Free, Contact::Track, Contact::Landed, Contact::Clamped][(lcg(&mut seed) * 4.0) as usize];
                 let f = p.force(&x);
                 let o = k.outputs(&x, &inp, mode);
-                let reference = [f, p.accelerations(&x, &inp, mode, f).0, p.terminal_current(&x, inp.u), p.load_on_track(&x, &inp, mode, f)];
+                let reference =
+                    [f, p.accelerations(&x, &inp, mode, f).0, p.terminal_current(&x, inp.u), p.load_on_track(&x, &inp, mode, f)];
                 for (j, (got, want)) in [o.force, o.a_magnet, o.current, o.load].into_iter().zip(reference).enumerate() {
                     let scale = want.abs().max([1.0, G + f, 1.0, 100.0 + f][j]);
                     assert!((got - want).abs() <= 1e-14 * scale, "{p:?} {mode:?}: output {j}: {got} vs {want}");
@@ -398,10 +399,23 @@ mod tests {
                         t if t < 0.1 => u_eq + 0.5,
                         t if t < 0.2 => 0.6 * u_eq,
                         // Demagnetize (to 0.02 T), then the magnet falls onto its skids.
-                        t if !(0.4..0.45).contains(&t) => if a.x[B] > 0.02 { -40.0 } else { 0.0 },
+                        t if !(0.4..0.45).contains(&t) => {
+                            if a.x[B] > 0.02 {
+                                -40.0
+                            } else {
+                                0.0
+                            }
+                        }
                         _ => 60.0,
                     };
-                    let inp = RigInputs { u, f_magnet: if t > 0.15 { 5.0 } else { 0.0 }, f_track: 3.0, z_track_in: 1e-4 * (30.0 * t).sin(), v_track_in: 3e-3 * (30.0 * t).cos(), a_track_in: -0.09 * (30.0 * t).sin() };
+                    let inp = RigInputs {
+                        u,
+                        f_magnet: if t > 0.15 { 5.0 } else { 0.0 },
+                        f_track: 3.0,
+                        z_track_in: 1e-4 * (30.0 * t).sin(),
+                        v_track_in: 3e-3 * (30.0 * t).cos(),
+                        a_track_in: -0.09 * (30.0 * t).sin(),
+                    };
                     p.step(&mut a, &inp, 1e-4).unwrap();
                     k.step(&mut b, &inp, 1e-4).unwrap();
                     assert_eq!(a.contact, b.contact, "{p:?} at t = {t}");
@@ -415,7 +429,10 @@ mod tests {
                 // ≤ 3e-10 with the 1/δ² law, ≤ 1e-13 with the others).
                 assert!(max_rel < 1e-9, "{p:?}: kernel differs from the reference by {max_rel:e}");
                 if !p.fix_magnet {
-                    assert!(contacts[Contact::Free as usize] && contacts[Contact::Track as usize] && contacts[Contact::Landed as usize], "{p:?}: the scenario should visit free flight and track contact: {contacts:?}");
+                    assert!(
+                        contacts[Contact::Free as usize] && contacts[Contact::Track as usize] && contacts[Contact::Landed as usize],
+                        "{p:?}: the scenario should visit free flight and track contact: {contacts:?}"
+                    );
                 }
             }
         }

@@ -57,9 +57,7 @@ impl Track {
     #[inline]
     pub fn acceleration(&self, w: f64, w_dot: f64, force_n: f64) -> f64 {
         match *self {
-            Track::OneMode { modal_mass, omega, zeta } => {
-                force_n / modal_mass - omega * omega * w - 2.0 * zeta * omega * w_dot
-            }
+            Track::OneMode { modal_mass, omega, zeta } => force_n / modal_mass - omega * omega * w - 2.0 * zeta * omega * w_dot,
             Track::Rigid | Track::External => 0.0,
         }
     }

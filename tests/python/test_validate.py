@@ -126,6 +126,28 @@ def test_fmpy_validate_cli_reports_no_problem(all_fmus):
         assert "No problems found" in r.stdout, f"fmpy validate {path.name}:\n{r.stdout}\n{r.stderr}"
 
 
+def test_model_structure_dependencies_are_in_ascending_order(all_fmus):
+    """The FMI 2.0 schema: the indices of a `dependencies` list "are ordered according to
+    size, starting with the smallest index" (fmpy validate does not check it). Every list of
+    every section of every FMU, read straight from the XML."""
+    lists = 0
+    for path in all_fmus:
+        with zipfile.ZipFile(path) as z:
+            root = ET.fromstring(z.read("modelDescription.xml"))
+        n_vars = len(root.find("ModelVariables"))
+        for section in root.find("ModelStructure"):
+            for u in section.iter("Unknown"):
+                deps = u.get("dependencies")
+                if deps is None:
+                    continue
+                idx = [int(t) for t in deps.split()]
+                lists += 1
+                where = f"{path.name}: {section.tag} Unknown index {u.get('index')}"
+                assert idx == sorted(set(idx)), f"{where}: dependencies {deps!r} not ascending"
+                assert all(1 <= i <= n_vars for i in idx), f"{where}: {deps!r}"
+    assert lists > 20, lists
+
+
 @pytest.mark.parametrize("model", FMU_NAMES)
 def test_model_description_is_fmi2_cosimulation(model, fmu_paths):
     md, _ = _variables(fmu_paths[model])

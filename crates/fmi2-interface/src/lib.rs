@@ -13,12 +13,12 @@
 //! Illegal causality/variability/initial combinations (FMI 2.0 section 2.2.7, table of
 //! combinations) are rejected by [`Interface::validate`] with a message naming the variable.
 
-pub use toml;
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
+pub use toml;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -287,8 +287,7 @@ impl Variable {
 
     /// True when the XML carries a start value for this variable.
     pub fn has_start(&self) -> bool {
-        self.causality == Causality::Input
-            || matches!(self.initial(), Some(Initial::Exact | Initial::Approx))
+        self.causality == Causality::Input || matches!(self.initial(), Some(Initial::Exact | Initial::Approx))
     }
 
     fn start_string(&self) -> Result<String, String> {
@@ -440,7 +439,10 @@ impl Interface {
             }
         }
         for v in &self.variables {
-            for d in &v.depends_on {
+            for (k, d) in v.depends_on.iter().enumerate() {
+                if v.depends_on[..k].contains(d) {
+                    return Err(format!("variable '{}': depends_on lists '{d}' twice", v.name));
+                }
                 match self.variables.iter().find(|w| &w.name == d) {
                     Some(w) if w.causality == C::Input => {}
                     _ => return Err(format!("variable '{}': depends_on '{d}' is not an input", v.name)),
@@ -465,14 +467,7 @@ impl Interface {
         let mut text = String::new();
         let _ = write!(text, "fmi2|{}|{}", self.model.model_identifier, self.model.version);
         for (vr, v) in self.variables.iter().enumerate() {
-            let _ = write!(
-                text,
-                "|{vr}:{}:{}:{}:{}",
-                v.name,
-                v.ty.as_str(),
-                v.causality.as_str(),
-                v.variability().as_str()
-            );
+            let _ = write!(text, "|{vr}:{}:{}:{}:{}", v.name, v.ty.as_str(), v.causality.as_str(), v.variability().as_str());
         }
         let a = fnv1a64(text.as_bytes(), 0xcbf29ce484222325);
         let b = fnv1a64(text.as_bytes(), 0x84222325cbf29ce4 ^ a.rotate_left(17));
@@ -568,8 +563,7 @@ impl Interface {
             (VarType::Boolean, "boolean", "bool", false),
             (VarType::String, "string", "&str", true),
         ] {
-            let vars: Vec<(usize, &Variable)> =
-                self.variables.iter().enumerate().filter(|(_, v)| v.ty == ty).collect();
+            let vars: Vec<(usize, &Variable)> = self.variables.iter().enumerate().filter(|(_, v)| v.ty == ty).collect();
             let ret = if by_ref { "Option<&str>".to_string() } else { format!("Option<{rty}>") };
             if ty == VarType::Real {
                 // The step path of fmi2GetReal/fmi2SetReal: one table lookup and one load or
@@ -585,7 +579,10 @@ impl Interface {
                 continue;
             }
             let inline = "#[inline]";
-            let _ = writeln!(s, "    {inline}\n    #[allow(unused_variables)]\n    fn get_{fname}(&self, vr: u32) -> {ret} {{\n        match vr {{");
+            let _ = writeln!(
+                s,
+                "    {inline}\n    #[allow(unused_variables)]\n    fn get_{fname}(&self, vr: u32) -> {ret} {{\n        match vr {{"
+            );
             for (i, v) in &vars {
                 if by_ref {
                     let _ = writeln!(s, "            {i} => Some(self.{}.as_str()),", v.name);
@@ -751,8 +748,7 @@ impl Interface {
         for (i, v) in &outputs {
             let mut u = BytesStart::new("Unknown");
             u.push_attribute(("index", (i + 1).to_string().as_str()));
-            let deps: Vec<String> = v.depends_on.iter().map(|d| index_of(d).to_string()).collect();
-            u.push_attribute(("dependencies", deps.join(" ").as_str()));
+            u.push_attribute(("dependencies", dependency_list(v.depends_on.iter().map(|d| index_of(d))).as_str()));
             e(w.write_event(Event::Empty(u)))?;
         }
         e(w.write_event(Event::End(BytesEnd::new("Outputs"))))?;
@@ -802,8 +798,7 @@ impl Interface {
             ("Calculated parameters", Causality::CalculatedParameter),
             ("Local variables", Causality::Local),
         ] {
-            let rows: Vec<(usize, &Variable)> =
-                self.variables.iter().enumerate().filter(|(_, v)| v.causality == pred).collect();
+            let rows: Vec<(usize, &Variable)> = self.variables.iter().enumerate().filter(|(_, v)| v.causality == pred).collect();
             if rows.is_empty() {
                 continue;
             }
@@ -885,6 +880,15 @@ fn fnv1a64(bytes: &[u8], seed: u64) -> u64 {
     h
 }
 
+/// A ModelStructure `dependencies` attribute: the 1-based indices "ordered according to size,
+/// starting with the smallest index" (FMI 2.0 section 2.2.8), each once, space separated.
+pub fn dependency_list(indices: impl IntoIterator<Item = usize>) -> String {
+    let mut v: Vec<usize> = indices.into_iter().collect();
+    v.sort_unstable();
+    v.dedup();
+    v.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -923,6 +927,20 @@ depends_on = ["x"]
         assert_eq!(g1, Interface::from_toml(&desc_only).unwrap().guid());
         let xml = i.model_description_xml(&BTreeMap::new()).unwrap();
         assert!(xml.contains("<Unknown index=\"2\" dependencies=\"1\"/>"), "{xml}");
+    }
+
+    /// The schema's rule for `dependencies` (FMI 2.0 section 2.2.8): ascending indices,
+    /// whatever order the table lists the inputs in; an input listed twice is refused.
+    #[test]
+    fn dependencies_are_written_in_ascending_index_order() {
+        let extra = "[[variables]]\nname = \"w\"\ntype = \"Real\"\ncausality = \"input\"\nstart = 0.0\ndescription = \"in 2\"\n";
+        let two = BASE.replace("[[variables]]\nname = \"y\"", &format!("{extra}[[variables]]\nname = \"y\""));
+        let i = Interface::from_toml(&two.replace("depends_on = [\"x\"]", "depends_on = [\"w\", \"x\"]")).unwrap();
+        let xml = i.model_description_xml(&BTreeMap::new()).unwrap();
+        assert!(xml.contains("<Unknown index=\"3\" dependencies=\"1 2\"/>"), "{xml}");
+        let e = Interface::from_toml(&two.replace("depends_on = [\"x\"]", "depends_on = [\"x\", \"w\", \"x\"]")).unwrap_err();
+        assert!(e.contains("'y'") && e.contains("'x' twice"), "{e}");
+        assert_eq!(dependency_list([38, 3, 2]), "2 3 38");
     }
 
     #[test]
