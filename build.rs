@@ -1,43 +1,125 @@
 //! Generates, from each interface table `modelDescription/<Model>.toml` (the one place a
-//! variable is declared): `$OUT_DIR/<Model>.rs` (GUID, value references, the variable struct
-//! with start values) and `$OUT_DIR/<Model>.xml` (the FMI 2.0 modelDescription.xml).
-//! An illegal table (a causality/variability/initial combination the standard forbids, an
-//! undeclared unit, a missing start value) fails the build with a message naming the variable.
+//! variable is declared):
+//! - `$OUT_DIR/<Model>.rs`: GUID, model identifier, log categories, value references, the
+//!   variable struct with its start values (included by `crate::interface_table!`);
+//! - `$OUT_DIR/<Model>.xml`: the FMI 2.0 modelDescription.xml;
+//! - `$OUT_DIR/models.rs`: the model list: `pub mod <model>;` (the file
+//!   `src/models/<model>.rs`), `pub use <model>::<Model>;`, `ALL` (for packaging) and the
+//!   macro `for_each_model!` (for tests over every model).
+//!
+//! The names line up: table `MaglevPlant.toml` ↔ struct `MaglevPlant` in
+//! `src/models/maglev_plant.rs` ↔ cdylib crate `fmus/maglev_plant` (package `maglev_plant`).
+//! A table without its model file or crate, an illegal table (a causality/variability/initial
+//! combination the standard forbids, an undeclared unit, a missing start value) fails the
+//! build with a message naming what is wrong.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// `MaglevPlant` → `maglev_plant`.
+fn snake_case(identifier: &str) -> String {
+    let mut s = String::new();
+    for (i, c) in identifier.chars().enumerate() {
+        if c.is_ascii_uppercase() {
+            if i > 0 {
+                s.push('_');
+            }
+            s.push(c.to_ascii_lowercase());
+        } else {
+            s.push(c);
+        }
+    }
+    s
+}
+
+fn fail(msg: String) -> ! {
+    eprintln!("error: {msg}");
+    panic!("{msg}");
+}
 
 fn main() {
-    let out = std::env::var("OUT_DIR").expect("OUT_DIR");
-    let dir = Path::new("modelDescription");
+    let out = PathBuf::from(std::env::var("OUT_DIR").expect("OUT_DIR"));
+    let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("CARGO_MANIFEST_DIR"));
+    let dir = root.join("modelDescription");
     println!("cargo:rerun-if-changed=modelDescription");
-    let mut entries: Vec<_> = std::fs::read_dir(dir).expect("modelDescription/ exists").flatten().map(|e| e.path()).collect();
-    entries.sort();
-    for path in entries {
-        if path.extension().and_then(|e| e.to_str()) != Some("toml") {
-            continue;
-        }
+    println!("cargo:rerun-if-changed=fmus");
+    let mut tables: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("modelDescription/ exists")
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().and_then(|e| e.to_str()) == Some("toml"))
+        .collect();
+    tables.sort();
+    let mut models = Vec::new();
+    for path in tables {
         println!("cargo:rerun-if-changed={}", path.display());
-        let mut text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        // Feature `interface-variant` (tests only): a second interface version of a model,
-        // the extra variables of modelDescription/variants/<file> appended (another GUID).
-        let variant = dir.join("variants").join(path.file_name().expect("file name"));
-        if std::env::var_os("CARGO_FEATURE_INTERFACE_VARIANT").is_some() && variant.exists() {
-            println!("cargo:rerun-if-changed={}", variant.display());
-            text.push('\n');
-            text.push_str(&std::fs::read_to_string(&variant).unwrap_or_else(|e| panic!("{}: {e}", variant.display())));
-        }
-        let iface = match fmi2_interface::Interface::from_toml(&text) {
-            Ok(i) => i,
-            Err(e) => {
-                eprintln!("error: {}: {e}", path.display());
-                panic!("{}: {e}", path.display());
-            }
-        };
-        let name = &iface.model.name;
-        let rs = iface.rust_code("crate::fmi2");
-        std::fs::write(Path::new(&out).join(format!("{name}.rs")), rs).expect("write generated Rust");
-        let xml = iface.model_description_xml(&BTreeMap::new()).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        std::fs::write(Path::new(&out).join(format!("{name}.xml")), xml).expect("write modelDescription.xml");
+        let name = generate(&path, &dir, &out);
+        models.push(name);
     }
+    std::fs::write(out.join("models.rs"), model_list(&root, &models)).expect("write models.rs");
+}
+
+/// Generate `<Model>.rs` and `<Model>.xml` from one table; returns the model's name.
+fn generate(path: &Path, dir: &Path, out: &Path) -> String {
+    let mut text = std::fs::read_to_string(path).unwrap_or_else(|e| fail(format!("{}: {e}", path.display())));
+    // Feature `interface-variant` (tests only): a second interface version of a model, the
+    // extra variables of modelDescription/variants/<file> appended (another GUID).
+    let variant = dir.join("variants").join(path.file_name().expect("file name"));
+    if std::env::var_os("CARGO_FEATURE_INTERFACE_VARIANT").is_some() && variant.exists() {
+        println!("cargo:rerun-if-changed={}", variant.display());
+        text.push('\n');
+        text.push_str(&std::fs::read_to_string(&variant).unwrap_or_else(|e| fail(format!("{}: {e}", variant.display()))));
+    }
+    let iface = fmi2_interface::Interface::from_toml(&text).unwrap_or_else(|e| fail(format!("{}: {e}", path.display())));
+    let name = iface.model.name.clone();
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
+    if stem != name || iface.model.model_identifier != name {
+        fail(format!(
+            "{}: the table's file name, model name and model identifier must agree (got '{stem}', '{name}', '{}')",
+            path.display(),
+            iface.model.model_identifier
+        ));
+    }
+    std::fs::write(out.join(format!("{name}.rs")), iface.rust_code("fmi2_export")).expect("write generated Rust");
+    let xml = iface.model_description_xml(&BTreeMap::new()).unwrap_or_else(|e| fail(format!("{}: {e}", path.display())));
+    std::fs::write(out.join(format!("{name}.xml")), xml).expect("write modelDescription.xml");
+    name
+}
+
+/// `models.rs`: the module of each model, its re-export, `ALL` and `for_each_model!`.
+fn model_list(root: &Path, models: &[String]) -> String {
+    let mut s = String::from("// Generated by build.rs from modelDescription/*.toml. Do not edit.\n");
+    for m in models {
+        let module = snake_case(m);
+        let file = root.join("src/models").join(format!("{module}.rs"));
+        if !file.is_file() {
+            fail(format!(
+                "modelDescription/{m}.toml has no model: write src/models/{module}.rs with `pub struct {m}` (docs/architecture.md)"
+            ));
+        }
+        let krate = root.join("fmus").join(&module).join("Cargo.toml");
+        let manifest = std::fs::read_to_string(&krate).unwrap_or_else(|_| {
+            fail(format!("modelDescription/{m}.toml has no cdylib crate: write fmus/{module}/ (docs/architecture.md)"))
+        });
+        if !manifest.contains(&format!("name = \"{module}\"")) {
+            fail(format!("{}: the package must be named \"{module}\" (after the model {m})", krate.display()));
+        }
+        println!("cargo:rerun-if-changed={}", krate.display());
+        let _ = writeln!(s, "#[path = {:?}]\npub mod {module};\npub use {module}::{m};", file.display().to_string());
+    }
+    s.push_str("\n/// Every FMU this project builds, in the order of their tables' file names.\npub const ALL: &[FmuSpec] = &[\n");
+    for m in models {
+        let module = snake_case(m);
+        let _ = writeln!(
+            s,
+            "    FmuSpec {{ model_identifier: {module}::iface::MODEL_IDENTIFIER, crate_name: {module:?}, interface_toml: {module}::INTERFACE_TOML, model_description_xml: {module}::MODEL_DESCRIPTION_XML }},"
+        );
+    }
+    s.push_str("];\n\n/// `for_each_model!(m)` calls the macro `m!(module, Model)` once per model (in textual\n/// scope after this list in `models`).\n#[allow(unused_macros)]\nmacro_rules! for_each_model {\n    ($m:ident) => {\n");
+    for m in models {
+        let _ = writeln!(s, "        $m!({}, {m});", snake_case(m));
+    }
+    s.push_str("    };\n}\n");
+    s
 }

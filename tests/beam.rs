@@ -10,10 +10,10 @@
 //! - the crossing runs at every speed with both controllers.
 mod common;
 
-use maglev_fmu::coupled::{self, coupling_error, Girder, SystemSpec};
-use maglev_fmu::master::{Ordering, System};
+use maglev_cli::coupled::{self, coupling_error, Girder, SystemSpec};
+use maglev_cli::master::{Ordering, System};
+use maglev_cli::{crossing, scenarios};
 use maglev_fmu::physics::track::beam_mode_frequency;
-use maglev_fmu::{crossing, scenarios};
 use std::f64::consts::PI;
 
 fn beam_system(params: &[(&str, f64)]) -> Result<System, String> {

@@ -13,10 +13,10 @@ mod common;
 use fmi::fmi2::binding as b;
 use fmi::fmi2::import::Fmi2Import;
 use fmi::traits::FmiImport;
-use maglev_fmu::abi;
-use maglev_fmu::fmi2::State;
-use maglev_fmu::models::controller::vr as cvr;
-use maglev_fmu::models::plant::vr as pvr;
+use fmi2_export::State;
+use maglev_cli::abi;
+use maglev_fmu::models::levitation_controller::vr as cvr;
+use maglev_fmu::models::maglev_plant::vr as pvr;
 use std::ffi::{c_char, c_int, CStr, CString};
 use std::ptr::{null, null_mut};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -84,7 +84,7 @@ fn plant() -> &'static Lib {
             integer: (pvr::contact, "contact"),
             fixed_int: (pvr::force_model, "force_model", 2),
         };
-        load("MaglevPlant", &common::fmus().plant, maglev_fmu::models::plant::iface::GUID, spec)
+        load("MaglevPlant", &common::fmus().plant, maglev_fmu::models::maglev_plant::iface::GUID, spec)
     })
 }
 
@@ -99,7 +99,7 @@ fn controller() -> &'static Lib {
             integer: (cvr::mode, "mode"),
             fixed_int: (cvr::mode, "mode", 1),
         };
-        load("LevitationController", &common::fmus().controller, maglev_fmu::models::controller::iface::GUID, spec)
+        load("LevitationController", &common::fmus().controller, maglev_fmu::models::levitation_controller::iface::GUID, spec)
     })
 }
 

@@ -1,10 +1,12 @@
 //! The `maglev` command line: bad use is an error naming the problem, and output piped into
 //! a reader that stops early (`maglev help | head -1`) ends quietly.
 
+mod common;
+
 use std::process::{Command, Stdio};
 
 fn maglev() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_maglev"))
+    Command::new(common::maglev_bin())
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! Plant + controller in the built-in master: lift from rest at 8 mm to 5 mm and hold.
 mod common;
 
-use maglev_fmu::scenarios;
+use maglev_cli::scenarios;
 
 fn check_lift(name: &str) {
     let f = common::fmus();

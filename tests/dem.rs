@@ -2,8 +2,8 @@
 //! relations (eq 3, 6, 8, 19, 24, 25) and numbers (Table 1), computed here independently.
 mod common;
 
-use maglev_fmu::dem_scenarios::{self as ds, DemStimulus};
-use maglev_fmu::master::{System, Table};
+use maglev_cli::dem_scenarios::{self as ds, DemStimulus};
+use maglev_cli::master::{System, Table};
 use std::f64::consts::PI;
 
 const G: f64 = 9.81;

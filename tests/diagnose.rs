@@ -2,7 +2,7 @@
 //! matrix), the two example records of ../shared/data, bad input, and the updated FMU.
 mod common;
 
-use maglev_fmu::diagnose::{self, candidates::EFFECTS, model::PlantParams, record, shoot, synth};
+use maglev_cli::diagnose::{self, candidates::EFFECTS, model::PlantParams, record, shoot, synth};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -175,7 +175,7 @@ fn example_records_are_what_synth_record_makes() {
     let r = Command::new("bash")
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/records/make.sh"))
         .arg(&dir)
-        .env("MAGLEV", env!("CARGO_BIN_EXE_maglev"))
+        .env("MAGLEV", common::maglev_bin())
         .output()
         .unwrap();
     assert!(r.status.success(), "make.sh: {}", String::from_utf8_lossy(&r.stderr));
@@ -263,7 +263,7 @@ fn one_rk4_step_per_sample_is_accurate_enough() {
 }
 
 fn maglev(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_maglev")).args(args).output().expect("run maglev")
+    Command::new(common::maglev_bin()).args(args).output().expect("run maglev")
 }
 
 fn tmpdir(name: &str) -> PathBuf {
@@ -403,7 +403,7 @@ fn updated_fmu_carries_the_fitted_parameters() {
     let t: f64 = truth.lines().find_map(|l| l.strip_prefix("gap_sensor_bias = ")).unwrap().parse().unwrap();
     assert!(((bias - t) / t).abs() < 0.05, "fitted {bias}, true {t}");
     // The FMU: start values after instantiation, and the gap output carries the bias.
-    let mut sys = maglev_fmu::master::System::new();
+    let mut sys = maglev_cli::master::System::new();
     sys.add("plant", &out.join("MaglevPlant.fmu")).unwrap();
     let u = sys.var("plant", "u").unwrap();
     let table = sys.simulate(0.0, 0.01, 1e-4, &["plant.gap", "plant.gap_true"], &mut |_, s| s.set_real(&u, 4.8)).unwrap();

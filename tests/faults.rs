@@ -14,7 +14,7 @@
 
 mod common;
 
-use maglev_fmu::abi::{self, Causality, Loaded, Slave, Ty};
+use maglev_cli::abi::{self, Causality, Loaded, Slave, Ty};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -37,7 +37,7 @@ fn libs() -> &'static [Loaded] {
     LIBS.get_or_init(|| {
         log_capture::install();
         common::fmus();
-        abi::packaged_fmus(&maglev_fmu::package::fmu_dir()).iter().map(|p| abi::load(p).unwrap()).collect()
+        abi::packaged_fmus(&maglev_cli::package::fmu_dir()).iter().map(|p| abi::load(p).unwrap()).collect()
     })
 }
 
@@ -258,8 +258,8 @@ fn an_input_that_drives_the_plant_to_infinity_is_an_error_not_nan() {
 fn variant_plant() -> PathBuf {
     static P: OnceLock<PathBuf> = OnceLock::new();
     P.get_or_init(|| {
-        let root = maglev_fmu::package::workspace_root();
-        let target = maglev_fmu::package::target_dir().join("variant");
+        let root = maglev_cli::package::workspace_root();
+        let target = maglev_cli::package::target_dir().join("variant");
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let st = std::process::Command::new(cargo)
             .current_dir(&root)
@@ -269,7 +269,7 @@ fn variant_plant() -> PathBuf {
             .expect("cargo");
         assert!(st.success(), "building the variant plant failed");
         let extra = std::fs::read_to_string(root.join("modelDescription/variants/MaglevPlant.toml")).unwrap();
-        let toml = format!("{}\n{extra}", maglev_fmu::models::plant::INTERFACE_TOML);
+        let toml = format!("{}\n{extra}", maglev_fmu::models::maglev_plant::INTERFACE_TOML);
         let iface = fmi2_interface::Interface::from_toml(&toml).unwrap();
         let xml = iface.model_description_xml(&BTreeMap::new()).unwrap();
         let spec = maglev_fmu::models::FmuSpec {
@@ -279,7 +279,7 @@ fn variant_plant() -> PathBuf {
             model_description_xml: Box::leak(xml.into_boxed_str()),
         };
         let out = target.join("fmu/MaglevPlant.fmu");
-        maglev_fmu::package::write_fmu(&spec, &target.join("release/libmaglev_plant.so"), &out, &BTreeMap::new()).unwrap();
+        maglev_cli::package::write_fmu(&spec, &target.join("release/libmaglev_plant.so"), &out, &BTreeMap::new()).unwrap();
         out
     })
     .clone()

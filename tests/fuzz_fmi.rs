@@ -34,7 +34,7 @@
 mod common;
 
 use fmi::fmi2::binding as b;
-use maglev_fmu::abi::{self, Causality, Initial, Loaded, Ty, Var, Variability};
+use maglev_cli::abi::{self, Causality, Initial, Loaded, Ty, Var, Variability};
 use std::collections::{HashMap, VecDeque};
 use std::ffi::{c_char, CString};
 use std::ptr::{null, null_mut};
@@ -1241,8 +1241,8 @@ fn random_fmi_call_sequences_follow_the_standard_for_every_fmu() {
     install_logger();
     start_watchdog();
     common::fmus(); // build and package
-    let paths = abi::packaged_fmus(&maglev_fmu::package::fmu_dir());
-    assert!(paths.len() >= 2, "expected the packaged FMUs in {}", maglev_fmu::package::fmu_dir().display());
+    let paths = abi::packaged_fmus(&maglev_cli::package::fmu_dir());
+    assert!(paths.len() >= 2, "expected the packaged FMUs in {}", maglev_cli::package::fmu_dir().display());
     let libs: Vec<Loaded> = paths.iter().map(|p| abi::load(p).unwrap_or_else(|e| panic!("{e}"))).collect();
     let calls = calls_per_fmu();
     let seed0 = base_seed();

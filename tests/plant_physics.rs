@@ -1,7 +1,7 @@
 //! The plant FMU alone in the built-in master, against analytic expectations.
 mod common;
 
-use maglev_fmu::master::System;
+use maglev_cli::master::System;
 use maglev_fmu::physics::MU0;
 
 const N: f64 = 830.0;

@@ -3,9 +3,9 @@
 //! where the paper gives only a picture).
 mod common;
 
-use maglev_fmu::analysis::{fit_force, metrics, poles, sweep};
-use maglev_fmu::master::Table;
-use maglev_fmu::scenarios;
+use maglev_cli::analysis::{fit_force, metrics, poles, sweep};
+use maglev_cli::master::Table;
+use maglev_cli::scenarios;
 
 fn run(name: &str) -> Vec<(String, Table)> {
     let f = common::fmus();

@@ -5,7 +5,7 @@
 //! Pure functions of measurements and controller state; sign convention as in
 //! [`crate::physics`] (down-positive, gap `δ = z_m − w`).
 
-pub mod dem;
+pub mod dem_control;
 pub mod feedback_linearization;
 pub mod flux_loop;
 pub mod observer;

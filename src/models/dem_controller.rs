@@ -1,4 +1,4 @@
-//! `DemController.fmu`: the seed-001 controllers ([`crate::control::dem`]) bound to their
+//! `DemController.fmu`: the seed-001 controllers ([`crate::control::dem_control`]) bound to their
 //! interface table `modelDescription/DemController.toml`.
 //!
 //! The law is evaluated on the inputs at every communication point (the paper's controller is
@@ -8,19 +8,14 @@
 //! the inputs the master set for it (zero-order hold). No output depends on a plant output that
 //! depends on a controller output, so there is no algebraic loop with `DemPlant`.
 
-use crate::control::dem::{current_loop, outer_loop, Decoupling, OuterGains, Pid};
-use crate::fmi2::{Logger, Model, StepError};
-use crate::physics::dem::{self, DemGeometry};
+use crate::control::dem_control::{current_loop, outer_loop, Decoupling, OuterGains, Pid};
+use fmi2_export::{Logger, Model, StepError};
+use crate::physics::dem_module::{self, DemGeometry};
 use serde::{Deserialize, Serialize};
 
-#[allow(clippy::all)]
-pub mod iface {
-    include!(concat!(env!("OUT_DIR"), "/DemController.rs"));
-}
-pub use iface::{vr, DemControllerVars as Vars};
-
-pub const INTERFACE_TOML: &str = include_str!("../../modelDescription/DemController.toml");
-pub const MODEL_DESCRIPTION_XML: &str = include_str!(concat!(env!("OUT_DIR"), "/DemController.xml"));
+// The generated interface: `iface` (GUID, value references `vr`, the variable struct
+// `Vars`), the table and its modelDescription.xml.
+crate::interface_table!(DemController);
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Law {
@@ -66,7 +61,7 @@ impl DemController {
     fn config(v: &Vars) -> Result<Config, String> {
         let geo = DemGeometry::new(v.m, v.I, v.L, v.l);
         geo.validate()?;
-        let k = dem::force_constant(v.N, v.S);
+        let k = dem_module::force_constant(v.N, v.S);
         let (law, ideal_current) = match v.mode {
             0 => (Law::Decoupling, false),
             1 => (Law::Pid, false),
@@ -112,7 +107,7 @@ impl DemController {
                 out.f_raw = [f1, f2];
                 out.f = [f1.max(0.0), f2.max(0.0)];
                 let (g1, g2) = (c.dec.p * d[0] + c.dec.q * d[1], c.dec.q * d[0] + c.dec.p * d[1]);
-                out.i = [dem::current_for_force(c.dec.k, out.f[0], g1), dem::current_for_force(c.dec.k, out.f[1], g2)];
+                out.i = [dem_module::current_for_force(c.dec.k, out.f[0], g1), dem_module::current_for_force(c.dec.k, out.f[1], g2)];
             }
             Law::Pid => {
                 for j in 0..2 {
@@ -146,10 +141,6 @@ impl DemController {
 
 impl Model for DemController {
     type Vars = Vars;
-    const MODEL_IDENTIFIER: &'static str = iface::MODEL_IDENTIFIER;
-    const GUID: &'static str = iface::GUID;
-    const LOG_CATEGORIES: &'static [&'static str] = iface::LOG_CATEGORIES;
-
     fn new(_v: &Vars) -> Self {
         DemController { cfg: None, f_int: [0.0; 2], z: [0.0; 2] }
     }

@@ -1,21 +1,16 @@
-//! `DemPlant.fmu`: the seed-001 double-electromagnet module ([`crate::physics::dem`]) bound to
+//! `DemPlant.fmu`: the seed-001 double-electromagnet module ([`crate::physics::dem_module`]) bound to
 //! its interface table `modelDescription/DemPlant.toml`.
 //!
 //! Outputs depend on the state, except the sensor-gap accelerations (on the loads and, with
 //! `ideal_current`, on the current inputs) and, with `ideal_current`, currents and forces.
 
-use crate::fmi2::{Logger, Model, StepError};
-use crate::physics::dem::{self, DemGeometry, DemInputs, DemParams, DemState, MagnetContact};
+use fmi2_export::{Logger, Model, StepError};
+use crate::physics::dem_module::{self, DemGeometry, DemInputs, DemParams, DemState, MagnetContact};
 use serde::{Deserialize, Serialize};
 
-#[allow(clippy::all)]
-pub mod iface {
-    include!(concat!(env!("OUT_DIR"), "/DemPlant.rs"));
-}
-pub use iface::{vr, DemPlantVars as Vars};
-
-pub const INTERFACE_TOML: &str = include_str!("../../modelDescription/DemPlant.toml");
-pub const MODEL_DESCRIPTION_XML: &str = include_str!(concat!(env!("OUT_DIR"), "/DemPlant.xml"));
+// The generated interface: `iface` (GUID, value references `vr`, the variable struct
+// `Vars`), the table and its modelDescription.xml.
+crate::interface_table!(DemPlant);
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct DemPlant {
@@ -27,7 +22,7 @@ impl DemPlant {
     pub fn params_from(v: &Vars) -> Result<DemParams, String> {
         let p = DemParams {
             geo: DemGeometry::new(v.m, v.I, v.L, v.l),
-            k: dem::force_constant(v.N, v.S),
+            k: dem_module::force_constant(v.N, v.S),
             r: v.R,
             ideal_current: v.ideal_current,
             fix_bracket: v.fix_bracket,
@@ -65,10 +60,6 @@ impl DemPlant {
 
 impl Model for DemPlant {
     type Vars = Vars;
-    const MODEL_IDENTIFIER: &'static str = iface::MODEL_IDENTIFIER;
-    const GUID: &'static str = iface::GUID;
-    const LOG_CATEGORIES: &'static [&'static str] = iface::LOG_CATEGORIES;
-
     fn new(_vars: &Vars) -> Self {
         DemPlant { params: None, state: DemState { x: [0.0; 6], contact: [MagnetContact::Free; 2] } }
     }
@@ -94,7 +85,7 @@ impl Model for DemPlant {
         p.step(&mut s, &Self::inputs(v), h).map_err(StepError::Error)?;
         self.state = s;
         if s.contact != before && log.enabled("logEvents") {
-            let (g1, g2) = p.geo.magnet_gaps(s.x[dem::D1], s.x[dem::D2]);
+            let (g1, g2) = p.geo.magnet_gaps(s.x[dem_module::D1], s.x[dem_module::D2]);
             log.info("logEvents", &format!("contact changed {before:?} -> {:?} at magnet gaps {g1:.6e} m, {g2:.6e} m", s.contact));
         }
         Self::write_outputs(&p, &self.state, v);

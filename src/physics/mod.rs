@@ -7,7 +7,7 @@
 
 pub mod beam;
 pub mod coil;
-pub mod dem;
+pub mod dem_module;
 pub mod force;
 pub mod integrate;
 pub mod rig;

@@ -331,9 +331,34 @@ fn rust_real_literal(f: f64) -> String {
 
 impl Interface {
     pub fn from_toml(text: &str) -> Result<Interface, String> {
-        let i: Interface = toml::from_str(text).map_err(|e| format!("interface table: {e}"))?;
+        let mut i: Interface = toml::from_str(text).map_err(|e| format!("interface table: {e}"))?;
+        i.add_standard_log_categories();
         i.validate()?;
         Ok(i)
+    }
+
+    /// The categories every FMU of the generic layer logs to (FMI 2.0 section 2.2.4 names the
+    /// `logStatus*` ones): the status categories first, the model's own next, the call trace
+    /// last. A table declares only its own; one it declares itself keeps its description.
+    fn add_standard_log_categories(&mut self) {
+        let std = |name: &str, description: &str| LogCategory { name: name.into(), description: description.into() };
+        let mut all = vec![
+            std("logStatusError", "Errors: bad input, bad call sequence, bad parameters"),
+            std("logStatusWarning", "Warnings"),
+            std("logStatusDiscard", "Discarded steps"),
+        ];
+        let mut trace = std("logFmi2Call", "Every fmi2 function call");
+        for c in self.log_categories.drain(..) {
+            if c.name == trace.name {
+                trace = c;
+            } else if let Some(d) = all.iter_mut().find(|d| d.name == c.name) {
+                *d = c;
+            } else {
+                all.push(c);
+            }
+        }
+        all.push(trace);
+        self.log_categories = all;
     }
 
     /// Check the table against the FMI 2.0 rules; the message names the variable at fault.
@@ -503,6 +528,8 @@ impl Interface {
             let _ = writeln!(s, "    pub {}: {},", v.name, v.ty.rust_ty());
         }
         let _ = writeln!(s, "}}");
+        let _ = writeln!(s, "/// The model's variable struct under the name every model uses.");
+        let _ = writeln!(s, "pub type Vars = {name}Vars;");
         let _ = writeln!(s, "impl Default for {name}Vars {{\n    fn default() -> Self {{\n        Self {{");
         for v in &self.variables {
             let val = match (&v.start, v.has_start()) {
@@ -556,6 +583,9 @@ impl Interface {
         let _ = writeln!(s, "];");
         // Accessors.
         let _ = writeln!(s, "impl {rt}::Variables for {name}Vars {{");
+        let _ = writeln!(s, "    const MODEL_IDENTIFIER: &'static str = MODEL_IDENTIFIER;");
+        let _ = writeln!(s, "    const GUID: &'static str = GUID;");
+        let _ = writeln!(s, "    const LOG_CATEGORIES: &'static [&'static str] = LOG_CATEGORIES;");
         let _ = writeln!(s, "    const INFO: &'static [{rt}::VarInfo] = VARIABLES;");
         for (ty, fname, rty, by_ref) in [
             (VarType::Real, "real", "f64", false),

@@ -1,0 +1,397 @@
+//! The library of candidate effects. Each is a real change to the plant (parameters of
+//! `MaglevPlant.fmu`, off by default) with the parameters the fit adjusts, their bounds and
+//! starting values (from equation-error regressions on the fitting part of the record).
+
+use super::model::PlantParams;
+use super::record::Record;
+use maglev_fmu::physics::force::ForceLaw;
+use maglev_fmu::physics::{G, MU0};
+
+/// The effects the workflow can name, in the order the report lists them.
+pub const EFFECTS: [&str; 9] = [
+    "flux_leakage",
+    "core_reluctance",
+    "magnetic_saturation",
+    "eddy_current",
+    "sensor_delay",
+    "sensor_bias",
+    "coil_resistance",
+    "mass_offset",
+    "track_flexibility",
+];
+
+/// A fitted parameter (internal coordinates; see `Candidate::physical`).
+#[derive(Debug, Clone)]
+pub struct Param {
+    pub name: &'static str,
+    pub lo: f64,
+    pub hi: f64,
+    /// Finite-difference step.
+    pub step: f64,
+}
+
+/// A physical parameter value of the updated FMU with its standard error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Value {
+    pub name: String,
+    pub value: f64,
+    pub se: f64,
+    pub unit: String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Eq21,
+    Eq19,
+    Eq16,
+    CoreReluctance,
+    Saturation,
+    Eddy,
+    Delay,
+    Bias,
+    Resistance,
+    Mass,
+    TrackStiffness,
+    TrackMode2,
+}
+
+#[derive(Debug, Clone)]
+pub struct Candidate {
+    pub effect: &'static str,
+    pub variant: &'static str,
+    pub kind: Kind,
+    pub params: Vec<Param>,
+    /// Starting points; the fit runs from the `lm_runs` with the lowest cost and keeps the best.
+    pub starts: Vec<Vec<f64>>,
+    pub lm_runs: usize,
+    /// Base parameters the effect replaces or refits (for the report).
+    pub refits: &'static str,
+}
+
+impl Candidate {
+    /// The plant with this effect at parameters `theta`.
+    pub fn apply(&self, base: &PlantParams, theta: &[f64]) -> PlantParams {
+        let mut p = base.clone();
+        let mut set = |k: &str, v: f64| p.set(k, v).expect("known parameter");
+        match self.kind {
+            Kind::Eq21 => {
+                set("force_model", 3.0);
+                set("k1", theta[0]);
+                set("k2", theta[1]);
+            }
+            Kind::Eq19 => {
+                set("force_model", 2.0);
+                set("k_eq19", theta[0]);
+            }
+            Kind::Eq16 => {
+                set("force_model", 1.0);
+                set("k_eq16", theta[0]);
+            }
+            Kind::CoreReluctance => set("l_core", theta[0]),
+            Kind::Saturation => set("B_sat", if theta[0] > 0.0 { 1.0 / theta[0].sqrt() } else { 0.0 }),
+            Kind::Eddy => set("R_eddy", if theta[0] > 0.0 { 1.0 / theta[0] } else { 0.0 }),
+            Kind::Delay => set("gap_sensor_delay", theta[0]),
+            Kind::Bias => set("gap_sensor_bias", theta[0]),
+            Kind::Resistance => set("R", theta[0]),
+            Kind::Mass => set("m_payload", theta[0]),
+            Kind::TrackStiffness => {
+                set("k_t", theta[0]);
+                set("zeta_t", theta[1]);
+            }
+            Kind::TrackMode2 => {
+                set("f_mode2", theta[0]);
+                set("m_mode2", theta[1]);
+                set("zeta_mode2", theta[2]);
+                if theta.len() > 3 {
+                    set("k_t", theta[3]);
+                }
+            }
+        }
+        p
+    }
+
+    /// FMU parameter values and standard errors from the internal ones (delta method where
+    /// the coordinates differ).
+    pub fn physical(&self, theta: &[f64], se: &[f64]) -> Vec<Value> {
+        let v = |name: &str, value: f64, se: f64, unit: &str| Value { name: name.into(), value, se, unit: unit.into() };
+        match self.kind {
+            Kind::Eq21 => vec![v("force_model", 3.0, 0.0, ""), v("k1", theta[0], se[0], "N.m/T2"), v("k2", theta[1], se[1], "m")],
+            Kind::Eq19 => vec![v("force_model", 2.0, 0.0, ""), v("k_eq19", theta[0], se[0], "N.m/T2")],
+            Kind::Eq16 => vec![v("force_model", 1.0, 0.0, ""), v("k_eq16", theta[0], se[0], "N.m2/T2")],
+            Kind::CoreReluctance => vec![v("l_core", theta[0], se[0], "m")],
+            Kind::Saturation => {
+                let s = theta[0];
+                if s > 0.0 {
+                    vec![v("B_sat", 1.0 / s.sqrt(), 0.5 * s.powf(-1.5) * se[0], "T")]
+                } else {
+                    vec![v("B_sat", 0.0, f64::NAN, "T")]
+                }
+            }
+            Kind::Eddy => {
+                let g = theta[0];
+                if g > 0.0 {
+                    vec![v("R_eddy", 1.0 / g, se[0] / (g * g), "Ohm")]
+                } else {
+                    vec![v("R_eddy", 0.0, f64::NAN, "Ohm")]
+                }
+            }
+            Kind::Delay => vec![v("gap_sensor_delay", theta[0], se[0], "s")],
+            Kind::Bias => vec![v("gap_sensor_bias", theta[0], se[0], "m")],
+            Kind::Resistance => vec![v("R", theta[0], se[0], "Ohm")],
+            Kind::Mass => vec![v("m_payload", theta[0], se[0], "kg")],
+            Kind::TrackStiffness => vec![v("k_t", theta[0], se[0], "N/m"), v("zeta_t", theta[1], se[1], "1")],
+            Kind::TrackMode2 => {
+                let mut out =
+                    vec![v("f_mode2", theta[0], se[0], "Hz"), v("m_mode2", theta[1], se[1], "kg"), v("zeta_mode2", theta[2], se[2], "1")];
+                if theta.len() > 3 {
+                    out.push(v("k_t", theta[3], se[3], "N/m"));
+                }
+                out
+            }
+        }
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return 0.0;
+    }
+    let m = v.len() / 2;
+    *v.select_nth_unstable_by(m, |a, b| a.partial_cmp(b).unwrap()).1
+}
+
+/// Equation-error estimates used as starting values (fitting part only, samples `[0, n)`).
+struct Guesses {
+    bias: f64,
+    l_core: f64,
+    sat_s: f64,
+    r: f64,
+    eq21: (f64, f64),
+    k19: f64,
+    k16: f64,
+}
+
+fn guesses(base: &PlantParams, rec: &Record, n: usize) -> Guesses {
+    let nt = base.get("N");
+    let s_pole = base.get("S");
+    let b0 = base.get("gap_sensor_bias");
+    let l0 = base.get("l_core");
+    let mt = base.get("m1") + base.get("m_payload");
+    let step = (n / 20000).max(1);
+    let ks: Vec<usize> = (10..n.saturating_sub(10)).step_by(step).collect();
+    // Eq (5): gap implied by the measured current, δ_i = (μ0 N i / B − l_core) / 2.
+    let gap_i = |k: usize| (MU0 * nt * rec.i[k] / rec.b[k] - l0) / 2.0;
+    let bias = median(ks.iter().map(|&k| rec.gap[k] - gap_i(k)).collect());
+    let l_core = median(ks.iter().map(|&k| MU0 * nt * rec.i[k] / rec.b[k] - 2.0 * (rec.gap[k] - b0)).collect()).max(0.0);
+    // Saturation: i / i_lin − 1 ≈ s B² (least squares through the origin).
+    let (mut num, mut den) = (0.0, 0.0);
+    for &k in &ks {
+        let lin = rec.b[k] * (2.0 * (rec.gap[k] - b0) + l0) / (MU0 * nt);
+        let b2 = rec.b[k] * rec.b[k];
+        num += (rec.i[k] / lin - 1.0) * b2;
+        den += b2 * b2;
+    }
+    let sat_s = (num / den.max(1e-300)).max(0.0);
+    // Eq (6): u − N S B' = R i (B' by a ±1 ms central difference), least squares.
+    let m = 10;
+    let (mut num, mut den) = (0.0, 0.0);
+    for &k in &ks {
+        if k < m || k + m >= rec.len() {
+            continue;
+        }
+        let bdot = (rec.b[k + m] - rec.b[k - m]) / (2.0 * m as f64 * rec.dt);
+        num += (rec.u[k] - nt * s_pole * bdot) * rec.i[k];
+        den += rec.i[k] * rec.i[k];
+    }
+    let r = if den > 0.0 { num / den } else { base.get("R") };
+    // Force balance: F = m (g − a) (a from the accelerometer, else the weight), then eq (22).
+    let force = |k: usize| mt * (G - rec.a_magnet.as_ref().map_or(0.0, |a| a[k]));
+    let (mut sxx, mut sx, mut s1, mut sxy, mut sy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let (mut k19, mut k16) = (Vec::new(), Vec::new());
+    for &k in &ks {
+        let d = rec.gap[k] - b0;
+        let f = force(k);
+        if !(f > 1.0 && d > 1e-4) {
+            continue;
+        }
+        let y = rec.b[k] * rec.b[k] / f;
+        sxx += d * d;
+        sx += d;
+        s1 += 1.0;
+        sxy += d * y;
+        sy += y;
+        k19.push(f * d / (rec.b[k] * rec.b[k]));
+        k16.push(f * d * d / (rec.b[k] * rec.b[k]));
+    }
+    let det = sxx * s1 - sx * sx;
+    let (t0, t1) = if det.abs() > 0.0 { ((sxy * s1 - sx * sy) / det, (sxx * sy - sx * sxy) / det) } else { (0.0, 0.0) };
+    let eq21 = if t0 > 0.0 {
+        maglev_fmu::physics::force::fitted_from_theta(t0, t1)
+    } else {
+        match ForceLaw::from_code(
+            base.get("force_model") as i32,
+            s_pole,
+            base.get("k_eq16"),
+            base.get("k_eq19"),
+            base.get("k1"),
+            base.get("k2"),
+        ) {
+            Ok(ForceLaw::Fitted { k1, k2 }) => (k1, k2),
+            _ => (19.955073, 0.00135773),
+        }
+    };
+    Guesses { bias, l_core, sat_s, r, eq21, k19: median(k19), k16: median(k16) }
+}
+
+/// The candidates for a record and base model (`n_fit`: samples of the fitting part).
+pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate> {
+    let g = guesses(base, rec, n_fit);
+    let r0 = base.get("R");
+    let m1 = base.get("m1");
+    let kt = base.get("k_t");
+    let b_max = rec.b.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-3);
+    let p = |name: &'static str, lo: f64, hi: f64, step: f64| Param { name, lo, hi, step };
+    let (k1g, k2g) = g.eq21;
+    let mut v = vec![
+        Candidate {
+            effect: "flux_leakage",
+            variant: "eq21",
+            kind: Kind::Eq21,
+            params: vec![p("k1", 0.5, 200.0, 1e-4), p("k2", -4e-4, 1e-2, 1e-8)],
+            starts: vec![vec![k1g.clamp(0.5, 200.0), k2g.clamp(-4e-4, 1e-2)], vec![base.get("k1"), base.get("k2")]],
+            lm_runs: 1,
+            refits: "replaces the force law (force_model = 3, k1, k2)",
+        },
+        Candidate {
+            effect: "flux_leakage",
+            variant: "eq19",
+            kind: Kind::Eq19,
+            params: vec![p("k_eq19", 0.1, 500.0, 1e-4)],
+            starts: vec![vec![g.k19.clamp(0.1, 500.0)], vec![base.get("k_eq19")]],
+            lm_runs: 1,
+            refits: "replaces the force law (force_model = 2, k_eq19)",
+        },
+        Candidate {
+            effect: "flux_leakage",
+            variant: "eq16",
+            kind: Kind::Eq16,
+            params: vec![p("k_eq16", 1e-4, 10.0, 1e-7)],
+            starts: vec![vec![g.k16.clamp(1e-4, 10.0)], vec![base.get("k_eq16")]],
+            lm_runs: 1,
+            refits: "replaces the force law (force_model = 1, k_eq16)",
+        },
+        Candidate {
+            effect: "core_reluctance",
+            variant: "",
+            kind: Kind::CoreReluctance,
+            params: vec![p("l_core", 0.0, 5e-3, 1e-7)],
+            starts: vec![vec![g.l_core.min(5e-3)], vec![0.0]],
+            lm_runs: 1,
+            refits: "none (the force law is kept: that is what separates it from sensor_bias)",
+        },
+        Candidate {
+            effect: "magnetic_saturation",
+            variant: "",
+            kind: Kind::Saturation,
+            params: vec![p("1/B_sat^2", 0.0, 0.9 / (b_max * b_max), 1e-3)],
+            starts: vec![vec![g.sat_s.min(0.9 / (b_max * b_max))], vec![0.0]],
+            lm_runs: 1,
+            refits: "none",
+        },
+        Candidate {
+            effect: "eddy_current",
+            variant: "",
+            kind: Kind::Eddy,
+            params: vec![p("1/R_eddy", 0.0, 1.0, 1e-4)],
+            starts: vec![vec![0.0], vec![0.05], vec![0.2]],
+            lm_runs: 1,
+            refits: "none",
+        },
+        Candidate {
+            effect: "sensor_delay",
+            variant: "",
+            kind: Kind::Delay,
+            params: vec![p("gap_sensor_delay", 0.0, 5e-3, 2e-6)],
+            starts: vec![vec![0.0], vec![3e-4], vec![1e-3], vec![2.5e-3]],
+            lm_runs: 1,
+            refits: "none",
+        },
+        Candidate {
+            effect: "sensor_bias",
+            variant: "",
+            kind: Kind::Bias,
+            params: vec![p("gap_sensor_bias", -2e-3, 2e-3, 1e-8)],
+            starts: vec![vec![g.bias.clamp(-2e-3, 2e-3)], vec![0.0]],
+            lm_runs: 1,
+            refits: "none (the force law is kept: that is what separates it from core_reluctance)",
+        },
+        Candidate {
+            effect: "coil_resistance",
+            variant: "",
+            kind: Kind::Resistance,
+            params: vec![p("R", 0.3 * r0, 3.0 * r0, 1e-5 * r0)],
+            starts: vec![vec![g.r.clamp(0.3 * r0, 3.0 * r0)], vec![r0]],
+            lm_runs: 1,
+            refits: "replaces R",
+        },
+        Candidate {
+            effect: "mass_offset",
+            variant: "",
+            kind: Kind::Mass,
+            params: vec![p("m_payload", -0.5 * m1, 2.0 * m1, 1e-5 * m1)],
+            starts: vec![vec![base.get("m_payload")], vec![base.get("m_payload") + 0.1 * m1]],
+            lm_runs: 1,
+            refits: "none",
+        },
+    ];
+    if base.get("track_model") as i32 == 1 {
+        v.push(Candidate {
+            effect: "track_flexibility",
+            variant: "stiffness",
+            kind: Kind::TrackStiffness,
+            params: vec![p("k_t", 0.2 * kt, 5.0 * kt, 1e-5 * kt), p("zeta_t", 0.0, 0.5, 1e-5)],
+            starts: vec![vec![kt, base.get("zeta_t")], vec![0.8 * kt, 0.05], vec![1.25 * kt, 0.05]],
+            lm_runs: 1,
+            refits: "replaces k_t and zeta_t",
+        });
+    }
+    if base.get("track_model") as i32 != 2 && base.get("f_mode2") == 0.0 {
+        // A second mode adds static compliance; with an elastic first mode its stiffness is
+        // refitted too (starts: k_t kept, and k_t lowered to keep the total compliance).
+        let elastic = base.get("track_model") as i32 == 1;
+        let mut starts = Vec::new();
+        for f in [20.0, 28.0, 38.0, 50.0, 65.0, 85.0, 110.0, 150.0] {
+            for m in [3.0, 8.0, 20.0] {
+                let c2 = 1.0 / (m * (2.0 * std::f64::consts::PI * f).powi(2));
+                if elastic {
+                    starts.push(vec![f, m, 0.03, kt]);
+                    if 1.0 / kt > c2 {
+                        starts.push(vec![f, m, 0.03, 1.0 / (1.0 / kt - c2)]);
+                    }
+                } else {
+                    starts.push(vec![f, m, 0.03]);
+                }
+            }
+        }
+        starts.push(if elastic { vec![300.0, 100.0, 0.03, kt] } else { vec![300.0, 100.0, 0.03] });
+        let mut params = vec![p("f_mode2", 5.0, 400.0, 1e-3), p("m_mode2", 0.2, 200.0, 1e-3), p("zeta_mode2", 1e-3, 0.5, 1e-5)];
+        if elastic {
+            params.push(p("k_t", 0.2 * kt, 5.0 * kt, 1e-5 * kt));
+        }
+        v.push(Candidate {
+            effect: "track_flexibility",
+            variant: "mode2",
+            kind: Kind::TrackMode2,
+            params,
+            starts,
+            lm_runs: 2,
+            refits: if elastic {
+                "adds a second track mode and refits k_t (the static compliance is shared)"
+            } else {
+                "adds a second track mode"
+            },
+        });
+    }
+    v
+}

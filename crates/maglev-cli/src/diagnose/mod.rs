@@ -1,0 +1,477 @@
+//! Diagnosis workflow (`maglev diagnose`): compare a measured rig record with a base model,
+//! localize the disagreement, name the missing effect from a library of candidates, add it to
+//! the model and show the gap shrink on held-out data.
+//!
+//! 1. **Compare** ([`shoot`]): multiple shooting over 20 ms windows with initial states
+//!    estimated per window; residuals of every measured channel in units of its noise σ
+//!    (σ estimated from the record's second differences). The last `holdout` fraction of the
+//!    record (30 % by default) is never used for fitting.
+//! 2. **Localize** ([`localize`]): where the base model's residuals sit in time, gap, flux,
+//!    load and frequency, their lag against the inputs, and which physical relation (eq 5,
+//!    eq 6, force balance, track equation) the measured channels violate.
+//! 3. **Name** ([`candidates`]): fit every candidate effect by Levenberg–Marquardt ([`lm`])
+//!    on the fitting part; rank by held-out NRMSE and ΔBIC; check residual whiteness.
+//!    Decision: `none` when the base model already predicts the record within its noise;
+//!    otherwise the best candidate if it is decisively better than the base (ΔBIC) and leaves
+//!    held-out residuals near the noise; `unexplained` when no candidate does.
+//! 4. **Update**: the base parameters with the effect switched on and its fitted values.
+
+pub mod candidates;
+pub mod lm;
+pub mod localize;
+pub mod model;
+pub mod record;
+pub mod report;
+pub mod rng;
+pub mod shoot;
+pub mod signal;
+pub mod synth;
+
+use candidates::{Candidate, Value};
+use model::PlantParams;
+use record::Record;
+use shoot::{Channel, Data, Model, Prediction, Setup};
+use std::time::Instant;
+
+/// Settings of a diagnosis.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// Fraction of the record (at its end) held out for validation.
+    pub holdout: f64,
+    pub setup: Setup,
+    /// Spacing of the fitting windows [samples].
+    pub fit_spacing: usize,
+    /// Show progress bars on stderr.
+    pub progress: bool,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options { holdout: 0.3, setup: Setup::default(), fit_spacing: 400, progress: false }
+    }
+}
+
+/// Decision thresholds (see [`decide`]).
+pub const RHO_NONE: f64 = 1.10;
+pub const WHITE_MAX_LAG1: f64 = 0.25;
+pub const DBIC_MIN: f64 = -50.0;
+pub const RHO_UNEXPLAINED: f64 = 1.30;
+/// Candidates within this factor of the best held-out normalized RMS count as equally good;
+/// the one with the lowest BIC among them is preferred (parsimony).
+pub const RHO_TIE: f64 = 1.02;
+
+/// One fitted candidate.
+#[derive(Debug, Clone)]
+pub struct CandidateResult {
+    pub effect: &'static str,
+    pub variant: &'static str,
+    pub refits: &'static str,
+    pub params: Vec<Value>,
+    pub fitted: PlantParams,
+    pub n_params: usize,
+    pub cost_fit: f64,
+    pub n_fit: usize,
+    pub bic: f64,
+    pub delta_bic: f64,
+    pub rho_fit: f64,
+    pub rho_holdout: f64,
+    /// Held-out NRMSE of the channel where the base model disagrees most (the headline).
+    pub nrmse_holdout: f64,
+    /// Held-out NRMSE averaged over the channels present.
+    pub nrmse_mean_holdout: f64,
+    /// Lag-1 autocorrelation of the held-out residuals, per channel present.
+    pub lag1: Vec<(Channel, f64)>,
+    pub iterations: usize,
+    pub error: Option<String>,
+    /// Wall time of the fit and its held-out evaluation [s].
+    pub seconds: f64,
+}
+
+impl CandidateResult {
+    pub fn label(&self) -> String {
+        if self.variant.is_empty() {
+            self.effect.to_string()
+        } else {
+            format!("{} ({})", self.effect, self.variant)
+        }
+    }
+    pub fn white(&self) -> bool {
+        self.lag1.iter().all(|(_, r)| r.abs() < WHITE_MAX_LAG1)
+    }
+}
+
+/// The result of a diagnosis.
+pub struct Diagnosis {
+    /// The answer: an effect name, `none` or `unexplained`.
+    pub effect: String,
+    pub reason: String,
+    pub base: PlantParams,
+    pub updated: PlantParams,
+    /// The chosen candidate (index into `candidates`), if any.
+    pub chosen: Option<usize>,
+    /// Ranked by held-out normalized RMS (prediction error in units of the noise).
+    pub candidates: Vec<CandidateResult>,
+    pub noise: Vec<(Channel, f64)>,
+    pub sigma_u: f64,
+    pub n_fit: usize,
+    pub n: usize,
+    pub dt: f64,
+    pub base_rho_fit: f64,
+    pub base_rho_holdout: f64,
+    pub base_lag1: Vec<(Channel, f64)>,
+    pub base_bic: f64,
+    /// The channel the headline NRMSE is of: where the base model's residuals are largest
+    /// (chosen by the localization, before any candidate is fitted).
+    pub nrmse_channel: Channel,
+    pub nrmse_before: f64,
+    pub nrmse_after: f64,
+    /// NRMSE averaged over the channels present.
+    pub nrmse_mean_before: f64,
+    pub nrmse_mean_after: f64,
+    pub nrmse_before_channel: Vec<(Channel, f64)>,
+    pub nrmse_after_channel: Vec<(Channel, f64)>,
+    pub base_pred: Prediction,
+    pub updated_pred: Prediction,
+    pub localization: localize::Localization,
+    pub seconds: Vec<(&'static str, f64)>,
+    pub options: Options,
+}
+
+impl Diagnosis {
+    /// Held-out residuals in noise units of the updated model (the chosen candidate's; the
+    /// base model's when none was chosen).
+    pub fn rho_holdout_after(&self) -> f64 {
+        self.chosen.map_or(self.base_rho_holdout, |i| self.candidates[i].rho_holdout)
+    }
+}
+
+fn bic(cost: f64, n: usize, p: usize) -> f64 {
+    let n = n as f64;
+    n * (cost / n).max(1e-300).ln() + p as f64 * n.ln()
+}
+
+/// Lag-1 autocorrelation of each channel's residuals between consecutive points of a window.
+pub fn lag1(e: &shoot::Eval, d: &Data, setup: &Setup) -> Vec<(Channel, f64)> {
+    let nch = d.channels.len();
+    let npts = setup.points();
+    let per_window = npts * nch;
+    let mut out = Vec::new();
+    for (ci, &c) in d.channels.iter().enumerate() {
+        let (mut num, mut den) = (0.0, 0.0);
+        // The vector holds each window's data residuals followed by its prior terms.
+        let mut off = 0;
+        while off + per_window <= e.vector.len() {
+            let w = &e.vector[off..off + per_window];
+            for p in 0..npts {
+                let r = w[p * nch + ci];
+                den += r * r;
+                if p + 1 < npts {
+                    num += r * w[(p + 1) * nch + ci];
+                }
+            }
+            off += per_window + prior_len(e, per_window);
+        }
+        out.push((c, if den > 0.0 { num / den } else { 0.0 }));
+    }
+    out
+}
+
+fn prior_len(e: &shoot::Eval, per_window: usize) -> usize {
+    let nw = e.window_rho.len().max(1);
+    e.vector.len() / nw - per_window
+}
+
+/// Combine two predictions over adjacent ranges into one over the whole record.
+fn join(a: Prediction, b: Prediction) -> Prediction {
+    let mut y = a.y;
+    for c in 0..6 {
+        for (k, v) in b.y[c].iter().enumerate() {
+            if v.is_finite() {
+                y[c][k] = *v;
+            }
+        }
+    }
+    let mut starts = a.starts;
+    starts.extend(b.starts);
+    let mut e = a.eval;
+    e.vector.extend(b.eval.vector);
+    for c in 0..6 {
+        e.ss[c] += b.eval.ss[c];
+        e.count[c] += b.eval.count[c];
+    }
+    e.window_rho.extend(b.eval.window_rho);
+    e.n_data += b.eval.n_data;
+    e.n_states += b.eval.n_states;
+    Prediction { y, starts, eval: e }
+}
+
+fn model_of(p: &PlantParams) -> Result<Model, String> {
+    let (rig, sensor) = p.physics()?;
+    Ok(Model { rig, sensor })
+}
+
+fn progress_bar(n: usize, on: bool, msg: &str) -> indicatif::ProgressBar {
+    let pb = if on { indicatif::ProgressBar::new(n as u64) } else { indicatif::ProgressBar::hidden() };
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{msg:<22} [{bar:30}] {pos}/{len} {elapsed_precise} {wide_msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_message(msg.to_string());
+    pb
+}
+
+/// Fit one candidate on the fitting windows and evaluate it on the held-out part.
+#[allow(clippy::too_many_arguments)]
+fn fit_candidate(
+    c: &Candidate,
+    base: &PlantParams,
+    d: &Data,
+    fit_starts: &[usize],
+    n_fit: usize,
+    opts: &Options,
+    base_bic: f64,
+    dom: Channel,
+) -> CandidateResult {
+    let t0 = Instant::now();
+    let setup = opts.setup;
+    let residual = |theta: &[f64]| -> Vec<f64> {
+        match model_of(&c.apply(base, theta)) {
+            Ok(m) => shoot::evaluate(&m, d, fit_starts, &setup).vector,
+            Err(_) => vec![1e3; 1],
+        }
+    };
+    // The vector's length depends on the states refined per window (a second track mode adds
+    // two): fix it from the candidate's own first start.
+    let n_expected = model_of(&c.apply(base, &c.starts[0])).map(|m| shoot::evaluate(&m, d, fit_starts, &setup).vector.len()).unwrap_or(1);
+    let residual = |theta: &[f64]| -> Vec<f64> {
+        let r = residual(theta);
+        if r.len() == n_expected {
+            r
+        } else {
+            vec![1e3; n_expected]
+        }
+    };
+    let lo: Vec<f64> = c.params.iter().map(|p| p.lo).collect();
+    let hi: Vec<f64> = c.params.iter().map(|p| p.hi).collect();
+    let step: Vec<f64> = c.params.iter().map(|p| p.step).collect();
+    // Run from the best of the starting points and keep the best fit.
+    // (Many starting points are screened on every third fitting window.)
+    let screen: Vec<usize> = if c.starts.len() > 4 { fit_starts.iter().copied().step_by(3).collect() } else { fit_starts.to_vec() };
+    let mut starts: Vec<(f64, Vec<f64>)> = c
+        .starts
+        .iter()
+        .map(|s| {
+            let s: Vec<f64> = s.iter().zip(lo.iter().zip(&hi)).map(|(v, (l, h))| v.clamp(*l, *h)).collect();
+            let cost = model_of(&c.apply(base, &s)).map_or(f64::INFINITY, |m| shoot::evaluate(&m, d, &screen, &setup).cost());
+            (cost, s)
+        })
+        .collect();
+    starts.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
+    let fit = starts
+        .iter()
+        .take(c.lm_runs.max(1))
+        .map(|(_, s)| lm::minimize(&residual, s, &lo, &hi, &step, &lm::Options::default()))
+        .min_by(|a, b| a.cost.partial_cmp(&b.cost).unwrap_or(std::cmp::Ordering::Equal))
+        .expect("at least one start");
+    let se = fit.std_errors();
+    let fitted = c.apply(base, &fit.theta);
+    let p = c.params.len();
+    let mut b = f64::INFINITY;
+    let mut out = CandidateResult {
+        effect: c.effect,
+        variant: c.variant,
+        refits: c.refits,
+        params: c.physical(&fit.theta, &se),
+        fitted: fitted.clone(),
+        n_params: p,
+        cost_fit: fit.cost,
+        n_fit: fit.n,
+        bic: b,
+        delta_bic: b - base_bic,
+        rho_fit: f64::NAN,
+        rho_holdout: f64::NAN,
+        nrmse_holdout: f64::NAN,
+        nrmse_mean_holdout: f64::NAN,
+        lag1: Vec::new(),
+        iterations: fit.iterations,
+        error: None,
+        seconds: 0.0,
+    };
+    match model_of(&fitted) {
+        Ok(m) => {
+            let e_fit = shoot::evaluate(&m, d, fit_starts, &setup);
+            out.rho_fit = e_fit.rho();
+            // BIC on the data residuals (the prior terms of the window states are nuisance).
+            b = bic(e_fit.ss.iter().sum(), e_fit.n_data, p + e_fit.n_states);
+            out.bic = b;
+            out.delta_bic = b - base_bic;
+            let pred = shoot::predict(&m, d, n_fit, d.rec.len(), &setup);
+            out.rho_holdout = pred.eval.rho();
+            out.nrmse_holdout = pred.nrmse_channel(d, dom, n_fit, d.rec.len());
+            out.nrmse_mean_holdout = pred.nrmse(d, n_fit, d.rec.len());
+            out.lag1 = lag1(&pred.eval, d, &setup);
+        }
+        Err(e) => out.error = Some(e),
+    }
+    out.seconds = t0.elapsed().as_secs_f64();
+    out
+}
+
+/// The decision rule. Returns (answer, index of the chosen candidate, reason).
+pub fn decide(
+    base_rho_fit: f64,
+    base_rho_hold: f64,
+    base_white: bool,
+    base_nrmse: f64,
+    ranked: &[CandidateResult],
+) -> (String, Option<usize>, String) {
+    if base_rho_fit <= RHO_NONE && base_rho_hold <= RHO_NONE && base_white {
+        return (
+            "none".into(),
+            None,
+            format!(
+                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, and the residuals are white"
+            ),
+        );
+    }
+    let qualified: Vec<usize> = (0..ranked.len())
+        .filter(|&i| ranked[i].error.is_none() && ranked[i].delta_bic < DBIC_MIN && ranked[i].rho_holdout.is_finite())
+        .collect();
+    let Some(&first) = qualified.first() else {
+        return ("unexplained".into(), None, format!("the base model misses the record (normalized RMS {base_rho_hold:.3} held out) and no candidate improves the fit decisively (ΔBIC < {DBIC_MIN})"));
+    };
+    // Parsimony among equally good candidates: lowest BIC.
+    let best_rho = ranked[first].rho_holdout;
+    let chosen = qualified
+        .iter()
+        .copied()
+        .filter(|&i| ranked[i].rho_holdout <= best_rho * RHO_TIE)
+        .min_by(|&a, &b| ranked[a].bic.partial_cmp(&ranked[b].bic).unwrap())
+        .unwrap_or(first);
+    let c = &ranked[chosen];
+    if c.rho_holdout > RHO_UNEXPLAINED {
+        return (
+            "unexplained".into(),
+            None,
+            format!(
+                "the best candidate, {}, leaves held-out residuals at {:.2} times the noise (more than {RHO_UNEXPLAINED}): the disagreement is real (base {base_rho_hold:.2}) but no single candidate removes it",
+                c.label(),
+                c.rho_holdout
+            ),
+        );
+    }
+    (
+        c.effect.to_string(),
+        Some(chosen),
+        format!(
+            "{} predicts the held-out part best: residuals at {:.2} times the noise (base {:.2}), NRMSE {:.4} (base {:.4}), ΔBIC = {:.0}",
+            c.label(),
+            c.rho_holdout,
+            base_rho_hold,
+            c.nrmse_holdout,
+            base_nrmse,
+            c.delta_bic
+        ),
+    )
+}
+
+/// Run the whole workflow on a record against a base model.
+pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diagnosis, String> {
+    let t_all = Instant::now();
+    let mut seconds = Vec::new();
+    if !(opts.holdout > 0.0 && opts.holdout < 0.9) {
+        return Err(format!("holdout fraction {} must lie in (0, 0.9)", opts.holdout));
+    }
+    let setup = opts.setup;
+    let d = Data::new(rec);
+    let n = rec.len();
+    let n_fit = ((1.0 - opts.holdout) * n as f64).round() as usize;
+    if n_fit < 10 * setup.len || n - n_fit < 5 * setup.len {
+        return Err(format!(
+            "{}: the record is too short to fit on {:.0} % and validate on {:.0} % with {} ms windows",
+            rec.source.display(),
+            100.0 * (1.0 - opts.holdout),
+            100.0 * opts.holdout,
+            setup.len as f64 * rec.dt * 1e3
+        ));
+    }
+    let base_model = model_of(base).map_err(|e| format!("base model: {e}"))?;
+    let fit_starts = shoot::windows(0, n_fit, &setup, opts.fit_spacing);
+
+    // 1. Compare.
+    let t = Instant::now();
+    let base_fit = shoot::evaluate(&base_model, &d, &fit_starts, &setup);
+    let base_bic = bic(base_fit.ss.iter().sum(), base_fit.n_data, base_fit.n_states);
+    let base_pred = join(shoot::predict(&base_model, &d, 0, n_fit, &setup), shoot::predict(&base_model, &d, n_fit, n, &setup));
+    let base_hold = shoot::predict(&base_model, &d, n_fit, n, &setup);
+    let base_lag1 = lag1(&base_hold.eval, &d, &setup);
+    let base_white = base_lag1.iter().all(|(_, r)| r.abs() < WHITE_MAX_LAG1);
+    seconds.push(("compare", t.elapsed().as_secs_f64()));
+
+    // 2. Localize.
+    let t = Instant::now();
+    let localization = localize::localize(&d, &base_model, &base_pred, &setup, n_fit);
+    seconds.push(("localize", t.elapsed().as_secs_f64()));
+
+    // 3. Name.
+    let t = Instant::now();
+    let lib = candidates::library(base, rec, n_fit);
+    let pb = progress_bar(lib.len(), opts.progress, "fitting candidates");
+    let mut results: Vec<CandidateResult> = Vec::with_capacity(lib.len());
+    for c in &lib {
+        pb.set_message(format!(
+            "fitting {}",
+            if c.variant.is_empty() { c.effect.to_string() } else { format!("{} ({})", c.effect, c.variant) }
+        ));
+        results.push(fit_candidate(c, base, &d, &fit_starts, n_fit, opts, base_bic, localization.dominant));
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    results.sort_by(|a, b| a.rho_holdout.partial_cmp(&b.rho_holdout).unwrap_or(std::cmp::Ordering::Equal));
+    seconds.push(("fit candidates", t.elapsed().as_secs_f64()));
+    let dom = localization.dominant;
+    let base_nrmse_hold = base_hold.nrmse_channel(&d, dom, n_fit, n);
+    let (effect, chosen, reason) = decide(base_fit.rho(), base_hold.eval.rho(), base_white, base_nrmse_hold, &results);
+
+    // 4. Update and show the gap shrink.
+    let t = Instant::now();
+    let updated = chosen.map_or_else(|| base.clone(), |i| results[i].fitted.clone());
+    let updated_model = model_of(&updated)?;
+    let updated_pred = join(shoot::predict(&updated_model, &d, 0, n_fit, &setup), shoot::predict(&updated_model, &d, n_fit, n, &setup));
+    let per = |p: &Prediction| d.channels.iter().map(|&c| (c, p.nrmse_channel(&d, c, n_fit, n))).collect::<Vec<_>>();
+    let nrmse_before_channel = per(&base_pred);
+    let nrmse_after_channel = per(&updated_pred);
+    let mean = |v: &[(Channel, f64)]| v.iter().map(|x| x.1).sum::<f64>() / v.len() as f64;
+    seconds.push(("update", t.elapsed().as_secs_f64()));
+    seconds.push(("total", t_all.elapsed().as_secs_f64()));
+    Ok(Diagnosis {
+        effect,
+        reason,
+        base: base.clone(),
+        updated,
+        chosen,
+        candidates: results,
+        noise: d.channels.iter().map(|&c| (c, d.sigma(c))).collect(),
+        sigma_u: d.sigma_u,
+        n_fit,
+        n,
+        dt: rec.dt,
+        base_rho_fit: base_fit.rho(),
+        base_rho_holdout: base_hold.eval.rho(),
+        base_lag1,
+        base_bic,
+        nrmse_channel: dom,
+        nrmse_before: base_pred.nrmse_channel(&d, dom, n_fit, n),
+        nrmse_after: updated_pred.nrmse_channel(&d, dom, n_fit, n),
+        nrmse_mean_before: mean(&nrmse_before_channel),
+        nrmse_mean_after: mean(&nrmse_after_channel),
+        nrmse_before_channel,
+        nrmse_after_channel,
+        base_pred,
+        updated_pred,
+        localization,
+        seconds,
+        options: opts.clone(),
+    })
+}

@@ -1,0 +1,212 @@
+//! Parameter sets of `MaglevPlant.fmu` as the diagnosis handles them: the named base models,
+//! the parameter file (TOML, one `[MaglevPlant]` table of FMU parameter names), conversion to
+//! the physics ([`RigParams`], [`GapSensor`]) through the plant binding itself, and the start
+//! overrides a re-packaged FMU gets.
+
+use fmi2_export::{Causality, VarType, Variables};
+use fmi2_interface::toml;
+use maglev_fmu::models::maglev_plant::{MaglevPlant, Vars};
+use maglev_fmu::physics::rig::RigParams;
+use maglev_fmu::physics::sensor::GapSensor;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The named base models of the data README.
+pub const BASES: [&str; 2] = ["rig-empirical", "rig-fitted"];
+
+/// Values of the plant's parameters by FMU name (Integer and Boolean as f64).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantParams {
+    pub values: BTreeMap<String, f64>,
+}
+
+fn param_infos() -> impl Iterator<Item = (u32, &'static fmi2_export::VarInfo)> {
+    <Vars as Variables>::INFO.iter().enumerate().filter(|(_, i)| i.causality == Causality::Parameter).map(|(k, i)| (k as u32, i))
+}
+
+impl PlantParams {
+    /// The table's start values (the FMU's defaults: the `rig-fitted` rig).
+    pub fn defaults() -> PlantParams {
+        let v = Vars::default();
+        let mut values = BTreeMap::new();
+        for (vr, info) in param_infos() {
+            let x = match info.ty {
+                VarType::Real => v.get_real(vr).expect("real"),
+                VarType::Integer => v.get_integer(vr).expect("integer") as f64,
+                VarType::Boolean => v.get_boolean(vr).expect("boolean") as i32 as f64,
+                VarType::String => continue,
+            };
+            values.insert(info.name.to_string(), x);
+        }
+        PlantParams { values }
+    }
+
+    /// `rig-empirical` (force law eq 2), `rig-fitted` (eq 21 with the paper's k1, k2), or a
+    /// parameter file written by `maglev diagnose`.
+    pub fn base(spec: &str) -> Result<PlantParams, String> {
+        let mut p = PlantParams::defaults();
+        match spec {
+            "rig-fitted" => Ok(p),
+            "rig-empirical" => {
+                p.set("force_model", 0.0)?;
+                Ok(p)
+            }
+            path => {
+                let path = Path::new(path);
+                if path.extension().and_then(|e| e.to_str()) != Some("toml") && !path.exists() {
+                    return Err(format!("--base '{spec}': expected rig-empirical, rig-fitted or a parameter file PARAMS.toml"));
+                }
+                PlantParams::read_toml(path)
+            }
+        }
+    }
+
+    pub fn get(&self, name: &str) -> f64 {
+        *self.values.get(name).unwrap_or_else(|| panic!("no MaglevPlant parameter '{name}'"))
+    }
+
+    pub fn set(&mut self, name: &str, v: f64) -> Result<(), String> {
+        match self.values.get_mut(name) {
+            Some(x) => {
+                *x = v;
+                Ok(())
+            }
+            None => Err(format!("MaglevPlant has no parameter '{name}'")),
+        }
+    }
+
+    /// The variable struct with these parameters (inputs and outputs at their start values).
+    pub fn vars(&self) -> Result<Vars, String> {
+        let mut v = Vars::default();
+        for (vr, info) in param_infos() {
+            let x = self.values[info.name];
+            let ok = match info.ty {
+                VarType::Real => v.set_real(vr, x),
+                VarType::Integer => v.set_integer(vr, x.round() as i32),
+                VarType::Boolean => v.set_boolean(vr, x != 0.0),
+                VarType::String => true,
+            };
+            debug_assert!(ok);
+            if let (Some(lo), VarType::Real) = (info.min, info.ty) {
+                if x < lo {
+                    return Err(format!("{} = {x} is below its minimum {lo}", info.name));
+                }
+            }
+            if let (Some(hi), VarType::Real) = (info.max, info.ty) {
+                if x > hi {
+                    return Err(format!("{} = {x} is above its maximum {hi}", info.name));
+                }
+            }
+        }
+        Ok(v)
+    }
+
+    /// The physics these parameters describe, exactly as the plant FMU builds it.
+    pub fn physics(&self) -> Result<(RigParams, GapSensor), String> {
+        let v = self.vars()?;
+        Ok((MaglevPlant::params_from(&v)?, MaglevPlant::sensor_from(&v)?))
+    }
+
+    /// Parameters that differ from the FMU's defaults, typed for the interface table (the
+    /// start overrides of a re-packaged FMU).
+    pub fn start_overrides(&self) -> BTreeMap<String, toml::Value> {
+        let d = PlantParams::defaults();
+        let mut out = BTreeMap::new();
+        for (_, info) in param_infos() {
+            let (x, x0) = (self.values[info.name], d.values[info.name]);
+            if x.to_bits() == x0.to_bits() {
+                continue;
+            }
+            let v = match info.ty {
+                VarType::Real => toml::Value::Float(x),
+                VarType::Integer => toml::Value::Integer(x.round() as i64),
+                VarType::Boolean => toml::Value::Boolean(x != 0.0),
+                VarType::String => continue,
+            };
+            out.insert(info.name.to_string(), v);
+        }
+        out
+    }
+
+    /// The parameter file: every parameter, in table order, under `[MaglevPlant]`.
+    pub fn to_toml(&self, comment: &str) -> String {
+        let mut s = String::new();
+        for line in comment.lines() {
+            s.push_str(&format!("# {line}\n"));
+        }
+        s.push_str("[MaglevPlant]\n");
+        for (_, info) in param_infos() {
+            let x = self.values[info.name];
+            let text = match info.ty {
+                VarType::Real => fmi2_interface::format_real(x),
+                VarType::Integer => format!("{}", x.round() as i64),
+                VarType::Boolean => format!("{}", x != 0.0),
+                VarType::String => continue,
+            };
+            let text = if info.ty == VarType::Real && !text.contains(['.', 'e', 'E']) { format!("{text}.0") } else { text };
+            s.push_str(&format!("{} = {text}\n", info.name));
+        }
+        s
+    }
+
+    /// Read a parameter file (missing names keep the FMU's defaults; unknown names are errors).
+    pub fn read_toml(path: &Path) -> Result<PlantParams, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        PlantParams::parse_toml(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    pub fn parse_toml(text: &str) -> Result<PlantParams, String> {
+        let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("not a valid TOML file: {}", e.message()))?;
+        let table = doc.get("MaglevPlant").and_then(|t| t.as_table()).ok_or("expected a [MaglevPlant] table of parameters")?;
+        if let Some(k) = doc.keys().find(|k| *k != "MaglevPlant") {
+            return Err(format!("unexpected top-level entry '{k}' (expected only [MaglevPlant])"));
+        }
+        let mut p = PlantParams::defaults();
+        for (k, v) in table {
+            let info = param_infos()
+                .find(|(_, i)| i.name == k)
+                .map(|(_, i)| i)
+                .ok_or_else(|| format!("[MaglevPlant] {k}: not a parameter of MaglevPlant"))?;
+            let x = match (info.ty, v) {
+                (VarType::Real, toml::Value::Float(f)) => *f,
+                (VarType::Real, toml::Value::Integer(i)) => *i as f64,
+                (VarType::Integer, toml::Value::Integer(i)) => *i as f64,
+                (VarType::Boolean, toml::Value::Boolean(b)) => *b as i32 as f64,
+                (t, v) => return Err(format!("[MaglevPlant] {k} = {v}: expected a {}", t_name(t))),
+            };
+            if !x.is_finite() {
+                return Err(format!("[MaglevPlant] {k} = {v}: not finite"));
+            }
+            p.set(k, x)?;
+        }
+        p.physics().map_err(|e| format!("[MaglevPlant]: {e}"))?;
+        Ok(p)
+    }
+}
+
+fn t_name(t: VarType) -> &'static str {
+    match t {
+        VarType::Real => "Real (a number)",
+        VarType::Integer => "Integer",
+        VarType::Boolean => "Boolean (true/false)",
+        VarType::String => "String",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parameter_file_round_trips() {
+        let mut p = PlantParams::base("rig-empirical").unwrap();
+        p.set("gap_sensor_bias", 2.1e-4).unwrap();
+        p.set("k1", 19.9).unwrap();
+        let q = PlantParams::parse_toml(&p.to_toml("test")).unwrap();
+        assert_eq!(p, q);
+        let o = q.start_overrides();
+        assert_eq!(o.len(), 3, "{o:?}");
+        assert_eq!(o["force_model"], toml::Value::Integer(0));
+        assert!(PlantParams::parse_toml("[MaglevPlant]\nnope = 1\n").unwrap_err().contains("nope"));
+    }
+}

@@ -1,0 +1,588 @@
+//! The comparison method: multiple shooting with initial states estimated per window.
+//!
+//! The rig is open-loop unstable and its controller is unknown, so the logged voltage cannot
+//! be replayed over the whole record. Instead the record is cut into short windows (20 ms by
+//! default). In each window the model is simulated from an initial state with the logged
+//! voltage `u` and track force `F_track` held per sample (as the logger holds them), using the
+//! plant's own right-hand side ([`RigParams::rhs`], classical RK4, one step per sample), and
+//! its outputs are compared with the measured channels `gap, B, i, a_magnet, z_track,
+//! v_track` (those present), each divided by its noise σ.
+//!
+//! The initial state of a window is a nuisance parameter: it starts from the measured gap,
+//! flux and track states (local quadratic fits over the window's first 2 ms, velocities from
+//! their slopes) and is then refined by Gauss–Newton over the window's own
+//! data, with the measured values as a weak prior (the sensitivities come from finite
+//! differences of the simulation). This is multiple shooting with the shooting nodes set by
+//! the data; it needs no copy of the controller, since the controller's only effect on the
+//! plant is the voltage that was logged. What is left after the initial state is refined is
+//! the model's prediction error over the window, which is white noise of unit variance when
+//! the model is right.
+
+use super::record::Record;
+use maglev_fmu::physics::integrate::rk4_step;
+use maglev_fmu::physics::rig::{Contact, RigInputs, RigParams, B, NX, V_M, W, W2, W2_DOT, W_DOT, Z_M};
+use maglev_fmu::physics::sensor::GapSensor;
+use maglev_fmu::physics::track::Track;
+use maglev_fmu::physics::G;
+use rayon::prelude::*;
+
+/// A measured channel the model predicts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Channel {
+    Gap,
+    B,
+    I,
+    A,
+    Z,
+    V,
+}
+
+pub const ALL_CHANNELS: [Channel; 6] = [Channel::Gap, Channel::B, Channel::I, Channel::A, Channel::Z, Channel::V];
+
+impl Channel {
+    pub fn name(self) -> &'static str {
+        match self {
+            Channel::Gap => "gap",
+            Channel::B => "B",
+            Channel::I => "i",
+            Channel::A => "a_magnet",
+            Channel::Z => "z_track",
+            Channel::V => "v_track",
+        }
+    }
+    pub fn unit(self) -> &'static str {
+        match self {
+            Channel::Gap | Channel::Z => "m",
+            Channel::B => "T",
+            Channel::I => "A",
+            Channel::A => "m/s2",
+            Channel::V => "m/s",
+        }
+    }
+    /// Floor of the noise estimate (a noise-free channel would otherwise divide by zero).
+    fn sigma_floor(self) -> f64 {
+        match self {
+            Channel::Gap | Channel::Z => 1e-8,
+            Channel::B => 1e-6,
+            Channel::I => 1e-5,
+            Channel::A => 1e-4,
+            Channel::V => 1e-6,
+        }
+    }
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// The model the comparison simulates: the plant's physics and its gap sensor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Model {
+    pub rig: RigParams,
+    pub sensor: GapSensor,
+}
+
+/// Noise σ of a channel from its second differences: a smooth signal's second difference at
+/// 10 kHz is far below the noise, white noise's has variance 6 σ². Robust (median absolute
+/// deviation), so transients do not inflate it.
+pub fn noise_sigma(y: &[f64]) -> f64 {
+    if y.len() < 3 {
+        return 0.0;
+    }
+    let mut d: Vec<f64> = y.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).abs()).collect();
+    let mid = d.len() / 2;
+    let (_, m, _) = d.select_nth_unstable_by(mid, |a, b| a.partial_cmp(b).unwrap());
+    *m / 0.674_489_75 / 6f64.sqrt()
+}
+
+/// A record prepared for the comparison: channels present, their noise, the sample period.
+pub struct Data<'a> {
+    pub rec: &'a Record,
+    pub channels: Vec<Channel>,
+    pub sigma: [f64; 6],
+    inv_sigma: [f64; 6],
+    meas: [Option<&'a [f64]>; 6],
+    pub sigma_u: f64,
+}
+
+impl<'a> Data<'a> {
+    pub fn new(rec: &'a Record) -> Data<'a> {
+        let mut meas: [Option<&[f64]>; 6] = [None; 6];
+        meas[0] = Some(&rec.gap);
+        meas[1] = Some(&rec.b);
+        meas[2] = Some(&rec.i);
+        meas[3] = rec.a_magnet.as_deref();
+        meas[4] = rec.z_track.as_deref();
+        meas[5] = rec.v_track.as_deref();
+        let mut sigma = [0.0; 6];
+        let mut inv_sigma = [0.0; 6];
+        let mut channels = Vec::new();
+        for c in ALL_CHANNELS {
+            if let Some(y) = meas[c.index()] {
+                let s = noise_sigma(y).max(c.sigma_floor());
+                sigma[c.index()] = s;
+                inv_sigma[c.index()] = 1.0 / s;
+                channels.push(c);
+            }
+        }
+        Data { rec, channels, sigma, inv_sigma, meas, sigma_u: noise_sigma(&rec.u) }
+    }
+
+    pub fn meas(&self, c: Channel) -> &'a [f64] {
+        self.meas[c.index()].expect("channel present")
+    }
+
+    pub fn sigma(&self, c: Channel) -> f64 {
+        self.sigma[c.index()]
+    }
+}
+
+/// Window layout.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Setup {
+    /// Window length [samples].
+    pub len: usize,
+    /// Residual points every `stride` samples (0, stride, …, len).
+    pub stride: usize,
+    /// RK4 steps per sample.
+    pub substeps: usize,
+}
+
+impl Default for Setup {
+    fn default() -> Setup {
+        Setup { len: 200, stride: 10, substeps: 1 }
+    }
+}
+
+impl Setup {
+    pub fn points(&self) -> usize {
+        self.len / self.stride + 1
+    }
+}
+
+/// Window start indices: from `from` to `to` (exclusive end of the last window) every `spacing`.
+pub fn windows(from: usize, to: usize, setup: &Setup, spacing: usize) -> Vec<usize> {
+    let mut v = Vec::new();
+    let mut k = from;
+    while k + setup.len < to {
+        v.push(k);
+        k += spacing;
+    }
+    v
+}
+
+/// Weak prior on the initial state around the measured values: σ per state entry. The
+/// second track mode's share of the measured track motion is not measured: wide prior.
+const PRIOR_SIGMA: [f64; NX] = [2e-5, 5e-3, 2e-5, 5e-3, 2e-3, 1e-3, 0.3];
+/// Finite-difference steps of the initial-state sensitivities.
+const X0_STEP: [f64; NX] = [1e-6, 1e-4, 1e-6, 1e-4, 1e-5, 1e-6, 1e-4];
+
+/// Simulated outputs of one window at every sample: true gap, B, i, a_magnet, z_track, v_track.
+struct Traj {
+    y: Vec<[f64; 6]>,
+    gap_rate0: f64,
+    ok: bool,
+}
+
+fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], out: &mut Traj) {
+    let rec = d.rec;
+    let rig = &m.rig;
+    let dt = rec.dt / setup.substeps as f64;
+    let mut x = *x0;
+    out.y.clear();
+    out.ok = true;
+    out.gap_rate0 = x0[V_M] - x0[W_DOT] - x0[W2_DOT];
+    let external = rig.track == Track::External;
+    for k in k0..=k0 + setup.len {
+        let inp = RigInputs { u: rec.u[k], f_track: rec.f_track_at(k), ..Default::default() };
+        if external {
+            // A record with track_model = 2: the track follows the measured z_track, v_track.
+            if let (Some(z), Some(v)) = (rec.z_track.as_ref(), rec.v_track.as_ref()) {
+                x[W] = z[k];
+                x[W_DOT] = v[k];
+            }
+        }
+        let f = rig.force(&x);
+        let a = G + (inp.f_magnet - f) / rig.magnet_mass();
+        out.y.push([rig.gap(&x), x[B], rig.terminal_current(&x, inp.u), a, rig.track_displacement(&x), rig.track_velocity(&x)]);
+        if k == k0 + setup.len {
+            break;
+        }
+        for _ in 0..setup.substeps {
+            rk4_step(&mut x, dt, |x| rig.rhs(x, &inp, Contact::Free));
+        }
+        if !x.iter().all(|v| v.is_finite()) || rig.gap(&x) < rig.gap_min {
+            // The prediction ran into the track (or blew up): hold the last valid outputs for
+            // the rest of the window, a large but finite disagreement.
+            let last = *out.y.last().expect("one row");
+            while out.y.len() < setup.len + 1 {
+                out.y.push(last);
+            }
+            return;
+        }
+    }
+}
+
+/// Model output of channel `c` at sample `j` of the window (the gap through the sensor:
+/// delayed by linear interpolation, before the window by the initial gap rate).
+#[inline]
+fn output(m: &Model, t: &Traj, c: Channel, j: usize, dt: f64) -> f64 {
+    if c != Channel::Gap {
+        return t.y[j][c.index()];
+    }
+    let delayed = if m.sensor.delay > 0.0 {
+        let p = j as f64 - m.sensor.delay / dt;
+        if p <= 0.0 {
+            t.y[0][0] + p * dt * t.gap_rate0
+        } else {
+            let k = p.floor() as usize;
+            let f = p - k as f64;
+            if k + 1 < t.y.len() {
+                t.y[k][0] * (1.0 - f) + t.y[k + 1][0] * f
+            } else {
+                t.y[t.y.len() - 1][0]
+            }
+        }
+    } else {
+        t.y[j][0]
+    };
+    m.sensor.reading(delayed)
+}
+
+fn residuals_into(m: &Model, d: &Data, k0: usize, setup: &Setup, t: &Traj, r: &mut Vec<f64>) {
+    r.clear();
+    if !t.ok {
+        r.resize(setup.points() * d.channels.len(), 1e3);
+        return;
+    }
+    for p in 0..setup.points() {
+        let j = p * setup.stride;
+        for &c in &d.channels {
+            let y = output(m, t, c, j, d.rec.dt);
+            r.push((y - d.meas(c)[k0 + j]) * d.inv_sigma[c.index()]);
+        }
+    }
+}
+
+/// Quadratic least-squares fit of `y[k0..=k0+q]`: value and slope (per sample) at `k0 + at`.
+fn local_fit(y: &[f64], k0: usize, q: usize, at: f64) -> (f64, f64) {
+    // Centred abscissa s = k − k0 − q/2 for conditioning.
+    let c = q as f64 / 2.0;
+    let (mut s0, mut s1, mut s2, mut s3, mut s4) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let (mut t0, mut t1, mut t2) = (0.0, 0.0, 0.0);
+    for j in 0..=q {
+        let s = j as f64 - c;
+        let v = y[k0 + j];
+        let s_2 = s * s;
+        s0 += 1.0;
+        s1 += s;
+        s2 += s_2;
+        s3 += s_2 * s;
+        s4 += s_2 * s_2;
+        t0 += v;
+        t1 += v * s;
+        t2 += v * s_2;
+    }
+    let a = nalgebra::Matrix3::new(s0, s1, s2, s1, s2, s3, s2, s3, s4);
+    let b = nalgebra::Vector3::new(t0, t1, t2);
+    let coef = a.lu().solve(&b).unwrap_or_else(|| nalgebra::Vector3::new(t0 / s0, 0.0, 0.0));
+    let s = at - c;
+    (coef[0] + coef[1] * s + coef[2] * s * s, coef[1] + 2.0 * coef[2] * s)
+}
+
+/// Track displacement and velocity estimated without track sensors: the track model driven
+/// by the force from the measured flux and gap (the track is stable, so this runs open loop
+/// over the whole record).
+pub fn track_estimate(m: &Model, d: &Data) -> Vec<(f64, f64)> {
+    let rec = d.rec;
+    let rig = &m.rig;
+    let n = rec.len();
+    let mut out = Vec::with_capacity(n);
+    let force = |k: usize| rig.force.force(rec.b[k], (rec.gap[k] - m.sensor.bias).max(1e-6)) + rec.f_track_at(k);
+    let (mut w, mut v) = (rig.track.static_deflection(force(0)), 0.0);
+    for k in 0..n {
+        out.push((w, v));
+        let f = force(k);
+        let mut s = [w, v];
+        rk4_step(&mut s, rec.dt, |s| [s[1], rig.track.acceleration(s[0], s[1], f)]);
+        w = s[0];
+        v = s[1];
+    }
+    out
+}
+
+/// The measured initial state of a window (before refinement).
+fn initial_guess(m: &Model, d: &Data, k0: usize, track: Option<&[(f64, f64)]>) -> [f64; NX] {
+    let rec = d.rec;
+    let rig = &m.rig;
+    let q = 20;
+    let dt = rec.dt;
+    let shift = m.sensor.delay / dt;
+    let (g, gs) = local_fit(&rec.gap, k0, q, shift);
+    let gap = g - m.sensor.bias;
+    let gap_rate = gs / dt;
+    let (b, _) = local_fit(&rec.b, k0, q, 0.0);
+    let (mut w, mut wd) = match (rec.z_track.as_ref(), rec.v_track.as_ref()) {
+        (Some(z), Some(v)) => (local_fit(z, k0, q, 0.0).0, local_fit(v, k0, q, 0.0).0),
+        (Some(z), None) => {
+            let (z0, zs) = local_fit(z, k0, q, 0.0);
+            (z0, zs / dt)
+        }
+        _ => track.map_or((0.0, 0.0), |t| t[k0]),
+    };
+    if rig.track == Track::Rigid && rig.mode2.is_none() {
+        w = 0.0;
+        wd = 0.0;
+    }
+    let mut x = [0.0; NX];
+    if let Some(m2) = rig.mode2 {
+        // Split the measured track motion between the modes in proportion to their static
+        // compliance (the refinement sorts out the dynamics).
+        let c1 = rig.track.static_deflection(1.0);
+        let c2 = m2.static_deflection(1.0);
+        let share2 = c2 / (c1 + c2);
+        x[W2] = w * share2;
+        x[W2_DOT] = wd * share2;
+        x[W] = w - x[W2];
+        x[W_DOT] = wd - x[W2_DOT];
+    } else {
+        x[W] = w;
+        x[W_DOT] = wd;
+    }
+    x[Z_M] = gap + w;
+    x[V_M] = gap_rate + wd;
+    x[B] = b;
+    x
+}
+
+/// The initial-state entries refined per window.
+fn free_states(rig: &RigParams) -> Vec<usize> {
+    let mut s = vec![Z_M, V_M, B];
+    if matches!(rig.track, Track::OneMode { .. }) {
+        s.extend([W, W_DOT]);
+    }
+    if rig.mode2.is_some() {
+        s.extend([W2, W2_DOT]);
+    }
+    s
+}
+
+/// One window: residuals at its points after the initial state is refined, the prior terms,
+/// and the refined initial state.
+pub struct WindowFit {
+    pub r: Vec<f64>,
+    pub prior: Vec<f64>,
+    pub x0: [f64; NX],
+}
+
+/// Gauss–Newton iterations of the initial-state refinement (more only where one step leaves
+/// a window far from the noise: strongly nonlinear stretches such as an impact).
+const GN_MAX: usize = 4;
+const GN_AGAIN_RHO: f64 = 1.5;
+
+fn fit_window(m: &Model, d: &Data, k0: usize, setup: &Setup, track: Option<&[(f64, f64)]>) -> WindowFit {
+    let x0g = initial_guess(m, d, k0, track);
+    let free = free_states(&m.rig);
+    let ns = free.len();
+    let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
+    let mut r0 = Vec::new();
+    let mut rs = Vec::new();
+    // With a second mode the split of the measured track motion between the modes is unknown:
+    // both modes get the wide prior (their sum is measured).
+    let mut sigma = PRIOR_SIGMA;
+    if m.rig.mode2.is_some() {
+        sigma[W] = PRIOR_SIGMA[W2];
+        sigma[W_DOT] = PRIOR_SIGMA[W2_DOT];
+    }
+    let prior_cost = |x: &[f64; NX]| free.iter().map(|&s| ((x[s] - x0g[s]) / sigma[s]).powi(2)).sum::<f64>();
+    let mut x = x0g;
+    simulate(m, d, k0, setup, &x, &mut traj);
+    residuals_into(m, d, k0, setup, &traj, &mut r0);
+    let n = r0.len();
+    let mut cost = r0.iter().map(|r| r * r).sum::<f64>();
+    for _ in 0..GN_MAX {
+        let mut sens = nalgebra::DMatrix::<f64>::zeros(n, ns);
+        for (col, &s) in free.iter().enumerate() {
+            let mut xp = x;
+            xp[s] += X0_STEP[s];
+            simulate(m, d, k0, setup, &xp, &mut traj);
+            residuals_into(m, d, k0, setup, &traj, &mut rs);
+            for i in 0..n {
+                sens[(i, col)] = (rs[i] - r0[i]) / X0_STEP[s];
+            }
+        }
+        // Minimize |r0 + S δ|² + Σ ((x + δ − x0g)/σ)².
+        let mut h = sens.transpose() * &sens;
+        let mut g = sens.transpose() * nalgebra::DVector::from_column_slice(&r0);
+        for (col, &s) in free.iter().enumerate() {
+            let w = 1.0 / (sigma[s] * sigma[s]);
+            h[(col, col)] += w;
+            g[col] += w * (x[s] - x0g[s]);
+        }
+        let Some(delta) = h.cholesky().map(|c| -c.solve(&g)) else { break };
+        let mut xn = x;
+        for (col, &s) in free.iter().enumerate() {
+            xn[s] += delta[col];
+        }
+        simulate(m, d, k0, setup, &xn, &mut traj);
+        residuals_into(m, d, k0, setup, &traj, &mut rs);
+        let cn = rs.iter().map(|r| r * r).sum::<f64>();
+        if !(cn + prior_cost(&xn) < cost + prior_cost(&x)) {
+            break;
+        }
+        let gain = (cost - cn) / cost.max(1e-300);
+        x = xn;
+        std::mem::swap(&mut r0, &mut rs);
+        cost = cn;
+        if (cost / n as f64).sqrt() < GN_AGAIN_RHO || gain < 0.01 {
+            break;
+        }
+    }
+    let prior = free.iter().map(|&s| (x[s] - x0g[s]) / sigma[s]).collect();
+    WindowFit { r: r0, prior, x0: x }
+}
+
+/// Residuals of a set of windows (the fitting objective and its bookkeeping).
+pub struct Eval {
+    /// Every window's data residuals then its prior terms (the least-squares vector).
+    pub vector: Vec<f64>,
+    /// Sum of squares and count of the data residuals per channel (index by [`Channel`]).
+    pub ss: [f64; 6],
+    pub count: [usize; 6],
+    /// Normalized RMS of each window's data residuals.
+    pub window_rho: Vec<f64>,
+    pub n_data: usize,
+    /// Initial-state entries refined over all windows (nuisance parameters, for the BIC).
+    pub n_states: usize,
+}
+
+impl Eval {
+    /// Normalized RMS over all data residuals (1 = the noise).
+    pub fn rho(&self) -> f64 {
+        (self.ss.iter().sum::<f64>() / self.n_data.max(1) as f64).sqrt()
+    }
+    pub fn rho_channel(&self, c: Channel) -> f64 {
+        (self.ss[c.index()] / self.count[c.index()].max(1) as f64).sqrt()
+    }
+    /// Sum of squares of the whole least-squares vector.
+    pub fn cost(&self) -> f64 {
+        self.vector.iter().map(|r| r * r).sum()
+    }
+}
+
+fn needs_track_estimate(d: &Data) -> bool {
+    d.rec.z_track.is_none()
+}
+
+/// Evaluate the model over windows starting at `starts`.
+pub fn evaluate(m: &Model, d: &Data, starts: &[usize], setup: &Setup) -> Eval {
+    let track = if needs_track_estimate(d) { Some(track_estimate(m, d)) } else { None };
+    let fits: Vec<WindowFit> = starts.par_iter().map(|&k0| fit_window(m, d, k0, setup, track.as_deref())).collect();
+    let mut e =
+        Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0 };
+    e.vector.reserve(fits.iter().map(|f| f.r.len() + f.prior.len()).sum());
+    for f in &fits {
+        e.add_window(f, &d.channels);
+    }
+    e
+}
+
+impl Eval {
+    /// Accumulate one window's residuals (per channel, interleaved as `channels`) and prior terms.
+    fn add_window(&mut self, f: &WindowFit, channels: &[Channel]) {
+        let nch = channels.len();
+        let mut s = 0.0;
+        for (i, r) in f.r.iter().enumerate() {
+            let c = channels[i % nch];
+            self.ss[c.index()] += r * r;
+            self.count[c.index()] += 1;
+            s += r * r;
+        }
+        self.n_data += f.r.len();
+        self.n_states += f.prior.len();
+        self.window_rho.push((s / f.r.len().max(1) as f64).sqrt());
+        self.vector.extend_from_slice(&f.r);
+        self.vector.extend_from_slice(&f.prior);
+    }
+}
+
+/// Predictions at every sample of tiled windows (for NRMSE, plots and localization).
+pub struct Prediction {
+    /// Per channel (index by [`Channel`]): predicted value at each sample, NaN where no
+    /// window covers it.
+    pub y: [Vec<f64>; 6],
+    pub starts: Vec<usize>,
+    pub eval: Eval,
+}
+
+/// Tile `[from, to)` with windows and predict every sample.
+pub fn predict(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup) -> Prediction {
+    let starts = windows(from, to, setup, setup.len);
+    let track = if needs_track_estimate(d) { Some(track_estimate(m, d)) } else { None };
+    let n = d.rec.len();
+    let per: Vec<(WindowFit, Vec<[f64; 6]>)> = starts
+        .par_iter()
+        .map(|&k0| {
+            let f = fit_window(m, d, k0, setup, track.as_deref());
+            let mut t = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
+            simulate(m, d, k0, setup, &f.x0, &mut t);
+            let mut ys = Vec::with_capacity(setup.len);
+            for j in 0..setup.len {
+                let mut row = [f64::NAN; 6];
+                if t.ok && j < t.y.len() {
+                    for c in ALL_CHANNELS {
+                        row[c.index()] = output(m, &t, c, j, d.rec.dt);
+                    }
+                }
+                ys.push(row);
+            }
+            (f, ys)
+        })
+        .collect();
+    let mut y: [Vec<f64>; 6] = std::array::from_fn(|_| vec![f64::NAN; n]);
+    let mut e = Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::new(), n_data: 0, n_states: 0 };
+    for (&k0, (f, ys)) in starts.iter().zip(&per) {
+        for (j, row) in ys.iter().enumerate() {
+            for c in 0..6 {
+                y[c][k0 + j] = row[c];
+            }
+        }
+        e.add_window(f, &d.channels);
+    }
+    Prediction { y, starts, eval: e }
+}
+
+impl Prediction {
+    /// NRMSE of channel `c` over samples `[from, to)` where predicted:
+    /// `RMS(prediction − measurement) / std(measurement)`.
+    pub fn nrmse_channel(&self, d: &Data, c: Channel, from: usize, to: usize) -> f64 {
+        let y = &self.y[c.index()];
+        let m = d.meas(c);
+        let (mut n, mut se, mut s1, mut s2) = (0usize, 0.0, 0.0, 0.0);
+        for k in from..to {
+            if y[k].is_finite() {
+                n += 1;
+                se += (y[k] - m[k]).powi(2);
+                s1 += m[k];
+                s2 += m[k] * m[k];
+            }
+        }
+        if n == 0 {
+            return f64::NAN;
+        }
+        let nf = n as f64;
+        let var = (s2 / nf - (s1 / nf).powi(2)).max(0.0);
+        (se / nf).sqrt() / var.sqrt().max(1e-300)
+    }
+
+    /// NRMSE averaged over the channels present.
+    pub fn nrmse(&self, d: &Data, from: usize, to: usize) -> f64 {
+        let v: Vec<f64> = d.channels.iter().map(|&c| self.nrmse_channel(d, c, from, to)).collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    }
+
+    /// Residual (prediction − measurement) of channel c at sample k (NaN where not predicted).
+    #[inline]
+    pub fn residual(&self, d: &Data, c: Channel, k: usize) -> f64 {
+        self.y[c.index()][k] - d.meas(c)[k]
+    }
+}

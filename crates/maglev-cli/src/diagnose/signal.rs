@@ -1,0 +1,214 @@
+//! Small signal-processing helpers: FFT, Welch power spectral density, cross-correlation.
+
+/// In-place iterative radix-2 FFT of (re, im); the length must be a power of two.
+pub fn fft(re: &mut [f64], im: &mut [f64]) {
+    let n = re.len();
+    assert!(n.is_power_of_two() && im.len() == n);
+    let mut j = 0;
+    for i in 1..n {
+        let mut bit = n >> 1;
+        while j & bit != 0 {
+            j ^= bit;
+            bit >>= 1;
+        }
+        j |= bit;
+        if i < j {
+            re.swap(i, j);
+            im.swap(i, j);
+        }
+    }
+    let mut len = 2;
+    while len <= n {
+        let ang = -2.0 * std::f64::consts::PI / len as f64;
+        let (wr, wi) = (ang.cos(), ang.sin());
+        for start in (0..n).step_by(len) {
+            let (mut cr, mut ci) = (1.0, 0.0);
+            for k in 0..len / 2 {
+                let (a, b) = (start + k, start + k + len / 2);
+                let (tr, ti) = (re[b] * cr - im[b] * ci, re[b] * ci + im[b] * cr);
+                re[b] = re[a] - tr;
+                im[b] = im[a] - ti;
+                re[a] += tr;
+                im[a] += ti;
+                let nr = cr * wr - ci * wi;
+                ci = cr * wi + ci * wr;
+                cr = nr;
+            }
+        }
+        len <<= 1;
+    }
+}
+
+/// One-sided Welch PSD of `x` (NaN samples skipped segment-wise) with Hann segments of
+/// `nseg` samples (power of two), 50 % overlap. Returns (frequencies [Hz], PSD [unit²/Hz]).
+/// White noise of variance σ² has PSD `2 σ² dt`.
+pub fn welch(x: &[f64], dt: f64, nseg: usize) -> (Vec<f64>, Vec<f64>) {
+    let nf = nseg / 2 + 1;
+    let win: Vec<f64> = (0..nseg).map(|k| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / nseg as f64).cos()).collect();
+    let u: f64 = win.iter().map(|w| w * w).sum();
+    let mut psd = vec![0.0; nf];
+    let mut count = 0;
+    let mut start = 0;
+    let (mut re, mut im) = (vec![0.0; nseg], vec![0.0; nseg]);
+    while start + nseg <= x.len() {
+        let seg = &x[start..start + nseg];
+        if seg.iter().all(|v| v.is_finite()) {
+            let mean = seg.iter().sum::<f64>() / nseg as f64;
+            for k in 0..nseg {
+                re[k] = (seg[k] - mean) * win[k];
+                im[k] = 0.0;
+            }
+            fft(&mut re, &mut im);
+            for k in 0..nf {
+                let p = (re[k] * re[k] + im[k] * im[k]) * dt / u;
+                psd[k] += if k == 0 || k == nseg / 2 { p } else { 2.0 * p };
+            }
+            count += 1;
+        }
+        start += nseg / 2;
+    }
+    if count > 0 {
+        psd.iter_mut().for_each(|p| *p /= count as f64);
+    }
+    let f = (0..nf).map(|k| k as f64 / (nseg as f64 * dt)).collect();
+    (f, psd)
+}
+
+/// Averaged periodogram over given segments `[k0, k0 + len)` (the prediction windows): each
+/// segment has its mean removed, a Hann taper and zero padding to a power of two. Segments with
+/// NaN are skipped. No artefacts from the window boundaries, resolution `1 / (len dt)`.
+pub fn segment_psd(x: &[f64], starts: &[usize], len: usize, dt: f64) -> (Vec<f64>, Vec<f64>) {
+    let nfft = len.next_power_of_two();
+    let nf = nfft / 2 + 1;
+    let win: Vec<f64> = (0..len).map(|k| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / len as f64).cos()).collect();
+    let u: f64 = win.iter().map(|w| w * w).sum();
+    let mut psd = vec![0.0; nf];
+    let mut count = 0;
+    let (mut re, mut im) = (vec![0.0; nfft], vec![0.0; nfft]);
+    for &k0 in starts {
+        if k0 + len > x.len() {
+            continue;
+        }
+        let seg = &x[k0..k0 + len];
+        if !seg.iter().all(|v| v.is_finite()) {
+            continue;
+        }
+        let mean = seg.iter().sum::<f64>() / len as f64;
+        re.iter_mut().for_each(|v| *v = 0.0);
+        im.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..len {
+            re[k] = (seg[k] - mean) * win[k];
+        }
+        fft(&mut re, &mut im);
+        for k in 0..nf {
+            let p = (re[k] * re[k] + im[k] * im[k]) * dt / u;
+            psd[k] += if k == 0 || k == nfft / 2 { p } else { 2.0 * p };
+        }
+        count += 1;
+    }
+    if count > 0 {
+        psd.iter_mut().for_each(|p| *p /= count as f64);
+    }
+    ((0..nf).map(|k| k as f64 / (nfft as f64 * dt)).collect(), psd)
+}
+
+/// `x` minus its centred moving average over `n` samples (a high-pass that keeps what changes
+/// within `n` samples).
+pub fn high_pass(x: &[f64], n: usize) -> Vec<f64> {
+    let h = n / 2;
+    let mut c = vec![0.0; x.len() + 1];
+    for (k, v) in x.iter().enumerate() {
+        c[k + 1] = c[k] + if v.is_finite() { *v } else { 0.0 };
+    }
+    (0..x.len())
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(h), (k + h + 1).min(x.len()));
+            x[k] - (c[b] - c[a]) / (b - a) as f64
+        })
+        .collect()
+}
+
+/// Normalized cross-correlation `corr(x[k], y[k − lag])` for lags `-max..=max` step `step`
+/// (samples); NaN samples are skipped. Positive lag: x follows y.
+pub fn xcorr(x: &[f64], y: &[f64], max: usize, step: usize) -> Vec<(isize, f64)> {
+    let n = x.len().min(y.len());
+    let mx = mean_finite(&x[..n]);
+    let my = mean_finite(&y[..n]);
+    let mut out = Vec::new();
+    let max = max as isize;
+    let mut lag = -max;
+    while lag <= max {
+        let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+        for k in 0..n as isize {
+            let j = k - lag;
+            if j < 0 || j >= n as isize {
+                continue;
+            }
+            let (a, b) = (x[k as usize] - mx, y[j as usize] - my);
+            if a.is_finite() && b.is_finite() {
+                sxy += a * b;
+                sxx += a * a;
+                syy += b * b;
+            }
+        }
+        out.push((lag, if sxx > 0.0 && syy > 0.0 { sxy / (sxx * syy).sqrt() } else { 0.0 }));
+        lag += step as isize;
+    }
+    out
+}
+
+pub fn mean_finite(x: &[f64]) -> f64 {
+    let (mut s, mut n) = (0.0, 0usize);
+    for v in x.iter().filter(|v| v.is_finite()) {
+        s += v;
+        n += 1;
+    }
+    if n == 0 {
+        0.0
+    } else {
+        s / n as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn welch_of_a_sine_peaks_at_its_frequency_and_white_noise_is_flat() {
+        let dt = 1e-4;
+        let x: Vec<f64> = (0..40000).map(|k| (2.0 * std::f64::consts::PI * 123.0 * k as f64 * dt).sin()).collect();
+        let (f, p) = welch(&x, dt, 4096);
+        let k = (0..p.len()).max_by(|&a, &b| p[a].partial_cmp(&p[b]).unwrap()).unwrap();
+        assert!((f[k] - 123.0).abs() < 3.0, "peak at {}", f[k]);
+        // Parseval: the PSD integrates to the variance 1/2.
+        let var: f64 = p.iter().sum::<f64>() * (f[1] - f[0]);
+        assert!((var - 0.5).abs() < 0.02, "{var}");
+        let mut s = 1u64;
+        let noise: Vec<f64> = (0..40000)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                (s as f64 / u64::MAX as f64 - 0.5) * 12f64.sqrt()
+            })
+            .collect();
+        let (_, p) = welch(&noise, dt, 1024);
+        let mean = p[10..500].iter().sum::<f64>() / 490.0;
+        assert!((mean / (2.0 * dt) - 1.0).abs() < 0.1, "{}", mean / (2.0 * dt));
+        // The window periodogram has the same white level.
+        let starts: Vec<usize> = (0..199).map(|k| k * 200).collect();
+        let (_, p) = segment_psd(&noise, &starts, 200, dt);
+        let mean = p[3..120].iter().sum::<f64>() / 117.0;
+        assert!((mean / (2.0 * dt) - 1.0).abs() < 0.1, "{}", mean / (2.0 * dt));
+    }
+
+    #[test]
+    fn xcorr_finds_a_shift() {
+        let y: Vec<f64> = (0..2000).map(|k| ((k * 7919) % 1000) as f64).collect();
+        let x: Vec<f64> = (0..2000).map(|k| if k >= 5 { y[k - 5] } else { 0.0 }).collect();
+        let c = xcorr(&x, &y, 20, 1);
+        let best = c.iter().max_by(|a, b| a.1.partial_cmp(&b.1).unwrap()).unwrap();
+        assert_eq!(best.0, 5);
+    }
+}

@@ -1,0 +1,106 @@
+//! Packaging: build every FMU cdylib in release and zip it into `target/fmu/<id>.fmu`
+//! (`modelDescription.xml`, `binaries/linux64/<id>.so`, `documentation/index.html`).
+
+use maglev_fmu::models::{FmuSpec, ALL};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Workspace root (two levels above this crate, crates/maglev-cli).
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap_or_else(|_| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")))
+}
+
+/// The cargo target directory (honours CARGO_TARGET_DIR).
+pub fn target_dir() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| workspace_root().join("target"))
+}
+
+/// Where packaged FMUs go.
+pub fn fmu_dir() -> PathBuf {
+    target_dir().join("fmu")
+}
+
+/// Path of a packaged FMU by model identifier.
+pub fn fmu_path(model_identifier: &str) -> PathBuf {
+    fmu_dir().join(format!("{model_identifier}.fmu"))
+}
+
+/// Build the cdylib crates in release mode.
+pub fn build_cdylibs(specs: &[&FmuSpec]) -> Result<(), String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut cmd = std::process::Command::new(cargo);
+    cmd.current_dir(workspace_root()).args(["build", "--release", "--quiet"]);
+    for s in specs {
+        cmd.args(["-p", s.crate_name]);
+    }
+    let status = cmd.status().map_err(|e| format!("cannot run cargo: {e}"))?;
+    if !status.success() {
+        return Err(format!("cargo build of the FMU crates failed ({status})"));
+    }
+    Ok(())
+}
+
+/// Write one `.fmu`. `start_overrides` re-packages with other start values: they go into
+/// modelDescription.xml and into `resources/start_values.txt`, which the binary reads in
+/// fmi2Instantiate, so that the binary's defaults and the XML agree.
+pub fn write_fmu(
+    spec: &FmuSpec,
+    so: &Path,
+    out: &Path,
+    start_overrides: &BTreeMap<String, fmi2_interface::toml::Value>,
+) -> Result<(), String> {
+    let iface = fmi2_interface::Interface::from_toml(spec.interface_toml)?;
+    let xml =
+        if start_overrides.is_empty() { spec.model_description_xml.to_string() } else { iface.model_description_xml(start_overrides)? };
+    let binary = std::fs::read(so).map_err(|e| format!("{}: {e} (build the FMU crates first: maglev fmu)", so.display()))?;
+    if let Some(dir) = out.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    // Write to a temporary file and rename, so a failed write never leaves half an FMU.
+    let tmp = out.with_extension(format!("fmu.{}.{:?}.part", std::process::id(), std::thread::current().id()).replace(['(', ')'], ""));
+    let file = std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
+    let z = |e: zip::result::ZipError| e.to_string();
+    let io = |e: std::io::Error| e.to_string();
+    zip.start_file("modelDescription.xml", opts).map_err(z)?;
+    zip.write_all(xml.as_bytes()).map_err(io)?;
+    zip.start_file(format!("binaries/linux64/{}.so", spec.model_identifier), opts.unix_permissions(0o755)).map_err(z)?;
+    zip.write_all(&binary).map_err(io)?;
+    zip.start_file("documentation/index.html", opts).map_err(z)?;
+    zip.write_all(iface.documentation_html().as_bytes()).map_err(io)?;
+    if !start_overrides.is_empty() {
+        let mut txt = String::from("# Start values this FMU was re-packaged with (read by fmi2Instantiate).\n");
+        for (k, v) in start_overrides {
+            let var = iface.variables.iter().find(|x| &x.name == k).ok_or_else(|| format!("no variable '{k}'"))?;
+            txt.push_str(&format!("{k} = {}\n", fmi2_interface::format_start(var.ty, v)?));
+        }
+        zip.start_file("resources/start_values.txt", opts).map_err(z)?;
+        zip.write_all(txt.as_bytes()).map_err(io)?;
+    }
+    zip.finish().map_err(z)?;
+    std::fs::rename(&tmp, out).map_err(|e| format!("{}: {e}", out.display()))?;
+    Ok(())
+}
+
+/// The release shared library of a cdylib crate.
+pub fn cdylib_path(spec: &FmuSpec) -> PathBuf {
+    target_dir().join("release").join(format!("lib{}.so", spec.crate_name))
+}
+
+/// Build and package every FMU; returns the written paths.
+pub fn package_all() -> Result<Vec<PathBuf>, String> {
+    let specs: Vec<&FmuSpec> = ALL.iter().collect();
+    build_cdylibs(&specs)?;
+    let mut out = Vec::new();
+    for s in specs {
+        let path = fmu_path(s.model_identifier);
+        write_fmu(s, &cdylib_path(s), &path, &BTreeMap::new())?;
+        out.push(path);
+    }
+    Ok(out)
+}
