@@ -39,6 +39,25 @@ pub struct Measurement {
     pub gap_ref: f64,
     pub z_track: f64,
     pub v_track: f64,
+    /// The measured gap's rate: its change since the previous communication point over the
+    /// time between them (one sample period with `h = Ts`; 0 on the first step). The inputs
+    /// change only at communication points, so a difference over one sample would be twice
+    /// the rate and then zero with `h = 2 Ts`.
+    pub gap_rate: f64,
+}
+
+/// Which track states the law gets on an elastic track without track sensors (parameter
+/// `observer`). Both run the five-state observer of the one-mode track model (seed 000
+/// section 4.3 with a bias state); they differ in what the law takes from it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+enum TrackEstimate {
+    /// The observer's track states, poles at `−omega_obs`: the one-mode model shapes the
+    /// estimate at every frequency.
+    Model,
+    /// Kinematics: the observer (poles at `−omega_anchor`, below the track's first mode) for
+    /// the magnet's absolute motion, then `w = z_m − δ`, `w' = v_m − δ'` by the definition of
+    /// the gap: above `omega_anchor` every mode of the real track is in it (docs/bridges.md).
+    Kinematic,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -61,6 +80,7 @@ struct Config {
     resistive_gain: f64,
     zeta: f64,
     measured_track: bool,
+    estimate: TrackEstimate,
     m1: f64,
     ts: f64,
     delay_samples: usize,
@@ -93,6 +113,8 @@ struct Run {
     samples_taken: u64,
     /// Time of sample 0 (the first communication point).
     t0: Option<f64>,
+    /// The measured gap and the time at the previous communication point (the gap rate).
+    gap_prev: Option<(f64, f64)>,
 }
 
 impl LevitationController {
@@ -112,6 +134,11 @@ impl LevitationController {
             0 => Law::FeedbackLinearization,
             1 => Law::Pd,
             m => return Err(format!("mode = {m}: expected 0 (feedback linearization) or 1 (PD)")),
+        };
+        let estimate = match v.observer {
+            0 => TrackEstimate::Model,
+            1 => TrackEstimate::Kinematic,
+            o => return Err(format!("observer = {o}: expected 0 (model-based) or 1 (kinematic)")),
         };
         if !(v.m1 > 0.0 && v.N > 0.0 && v.S > 0.0) {
             return Err("need m1 > 0, N > 0, S > 0".into());
@@ -139,19 +166,21 @@ impl LevitationController {
             resistive_gain: flux_loop::resistive_gain(v.R, v.N),
             zeta: v.zeta_t,
             measured_track: v.track_states == 1,
+            estimate,
             m1: v.m1,
             ts: v.Ts,
             delay_samples,
             u_max: v.u_max,
             f_max: v.F_max,
-            omega_obs: v.omega_obs,
+            // The kinematic estimate's observer only anchors the magnet's absolute motion.
+            omega_obs: if track.is_some() && v.track_states == 0 && estimate == TrackEstimate::Kinematic { v.omega_anchor } else { v.omega_obs },
             gap_land: v.gap_land,
             first_sample,
         })
     }
 
     fn measure(v: &Vars) -> Measurement {
-        Measurement { gap: v.gap, b: v.B, a_magnet: v.a_magnet, gap_ref: v.gap_ref, z_track: v.z_track, v_track: v.v_track }
+        Measurement { gap: v.gap, b: v.B, a_magnet: v.a_magnet, gap_ref: v.gap_ref, z_track: v.z_track, v_track: v.v_track, gap_rate: 0.0 }
     }
 
     fn make_observer(cfg: &Config) -> Result<Observer, String> {
@@ -173,6 +202,9 @@ impl LevitationController {
     /// Track displacement and velocity the law uses.
     fn track_states(cfg: &Config, obs: &Observer, m: &Measurement) -> (f64, f64) {
         match (cfg.track, cfg.measured_track) {
+            (Some(_), false) if cfg.estimate == TrackEstimate::Kinematic => {
+                track::kinematic_states(obs.x[observer::Z_M], obs.x[observer::V_M], m.gap, m.gap_rate)
+            }
             (Some(_), false) => (obs.x[observer::W], obs.x[observer::W_DOT]),
             (Some(_), true) => (m.z_track, m.v_track),
             (None, _) => (0.0, 0.0),
@@ -350,7 +382,13 @@ impl Model for LevitationController {
         let end = t + h - 1e-9 * cfg.ts;
         // The next sample instant falls in [t, t + h).
         let due = |run: &Run| t0 + run.samples_taken as f64 * cfg.ts < end;
-        let m_now = Self::measure(v);
+        let mut m_now = Self::measure(v);
+        if let Some((g, tp)) = run.gap_prev {
+            if t > tp {
+                m_now.gap_rate = (m_now.gap - g) / (t - tp);
+            }
+        }
+        run.gap_prev = Some((m_now.gap, t));
         if h <= cfg.ts {
             // At most one sample instant in [t, t + h): the usual step of one Ts.
             if due(run) {

@@ -12,6 +12,21 @@ pub fn modal_mass(m2_kg: f64, phi1: f64) -> f64 {
     m2_kg / (2.0 * phi1 * phi1)
 }
 
+/// Static compliance of the one-mode track at the magnet, `1/(M ω1²)` [m/N]: eq (14) at rest,
+/// `w = F/(M ω1²)`.
+#[inline]
+pub fn static_compliance(modal_mass: f64, omega: f64) -> f64 {
+    1.0 / (modal_mass * omega * omega)
+}
+
+/// Track displacement and velocity at the magnet from the magnet's absolute motion and the
+/// gap, by the definition of the gap `δ = z_m − w`: `w = z_m − δ`, `w' = z_m' − δ'`. No track
+/// model: every mode of the real track is in it.
+#[inline]
+pub fn kinematic_states(z_m: f64, v_m: f64, gap: f64, gap_rate: f64) -> (f64, f64) {
+    (z_m - gap, v_m - gap_rate)
+}
+
 /// Eq (10) for a simply supported Euler–Bernoulli beam: `ω_i = (iπ/L)² √(EI/ρA)` [rad/s].
 #[inline]
 pub fn beam_mode_frequency(i: u32, span_m: f64, ei_nm2: f64, rho_a_kg_per_m: f64) -> f64 {

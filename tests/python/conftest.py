@@ -28,7 +28,7 @@ FMU_NAMES = ("MaglevPlant", "LevitationController", "GuidewayBeam")
 
 
 def target_dir() -> pathlib.Path:
-    """The cargo target directory (honours CARGO_TARGET_DIR, like src/package.rs)."""
+    """The cargo target directory (honours CARGO_TARGET_DIR, like crates/maglev-cli/src/package.rs)."""
     t = os.environ.get("CARGO_TARGET_DIR")
     if t:
         p = pathlib.Path(t)

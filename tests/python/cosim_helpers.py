@@ -1,7 +1,7 @@
 """Two independent masters for coupled FMU systems, used by the guideway and SSP tests.
 
 - ``run_fmpy``: a fixed-step Jacobi master over fmpy's FMU2Slave, with the call order of the
-  built-in master (src/master/mod.rs): parameters, setupExperiment, enterInitializationMode,
+  built-in master (crates/maglev-cli/src/master/mod.rs): parameters, setupExperiment, enterInitializationMode,
   stimulus and one exchange in connection order, exitInitializationMode; then per step:
   stimulus, exchange, record, doStep on every FMU.
 - ``run_libcosim``: the same system in libcosim (libcosimpy): local slaves, connections,
@@ -48,7 +48,7 @@ def columns_differing(names, rows, ref, rel=1e-12):
 
 
 def weight_drop_force(t, t0, m=0.6, height=0.07, dur=0.005):
-    """src/scenarios.rs weight_drop_force: half-sine pulse carrying m sqrt(2 g h), then m g."""
+    """crates/maglev-cli/src/scenarios.rs weight_drop_force: half-sine pulse carrying m sqrt(2 g h), then m g."""
     if t < t0:
         return 0.0
     p = m * math.sqrt(2 * G * height)

@@ -2,7 +2,7 @@
 
 - ``fmpy validate`` accepts both and their modelDescription.xml is their interface table;
 - a co-simulation master over fmpy's FMU2Slave, written from the algorithm that
-  src/master/mod.rs states (and src/dem_scenarios.rs drives), reproduces the built-in
+  crates/maglev-cli/src/master/mod.rs states (and crates/maglev-cli/src/dem_scenarios.rs drives), reproduces the built-in
   master's results for both controllers;
 - from this master's own results: with the ideal current loop d1'' = v1 and d2'' = v2
   (eq 24), and under decoupling the undisturbed point moves at most a fifth of what it moves
@@ -45,7 +45,7 @@ from cosim_helpers import columns_differing, read_csv
 
 DEM_FMUS = ("DemPlant", "DemController")
 
-# ---- the scenarios, as in src/dem_scenarios.rs (checked by test_scenarios_match_rust) ----
+# ---- the scenarios, as in crates/maglev-cli/src/dem_scenarios.rs (checked by test_scenarios_match_rust) ----
 
 H = 1e-4
 GAP0 = 0.005
@@ -297,7 +297,7 @@ def test_model_description_is_the_interface_table(model, dem_fmus):
 
 
 def test_scenarios_match_rust_source():
-    src = (REPO_ROOT / "src" / "dem_scenarios.rs").read_text()
+    src = (REPO_ROOT / "crates" / "maglev-cli" / "src" / "dem_scenarios.rs").read_text()
 
     def const(name):
         return float(re.search(r"pub const " + name + r": f64 = ([-0-9.eE+]+);", src).group(1))

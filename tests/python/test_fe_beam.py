@@ -38,7 +38,7 @@ from cosim_helpers import run_fmpy, run_libcosim, weight_drop_force
 sys.path.insert(0, str(REPO_ROOT / "tests" / "python" / "fe_beam"))
 import fe_beam  # noqa: E402  (the FE model's own functions, for the eigenvalue check)
 
-# The 2 m girder (src/crossing.rs girder()): omega1 = sqrt(20000/2.66) rad/s.
+# The 2 m girder (crates/maglev-cli/src/crossing.rs girder()): omega1 = sqrt(20000/2.66) rad/s.
 OMEGA1 = math.sqrt(20000.0 / 2.66)
 SPAN = 2.0
 RHO_A = 9.8

@@ -1,6 +1,6 @@
 """A hand-written co-simulation master over fmpy's FMU2Slave, call for call the built-in one.
 
-The algorithm is the one src/master/mod.rs states (and src/scenarios.rs drives):
+The algorithm is the one crates/maglev-cli/src/master/mod.rs states (and crates/maglev-cli/src/scenarios.rs drives):
 
 1. instantiate plant, then controller; auto-connect by name; fmi2SetupExperiment(0, t_end)
    on both; set the scenario's parameters (shared ones on every FMU that has them, then the
@@ -13,7 +13,7 @@ The algorithm is the one src/master/mod.rs states (and src/scenarios.rs drives):
    variables, each read with its own get call); for k < n: fmi2DoStep(t, h, true) on plant,
    then controller. Then fmi2Terminate and fmi2FreeInstance.
 
-Note: the module doc of src/master/mod.rs puts "set parameters" after fmi2SetupExperiment,
+Note: the module doc of crates/maglev-cli/src/master/mod.rs puts "set parameters" after fmi2SetupExperiment,
 while the code (scenarios::build_system, then System::initialize) sets them before it. Both
 orders are legal FMI 2.0 (both happen in the Instantiated state) and must give the same
 result; the tests run the documented order and check the code's order gives the same
@@ -44,7 +44,7 @@ from fmpy.fmi2 import (
 from conftest import REPO_ROOT
 from cosim_helpers import columns_differing, read_csv
 
-# ---- the scenarios, exactly as in src/scenarios.rs (checked by test_scenarios_match_rust) ----
+# ---- the scenarios, exactly as in crates/maglev-cli/src/scenarios.rs (checked by test_scenarios_match_rust) ----
 
 H = 1e-4  # scenarios::H, the communication step
 
@@ -209,7 +209,7 @@ def auto_connect(slaves):
 
 
 def run_fmpy_master(scenario: str, plant_fmu, controller_fmu, workdir, params_before_setup=False):
-    """Run `scenario` with the algorithm of src/master/mod.rs. Returns (names, rows, slaves)."""
+    """Run `scenario` with the algorithm of crates/maglev-cli/src/master/mod.rs. Returns (names, rows, slaves)."""
     sc = SCENARIOS[scenario]
     stim = STIMULI[sc["stimulus"]]
     t0, t_end, h = 0.0, sc["t_end"], H
@@ -311,8 +311,8 @@ def fmpy_run(plant_fmu, controller_fmu, tmp_path_factory):
 
 
 def test_scenarios_match_rust_source():
-    """The parameters, end times, stimuli, step and RECORD above are those of src/scenarios.rs."""
-    src = (REPO_ROOT / "src" / "scenarios.rs").read_text()
+    """The parameters, end times, stimuli, step and RECORD above are those of crates/maglev-cli/src/scenarios.rs."""
+    src = (REPO_ROOT / "crates" / "maglev-cli" / "src" / "scenarios.rs").read_text()
     m = re.search(r"pub const H: f64 = ([0-9.eE+-]+);", src)
     assert m and float(m.group(1)) == H
 
@@ -321,17 +321,17 @@ def test_scenarios_match_rust_source():
 
     for name, sc in SCENARIOS.items():
         m = re.search(r'Scenario\s*\{\s*name:\s*"' + re.escape(name) + r'"(.*?)\n\s*\},', src, re.S)
-        assert m, f"scenario {name} not found in src/scenarios.rs"
+        assert m, f"scenario {name} not found in crates/maglev-cli/src/scenarios.rs"
         body = m.group(1)
         assert float(re.search(r"t_end:\s*([0-9.eE+-]+)", body).group(1)) == sc["t_end"]
         for field in ("shared", "plant", "controller"):
             text = re.search(field + r":\s*&\[(.*?)\],", body, re.S).group(1)
-            assert pairs(text) == sc[field], f"{name}.{field}: src/scenarios.rs has {pairs(text)}"
+            assert pairs(text) == sc[field], f"{name}.{field}: crates/maglev-cli/src/scenarios.rs has {pairs(text)}"
         assert re.search(r"stimulus:\s*(\w+)", body).group(1) == sc["stimulus"]
     m = re.search(r"pub const LIFT_RAMP: f64 = ([0-9.eE+-]+);", src)
-    assert m and float(m.group(1)) == LIFT_RAMP, "LIFT_RAMP changed in src/scenarios.rs"
-    assert "s * s * s * (10.0 + s * (-15.0 + 6.0 * s))" in src, "smoothstep5 changed in src/scenarios.rs"
-    assert re.search(r"fn lift_ramp\(t: f64\) -> Stimulus \{\s*Stimulus \{ gap_ref: 0\.008 \+ \(0\.005 - 0\.008\) \* smoothstep5\(t / LIFT_RAMP\), \.\.Default::default\(\) \}", src), "lift_ramp changed in src/scenarios.rs"
+    assert m and float(m.group(1)) == LIFT_RAMP, "LIFT_RAMP changed in crates/maglev-cli/src/scenarios.rs"
+    assert "s * s * s * (10.0 + s * (-15.0 + 6.0 * s))" in src, "smoothstep5 changed in crates/maglev-cli/src/scenarios.rs"
+    assert re.search(r"fn lift_ramp\(t: f64\) -> Stimulus \{\s*Stimulus \{ gap_ref: 0\.008 \+ \(0\.005 - 0\.008\) \* smoothstep5\(t / LIFT_RAMP\), \.\.Default::default\(\) \}", src), "lift_ramp changed in crates/maglev-cli/src/scenarios.rs"
     rec = re.search(r"pub const RECORD: &\[&str\] = &\[(.*?)\];", src, re.S).group(1)
     assert re.findall(r'"([\w.]+)"', rec) == RECORD
 

@@ -218,9 +218,11 @@ pub fn closed_loop(
         set_ctrl(&mut cv, k, truth.get(k));
     }
     // The rig's own controller (unknown to the workflow) is not our FMU's current tuning: it
-    // keeps a flux loop of a_u = 500 V/T and observer poles at 300 rad/s, the settings the
-    // acceptance matrix was built with (fine on the rig's 20000 N/m track).
+    // keeps a flux loop of a_u = 500 V/T and the model-based track observer of seed 000
+    // section 4.3 with poles at 300 rad/s, the settings the acceptance matrix was built with
+    // (fine on the rig's 20000 N/m track).
     set_ctrl(&mut cv, "a_u", 500.0);
+    set_ctrl(&mut cv, "observer", 0.0);
     set_ctrl(&mut cv, "omega_obs", 300.0);
     if controller == Controller::Pd {
         set_ctrl(&mut cv, "mode", 1.0);
