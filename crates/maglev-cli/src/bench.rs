@@ -43,10 +43,22 @@ pub struct Options {
     pub instructions: bool,
 }
 
+/// Steps per C-ABI measurement by default, and with [`Options::quick`].
+pub const STEPS: usize = 200_000;
+pub const QUICK_STEPS: usize = 20_000;
+
+impl Options {
+    /// A short run (`maglev bench --quick`): fewer steps, 2 s of master, 0.2 s of Python, no
+    /// diagnose/sweep timing, no callgrind.
+    pub fn quick(self) -> Options {
+        Options { steps: QUICK_STEPS, master_seconds: 2.0, python_seconds: 0.2, skip_commands: true, instructions: false, ..self }
+    }
+}
+
 impl Default for Options {
     fn default() -> Self {
         Options {
-            steps: 200_000,
+            steps: STEPS,
             master_seconds: 20.0,
             python: default_python(),
             python_seconds: 2.0,

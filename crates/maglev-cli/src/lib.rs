@@ -12,6 +12,7 @@
 //!   show the gap shrink (`maglev diagnose`).
 //! - [`abi`]: any packaged `.fmu` through its C ABI, known only from its modelDescription.xml.
 //! - [`bench`], [`plot`]: benchmarks and PNG plots.
+//! - [`cli`]: the `maglev` command, one module per subcommand (clap).
 
 // `!(x > 0.0)` is how NaN is refused throughout (a NaN fails every comparison); index loops
 // over several arrays read like the equations they implement; plot data are local tuples.
@@ -20,6 +21,7 @@
 pub mod abi;
 pub mod analysis;
 pub mod bench;
+pub mod cli;
 pub mod coupled;
 pub mod crossing;
 pub mod dem_scenarios;

@@ -1,0 +1,116 @@
+//! `maglev simulate <scenario>|all`: the papers' scenarios through the packaged FMUs in the
+//! built-in master: CSV, PNG and the figures the paper quotes.
+
+use super::{fmus, plant_and_controller, Build, OutDir};
+use crate::{dem_scenarios, package, scenarios};
+use anyhow::Context;
+use std::path::Path;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Scenario (listed by `maglev help`), or all
+    #[arg(value_name = "SCENARIO|all")]
+    pub scenario: String,
+    #[command(flatten)]
+    pub out: OutDir,
+    #[command(flatten)]
+    pub build: Build,
+    /// Override a parameter of either FMU, e.g. controller.T_delay=0.002 (repeatable)
+    #[arg(long = "set", value_name = "slave.var=VALUE", value_parser = super::name_value)]
+    pub set: Vec<(String, f64)>,
+    /// dem-* scenarios only: ideal current loop (plant ideal_current = true, controller modes 2 and 3)
+    #[arg(long)]
+    pub ideal_current: bool,
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let which = a.scenario.as_str();
+    let crossing = which == "crossing" || which == "all";
+    let (list, dem_list): (Vec<&scenarios::Scenario>, Vec<&'static dem_scenarios::DemScenario>) = if which == "all" {
+        (scenarios::ALL.iter().collect(), dem_scenarios::ALL.iter().collect())
+    } else if which == "crossing" {
+        (vec![], vec![])
+    } else if let Some(sc) = scenarios::find(which) {
+        (vec![sc], vec![])
+    } else if let Some(sc) = dem_scenarios::find(which) {
+        (vec![], vec![sc])
+    } else {
+        let names: Vec<&str> =
+            scenarios::ALL.iter().map(|s| s.name).chain(dem_scenarios::ALL.iter().map(|s| s.name)).chain(["crossing", "all"]).collect();
+        anyhow::bail!("unknown scenario '{which}' (scenarios: {}; see `maglev help`)", names.join(", "));
+    };
+    if a.ideal_current && !list.is_empty() && dem_list.is_empty() {
+        anyhow::bail!("--ideal-current is only supported for the dem-* scenarios");
+    }
+    let out = &a.out.out;
+    let (plant, ctrl) = plant_and_controller(&a.build)?;
+    for sc in list {
+        let (figs, csvs) =
+            scenarios::run(sc, &plant, &ctrl, out, &a.set).map_err(anyhow::Error::msg).with_context(|| format!("scenario {}", sc.name))?;
+        print!("{}", scenarios::format_figures(&format!("{}: {}", sc.name, sc.description), &figs));
+        for c in csvs {
+            println!("  wrote {}", c.display());
+        }
+        println!("  wrote {}", out.join(format!("{}.png", sc.name)).display());
+    }
+    if !dem_list.is_empty() {
+        let [plant, ctrl] = fmus(&Build { build: false }, ["DemPlant", "DemController"])?;
+        println!("\nseed 001: peak |gap - 5 mm| after the disturbance starts [um]");
+        if a.ideal_current {
+            println!("  ideal current loop (plant.ideal_current = true, controller modes 2 and 3)");
+        }
+        for (k, v) in &a.set {
+            println!("  with {k} = {v}");
+        }
+        println!("{:<10} {:<11} {:>12} {:>12}   undisturbed point: PID / decoupling", "scenario", "controller", "point A", "point B");
+        for sc in dem_list {
+            let (s, files) = dem_scenarios::run(sc, &plant, &ctrl, out, &a.set, a.ideal_current)
+                .map_err(anyhow::Error::msg)
+                .with_context(|| format!("scenario {}", sc.name))?;
+            for (c, (label, _)) in dem_scenarios::CONTROLLERS.iter().enumerate() {
+                let point = ["A", "B"][1 - s.disturbed];
+                let ratio = match (c, s.coupling_ratio()) {
+                    (1, r) if r.is_finite() => format!("{r:.1}x ({point})"),
+                    (1, _) => format!("({point} does not move at all under decoupling)"),
+                    _ => String::new(),
+                };
+                println!("{:<10} {:<11} {:>12.3} {:>12.3}   {}", sc.name, label, s.peak[c][0] * 1e6, s.peak[c][1] * 1e6, ratio);
+            }
+            for f in files {
+                println!("           {}", f.display());
+            }
+        }
+    }
+    if crossing {
+        println!();
+        run_crossing(out).context("scenario crossing")?;
+    }
+    Ok(())
+}
+
+/// The crossing: every speed, both controllers; CSV, PNG and a summary.
+fn run_crossing(out: &Path) -> anyhow::Result<()> {
+    use crate::crossing;
+    let (summaries, files) = crossing::run_all(&package::fmu_dir(), out).map_err(anyhow::Error::msg)?;
+    println!(
+        "{:<24} {:>8} {:>7} {:>22} {:>24} {:>18} {:>8}",
+        "crossing", "V [m/s]", "alpha", "max |gap-5mm| [um]", "before entry [um]", "max mid [mm] (DAF)", "stop hit"
+    );
+    for s in &summaries {
+        println!(
+            "{:<24} {:>8} {:>7.3} {:>22.2} {:>24.4} {:>11.3} ({:.2}) {:>8}",
+            s.law.title(),
+            s.speed,
+            s.alpha,
+            s.max_gap_error * 1e6,
+            s.gap_error_before * 1e6,
+            s.max_mid * 1e3,
+            s.amplification,
+            if s.touched { "yes" } else { "no" }
+        );
+    }
+    for f in files {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
+}
