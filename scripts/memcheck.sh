@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Memory check of every packaged FMU (README, "Robustness"): `fmu_driver cycle` loads each
+# Memory check of every packaged FMU (docs/robustness.md): `fmu_driver cycle` loads each
 # target/fmu/*.fmu through dlopen and runs instantiate / setup / init / set / step / get /
 # FMU state get-set-serialize-deserialize-free / refused calls / reset / terminate / free in
 # a loop (and loads each FMU twice more), under valgrind memcheck. Fails on any invalid

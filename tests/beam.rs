@@ -5,9 +5,10 @@
 //! - equivalence: the plant with the one-mode girder as its external track gives the gap of
 //!   the plant with its internal one-mode track within 1 µm (lift and weight drop, 1e-4 s);
 //! - the coupling error converges at first order with the load held over a step and at second
-//!   order with it extrapolated (Jacobi) or interpolated (Gauss–Seidel), and the README's
-//!   coupling-error table holds the values this code computes;
-//! - the crossing runs at every speed with both controllers.
+//!   order with it extrapolated (Jacobi) or interpolated (Gauss–Seidel), and the coupling-error
+//!   table of docs/coupling.md holds the values this code computes;
+//! - the crossing runs at every speed with both controllers and gives the table of
+//!   docs/coupling.md.
 mod common;
 
 use maglev_cli::coupled::{self, coupling_error, Girder, SystemSpec};
@@ -155,11 +156,17 @@ fn one_mode_girder_is_the_internal_track_within_1um_gauss_seidel_and_at_midspan(
     assert!(e < 1e-6, "2 m girder at midspan: gap differs by {:.3} um", e * 1e6);
 }
 
-/// Read a value of the README's coupling-error table: block `scenario`, row `h`, column `col`.
-fn readme_cell(readme: &str, scenario: &str, h: &str, col: usize) -> f64 {
-    let start = readme.find("<!-- BEGIN coupling-error").expect("README lacks the coupling-error table");
-    let end = readme[start..].find("<!-- END coupling-error -->").unwrap() + start;
-    let table = &readme[start..end];
+/// The page with the coupling-error and crossing tables.
+fn coupling_page() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/coupling.md")).unwrap()
+}
+
+/// Read a value of the coupling-error table of docs/coupling.md: block `scenario`, row `h`,
+/// column `col`.
+fn documented_cell(page: &str, scenario: &str, h: &str, col: usize) -> f64 {
+    let start = page.find("<!-- BEGIN coupling-error").expect("docs/coupling.md lacks the coupling-error table");
+    let end = page[start..].find("<!-- END coupling-error -->").unwrap() + start;
+    let table = &page[start..end];
     let block = &table[table.find(&format!("{scenario}:")).unwrap_or_else(|| panic!("no block {scenario}"))..];
     let row = block.lines().find(|l| l.starts_with(&format!("| {h} |"))).unwrap_or_else(|| panic!("no row {h} in {scenario}"));
     let cells: Vec<&str> = row.split('|').map(str::trim).filter(|c| !c.is_empty()).collect();
@@ -167,9 +174,9 @@ fn readme_cell(readme: &str, scenario: &str, h: &str, col: usize) -> f64 {
 }
 
 #[test]
-fn coupling_error_orders_and_the_readme_table() {
+fn coupling_error_orders_and_the_documented_table() {
     let dir = &common::fmus().dir;
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let page = coupling_page();
     let rows = coupled::coupling_table(dir, &[5e-5, 1e-4]).unwrap();
     for (j, name) in coupled::TABLE_SCENARIOS.iter().enumerate() {
         for (c, &(ordering, hold)) in coupled::TABLE_CONFIGS.iter().enumerate() {
@@ -192,13 +199,13 @@ fn coupling_error_orders_and_the_readme_table() {
             for (row, h) in [(&rows[0], "5e-5"), (&rows[1], "1e-4")] {
                 let cell = row.cells[j][c];
                 assert!(!cell.reference_hit && !cell.external_hit, "{what}, h = {h}: a stop was hit");
-                let documented = readme_cell(&readme, name, h, c);
+                let documented = documented_cell(&page, name, h, c);
                 let computed = cell.error * 1e6;
                 // 1 % of the documented value, and 1 nm absolute: below that the difference is
                 // floating-point rounding of two nearly equal trajectories.
                 assert!(
                     (computed - documented).abs() < 0.01 * documented + 1e-3,
-                    "{what}, h = {h}: README says {documented} um, computed {computed:.4} um (regenerate: maglev coupling)"
+                    "{what}, h = {h}: docs/coupling.md says {documented} um, computed {computed:.4} um (regenerate: maglev coupling)"
                 );
             }
         }
@@ -209,21 +216,21 @@ fn coupling_error_orders_and_the_readme_table() {
     }
 }
 
-/// The README's crossing table: (largest |gap − 5 mm| [µm], largest midspan deflection [mm])
+/// The crossing table of docs/coupling.md: (largest |gap − 5 mm| [µm], largest midspan deflection [mm])
 /// of the row for `law` at `v`.
-fn readme_crossing_row(readme: &str, law: crossing::Law, v: f64) -> (f64, f64) {
-    let start = readme.find("<!-- crossing summary").expect("README lacks the crossing table");
+fn documented_crossing_row(page: &str, law: crossing::Law, v: f64) -> (f64, f64) {
+    let start = page.find("<!-- crossing summary").expect("docs/coupling.md lacks the crossing table");
     let title = match law {
         crossing::Law::FeedbackLinearization => "FL (rigid-track law)",
         crossing::Law::Pd => "PD",
     };
-    let row = readme[start..]
+    let row = page[start..]
         .lines()
         .skip(3)
         .take_while(|l| l.starts_with('|'))
         .map(|l| l.split('|').map(str::trim).collect::<Vec<_>>())
         .find(|c| c[1] == title && c[2].parse::<f64>().ok() == Some(v))
-        .unwrap_or_else(|| panic!("README crossing table has no row {title} at {v} m/s"));
+        .unwrap_or_else(|| panic!("docs/coupling.md crossing table has no row {title} at {v} m/s"));
     let mid = row[5].split_whitespace().next().unwrap();
     (row[4].parse().unwrap(), mid.parse().unwrap())
 }
@@ -231,22 +238,22 @@ fn readme_crossing_row(readme: &str, law: crossing::Law, v: f64) -> (f64, f64) {
 #[test]
 fn crossing_runs_at_every_speed_with_both_controllers() {
     let dir = &common::fmus().dir;
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let page = coupling_page();
     for law in [crossing::Law::FeedbackLinearization, crossing::Law::Pd] {
         for &v in crossing::SPEEDS {
             let t = crossing::simulate(v, law, dir).unwrap();
             let s = crossing::summarize(&t, v, law);
-            // The README's table is this run (regenerate it with `maglev simulate crossing`).
-            let (gap_um, mid_mm) = readme_crossing_row(&readme, law, v);
+            // The documented table is this run (regenerate it with `maglev simulate crossing`).
+            let (gap_um, mid_mm) = documented_crossing_row(&page, law, v);
             assert!(
                 (s.max_gap_error * 1e6 - gap_um).abs() <= 0.01 * gap_um + 1.0,
-                "{} at {v} m/s: README says {gap_um} um, the run {:.1} um",
+                "{} at {v} m/s: docs/coupling.md says {gap_um} um, the run {:.1} um",
                 law.title(),
                 s.max_gap_error * 1e6
             );
             assert!(
                 (s.max_mid * 1e3 - mid_mm).abs() <= 0.01 * mid_mm + 1e-3,
-                "{} at {v} m/s: README says {mid_mm} mm midspan, the run {:.4} mm",
+                "{} at {v} m/s: docs/coupling.md says {mid_mm} mm midspan, the run {:.4} mm",
                 law.title(),
                 s.max_mid * 1e3
             );

@@ -1,5 +1,5 @@
 //! Physical and operational faults, through the C ABI of the packaged FMUs, with the
-//! behaviour the README documents ("Robustness"):
+//! behaviour docs/robustness.md documents:
 //!
 //! - the magnet pulled onto the track: contact (output `contact` = 1), the gap held at
 //!   `gap_min`, every output finite, every step fmi2OK; unpowered it lands on its skids;

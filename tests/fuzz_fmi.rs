@@ -11,7 +11,7 @@
 //!   anything else must keep returning fmi2Error; fmi2Reset brings it back to instantiated.
 //!
 //! Where the standard leaves the answer to the FMU, the reference encodes this project's
-//! documented behaviour (README, "Bad input"): NaN/inf or out-of-[min, max] values,
+//! documented behaviour (docs/conventions.md, "Bad input"): NaN/inf or out-of-[min, max] values,
 //! zero/negative/NaN step sizes, a communication point other than the FMU's time, a step past
 //! stopTime, unknown value references and unknown log categories are fmi2Error; a rejected
 //! call changes no value; FMU-state bytes that were not produced by this FMU (truncated,

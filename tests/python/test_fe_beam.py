@@ -19,7 +19,7 @@ midspan, the feedback-linearization controller designed for the girder's first m
 magnet at t = 0.05 s (0.70 N s, then its weight, on the girder's F_ext), 0.5 s simulated.
 (On the 1 m rig-as-girder with the magnet at L/4 the girder's second mode, 55 Hz, has full
 participation there, and with it the one-mode controller lets the magnet hit the track in the
-weight drop: GuidewayBeam.fmu shows it from n_modes = 2 on, see the README.)
+weight drop: GuidewayBeam.fmu shows it from n_modes = 2 on, see docs/coupling.md.)
 """
 
 from __future__ import annotations

@@ -5,10 +5,10 @@ GuidewayBeam (the magnet crossing the 2 m girder at 20 m/s), the test writes the
 `maglev ssp ... --csv`, which also runs the same system in the built-in Rust master, copies the
 archive alone into an empty directory and runs it there, with nothing of this project:
 - in fmpy: ``fmpy.ssp.simulation.simulate_ssp`` with the archive's parameter set (read with
-  ``fmpy.ssp.ssd.read_ssd``, as the README shows);
+  ``fmpy.ssp.ssd.read_ssd``, as docs/coupling.md shows);
 - in libcosim: ``libcosimpy.CosimExecution.from_ssp_file(path, step_size=...)``.
 Both must reproduce the built-in master's gap trajectory within 1e-9 m (well inside the
-coupling error of the girder at this step, 0.5 um: README table). The archive's structure is
+coupling error of the girder at this step, 0.5 um: docs/coupling.md table). The archive's structure is
 checked against the SSP 1.0 schema (fmpy validates) and against the FMUs it carries.
 """
 
@@ -184,17 +184,17 @@ def test_ssp_command_rejects_bad_options(maglev_bin, tmp_path, args, message):
 
 
 def test_readme_ssp_snippet_runs_as_written(archives):
-    """The README's dozen lines (libcosim and fmpy) run on the archive and give its trajectory."""
+    """The dozen lines of docs/coupling.md (libcosim and fmpy) run on the archive and give its trajectory."""
     from conftest import REPO_ROOT
 
-    readme = (REPO_ROOT / "README.md").read_text()
+    readme = (REPO_ROOT / "docs" / "coupling.md").read_text()
     start = readme.index("**SSP.**")
     code = readme[readme.index("```python", start) + len("```python") : readme.index("```", readme.index("```python", start) + 9)]
     path, ref = archives["plant-controller"]
     assert "maglev-lift.ssp" in code
     quiet_libcosim()
     ns = {}
-    exec(compile(code.replace("maglev-lift.ssp", str(path)), "README.md", "exec"), ns)
+    exec(compile(code.replace("maglev-lift.ssp", str(path)), "docs/coupling.md", "exec"), ns)
     names, data = read_csv(ref)
     ref_gap = data[1:, names.index("plant.gap")]
     gap = ns["res"]["plant.gap"]

@@ -1,4 +1,4 @@
-//! A measured rig record in the data logger's CSV format (README, "Diagnosing a rig record"),
+//! A measured rig record in the data logger's CSV format (docs/diagnosis.md),
 //! plain or gzip-compressed: reader with errors that name the file, line and column, and a
 //! writer for generated records.
 //!
