@@ -478,12 +478,9 @@ impl<M: Model> Instance<M> {
 /// FNV-1a, 64 bit: detects corrupted or truncated serialized FMU states before they are
 /// decoded (a flipped bit must not become a plausible but wrong state).
 fn fnv1a64(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
+    let mut h = fnv::FnvHasher::default();
+    std::hash::Hasher::write(&mut h, bytes);
+    std::hash::Hasher::finish(&h)
 }
 
 #[cold]
@@ -566,5 +563,19 @@ pub fn step_error_status(e: &StepError) -> Status {
     match e {
         StepError::Discard(_) => Status::Discard,
         StepError::Error(_) => Status::Error,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fnv1a64;
+
+    /// The checksum is FNV-1a 64 (the published test vectors): FMU states serialized by an
+    /// earlier build still read back.
+    #[test]
+    fn checksum_is_fnv1a64() {
+        assert_eq!(fnv1a64(b""), 0xcbf29ce484222325);
+        assert_eq!(fnv1a64(b"a"), 0xaf63dc4c8601ec8c);
+        assert_eq!(fnv1a64(b"foobar"), 0x85944171f73967e8);
     }
 }

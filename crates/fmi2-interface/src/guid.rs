@@ -1,7 +1,9 @@
 //! The GUID: a hash of the interface, so that it changes whenever the interface does.
 
 use crate::Interface;
+use fnv::FnvHasher;
 use std::fmt::Write as _;
+use std::hash::Hasher as _;
 
 impl Interface {
     /// GUID derived from the interface: model identifier and, for every variable, its name,
@@ -21,11 +23,23 @@ impl Interface {
     }
 }
 
+/// FNV-1a, 64 bit, from the state `seed` (the standard offset basis 0xcbf29ce484222325 for
+/// the first half of the GUID).
 fn fnv1a64(bytes: &[u8], seed: u64) -> u64 {
-    let mut h = seed;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x100000001b3);
+    let mut h = FnvHasher::with_key(seed);
+    h.write(bytes);
+    h.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fnv1a64;
+
+    /// The published FNV-1a 64 test vectors (offset basis 0xcbf29ce484222325).
+    #[test]
+    fn fnv1a64_gives_the_published_values() {
+        assert_eq!(fnv1a64(b"", 0xcbf29ce484222325), 0xcbf29ce484222325);
+        assert_eq!(fnv1a64(b"a", 0xcbf29ce484222325), 0xaf63dc4c8601ec8c);
+        assert_eq!(fnv1a64(b"foobar", 0xcbf29ce484222325), 0x85944171f73967e8);
     }
-    h
 }

@@ -86,6 +86,13 @@ depends_on = ["x"]
         assert_eq!(dependency_list([38, 3, 2]), "2 3 38");
     }
 
+    /// The GUID of a table is pinned: a change of the hash (or of the text it hashes) would
+    /// invalidate every packaged FMU's modelDescription.xml against its binary.
+    #[test]
+    fn guid_is_pinned() {
+        assert_eq!(Interface::from_toml(BASE).unwrap().guid(), "{d867805d-ef05-6f4d-3992-65bfb9987697}");
+    }
+
     #[test]
     fn illegal_combinations_fail_with_the_variable_named() {
         let bad = BASE.replace("causality = \"input\"", "causality = \"input\"\nvariability = \"fixed\"");
