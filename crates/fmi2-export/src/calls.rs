@@ -77,7 +77,7 @@ const ANY_BUT_BUSY: u16 = LIVE & !BUSY;
 /// fmi2GetVersion and fmi2Instantiate take none). Columns, as in the standard: instantiated,
 /// initializationMode, stepComplete, stepInProgress, stepFailed, stepCanceled, terminated,
 /// error. Footnotes of the fmi2Get/Set rows (which variables, in which state) are
-/// [`crate::fmi2::instance`]'s `settable`.
+/// [`crate::instance`]'s `settable`.
 macro_rules! calls {
     ($($call:ident $name:literal $mask:expr;)*) => {
         /// An FMI 2.0 function that takes an `fmi2Component`.
