@@ -8,7 +8,7 @@
 //! module's code. Creation, the check and the inlined step path stay together, so that the
 //! step path never compares the text.
 
-use super::args::{null, slice, slice_mut};
+use super::args::{get_args, set_args};
 use super::{Fmi2Component, Fmi2Status, FMI2_ERROR, FMI2_FATAL, FMI2_OK};
 use crate::calls::{Call, State};
 use crate::instance::Instance;
@@ -137,8 +137,7 @@ pub unsafe fn get_real<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, 
 #[inline(never)]
 unsafe fn get_real_full<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *mut f64) -> Fmi2Status {
     with::<M>(c, Call::GetReal, |comp| {
-        let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2GetReal", "vr"))?;
-        let out = unsafe { slice_mut(v, n) }.ok_or_else(|| null("fmi2GetReal", "value"))?;
+        let (vr, out) = unsafe { get_args(Call::GetReal, vr, n, v) }?;
         comp.inst.get_real(vr, out).map(|_| Status::Ok)
     })
 }
@@ -154,8 +153,7 @@ pub unsafe fn set_real<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, 
 #[inline(never)]
 unsafe fn set_real_full<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *const f64) -> Fmi2Status {
     with::<M>(c, Call::SetReal, |comp| {
-        let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2SetReal", "vr"))?;
-        let vals = unsafe { slice(v, n) }.ok_or_else(|| null("fmi2SetReal", "value"))?;
+        let (vr, vals) = unsafe { set_args(Call::SetReal, vr, n, v) }?;
         comp.inst.set_real(vr, vals).map(|_| Status::Ok)
     })
 }

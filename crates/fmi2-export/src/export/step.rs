@@ -2,7 +2,7 @@
 //! the functions of capabilities the FMUs do not have (directional derivatives, input and
 //! output derivatives).
 
-use super::args::null;
+use super::args::status_out;
 use super::component::with;
 use super::{Fmi2Component, Fmi2Status};
 use crate::calls::Call;
@@ -22,9 +22,7 @@ pub unsafe fn cancel_step<M: Model>(c: Fmi2Component) -> Fmi2Status {
 
 pub unsafe fn get_status<M: Model>(c: Fmi2Component, kind: c_int, value: *mut c_int) -> Fmi2Status {
     with::<M>(c, Call::GetStatus, |_| {
-        if value.is_null() {
-            return Err(null("fmi2GetStatus", "value"));
-        }
+        unsafe { status_out(Call::GetStatus, value) }?;
         match kind {
             0 => {
                 // fmi2DoStepStatus: only meaningful while a step is pending; none ever is.
@@ -37,11 +35,9 @@ pub unsafe fn get_status<M: Model>(c: Fmi2Component, kind: c_int, value: *mut c_
 
 pub unsafe fn get_real_status<M: Model>(c: Fmi2Component, kind: c_int, value: *mut f64) -> Fmi2Status {
     with::<M>(c, Call::GetRealStatus, |comp| {
-        if value.is_null() {
-            return Err(null("fmi2GetRealStatus", "value"));
-        }
+        let value = unsafe { status_out(Call::GetRealStatus, value) }?;
         if kind == 2 {
-            unsafe { *value = comp.inst.last_successful_time() };
+            *value = comp.inst.last_successful_time();
             Ok(Status::Ok)
         } else {
             Err(format!("fmi2GetRealStatus: status kind {kind} is not fmi2LastSuccessfulTime (2)"))
@@ -51,21 +47,17 @@ pub unsafe fn get_real_status<M: Model>(c: Fmi2Component, kind: c_int, value: *m
 
 pub unsafe fn get_integer_status<M: Model>(c: Fmi2Component, kind: c_int, value: *mut c_int) -> Fmi2Status {
     with::<M>(c, Call::GetIntegerStatus, |_| {
-        if value.is_null() {
-            return Err(null("fmi2GetIntegerStatus", "value"));
-        }
+        unsafe { status_out(Call::GetIntegerStatus, value) }?;
         Err(format!("fmi2GetIntegerStatus: no Integer status of kind {kind} is defined"))
     })
 }
 
 pub unsafe fn get_boolean_status<M: Model>(c: Fmi2Component, kind: c_int, value: *mut c_int) -> Fmi2Status {
     with::<M>(c, Call::GetBooleanStatus, |_| {
-        if value.is_null() {
-            return Err(null("fmi2GetBooleanStatus", "value"));
-        }
+        let value = unsafe { status_out(Call::GetBooleanStatus, value) }?;
         if kind == 3 {
             // fmi2Terminated: the slave never asks to end the simulation by itself.
-            unsafe { *value = 0 };
+            *value = 0;
             Ok(Status::Ok)
         } else {
             Err(format!("fmi2GetBooleanStatus: status kind {kind} is not fmi2Terminated (3)"))
@@ -75,11 +67,9 @@ pub unsafe fn get_boolean_status<M: Model>(c: Fmi2Component, kind: c_int, value:
 
 pub unsafe fn get_string_status<M: Model>(c: Fmi2Component, kind: c_int, value: *mut *const c_char) -> Fmi2Status {
     with::<M>(c, Call::GetStringStatus, |_| {
-        if value.is_null() {
-            return Err(null("fmi2GetStringStatus", "value"));
-        }
+        let value = unsafe { status_out(Call::GetStringStatus, value) }?;
         if kind == 1 {
-            unsafe { *value = c"".as_ptr() };
+            *value = c"".as_ptr();
             Ok(Status::Ok)
         } else {
             Err(format!("fmi2GetStringStatus: status kind {kind} is not fmi2PendingStatus (1)"))

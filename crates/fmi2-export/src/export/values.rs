@@ -1,7 +1,7 @@
 //! fmi2Get* and fmi2Set* of the Integer, Boolean and String variables (the Reals, whose calls
 //! are on the step path, are in `component`).
 
-use super::args::{cstr_opt, null, slice, slice_mut};
+use super::args::{cstr_opt, get_args, set_args};
 use super::component::with;
 use super::{Fmi2Component, Fmi2Status};
 use crate::calls::Call;
@@ -11,16 +11,14 @@ use std::ffi::{c_char, c_int, c_uint};
 
 pub unsafe fn get_integer<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *mut c_int) -> Fmi2Status {
     with::<M>(c, Call::GetInteger, |comp| {
-        let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2GetInteger", "vr"))?;
-        let out = unsafe { slice_mut(v, n) }.ok_or_else(|| null("fmi2GetInteger", "value"))?;
+        let (vr, out) = unsafe { get_args(Call::GetInteger, vr, n, v) }?;
         comp.inst.get_integer(vr, out).map(|_| Status::Ok)
     })
 }
 
 pub unsafe fn get_boolean<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *mut c_int) -> Fmi2Status {
     with::<M>(c, Call::GetBoolean, |comp| {
-        let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2GetBoolean", "vr"))?;
-        let out = unsafe { slice_mut(v, n) }.ok_or_else(|| null("fmi2GetBoolean", "value"))?;
+        let (vr, out) = unsafe { get_args(Call::GetBoolean, vr, n, v) }?;
         // No allocation on the step path: a stack buffer for the usual few values.
         let mut stack = [false; 32];
         let mut heap = Vec::new();
@@ -40,8 +38,7 @@ pub unsafe fn get_boolean<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usiz
 
 pub unsafe fn get_string<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *mut *const c_char) -> Fmi2Status {
     with::<M>(c, Call::GetString, |comp| {
-        let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2GetString", "vr"))?;
-        let out = unsafe { slice_mut(v, n) }.ok_or_else(|| null("fmi2GetString", "value"))?;
+        let (vr, out) = unsafe { get_args(Call::GetString, vr, n, v) }?;
         comp.strings.clear();
         for &r in vr {
             let s = comp.inst.get_string_checked(r)?;
@@ -56,16 +53,14 @@ pub unsafe fn get_string<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize
 
 pub unsafe fn set_integer<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *const c_int) -> Fmi2Status {
     with::<M>(c, Call::SetInteger, |comp| {
-        let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2SetInteger", "vr"))?;
-        let vals = unsafe { slice(v, n) }.ok_or_else(|| null("fmi2SetInteger", "value"))?;
+        let (vr, vals) = unsafe { set_args(Call::SetInteger, vr, n, v) }?;
         comp.inst.set_integer(vr, vals).map(|_| Status::Ok)
     })
 }
 
 pub unsafe fn set_boolean<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *const c_int) -> Fmi2Status {
     with::<M>(c, Call::SetBoolean, |comp| {
-        let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2SetBoolean", "vr"))?;
-        let vals = unsafe { slice(v, n) }.ok_or_else(|| null("fmi2SetBoolean", "value"))?;
+        let (vr, vals) = unsafe { set_args(Call::SetBoolean, vr, n, v) }?;
         let mut stack = [false; 32];
         let heap: Vec<bool>;
         let b: &[bool] = if n <= stack.len() {
@@ -83,8 +78,7 @@ pub unsafe fn set_boolean<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usiz
 
 pub unsafe fn set_string<M: Model>(c: Fmi2Component, vr: *const c_uint, n: usize, v: *const *const c_char) -> Fmi2Status {
     with::<M>(c, Call::SetString, |comp| {
-        let vr = unsafe { slice(vr, n) }.ok_or_else(|| null("fmi2SetString", "vr"))?;
-        let ptrs = unsafe { slice(v, n) }.ok_or_else(|| null("fmi2SetString", "value"))?;
+        let (vr, ptrs) = unsafe { set_args(Call::SetString, vr, n, v) }?;
         let mut vals = Vec::with_capacity(n);
         for &p in ptrs {
             vals.push(unsafe { cstr_opt(p) }.ok_or_else(|| "fmi2SetString: a value is null or not UTF-8".to_string())?.to_owned());

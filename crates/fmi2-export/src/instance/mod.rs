@@ -4,27 +4,21 @@
 //! ([`super::calls`]) before it reaches a method here; a method returns `Err(message)` for
 //! arguments the standard (or this project's documented rules) does not allow. The C layer
 //! logs the message, answers fmi2Error and moves the instance to the `Error` state.
+//!
+//! `rules`: what may be set in which state, and the messages of a refused value;
+//! `snapshot`: FMU states and their serialization.
 
-use super::calls::Call;
 pub use super::calls::State;
 use super::logger::{Logger, Status, CAT_CALLS, CAT_DISCARD};
-use super::{Causality, Initial, Model, StepError, VarType, Variability, Variables};
-use serde::{Deserialize, Serialize};
+use super::{Causality, Model, StepError, VarType, Variables};
 
-/// What `fmi2GetFMUstate` saves and `fmi2SetFMUstate` restores.
-#[derive(Clone, Serialize, Deserialize)]
-#[serde(bound = "")]
-pub struct Snapshot<M: Model> {
-    pub model: M,
-    pub vars: M::Vars,
-    pub time: f64,
-    pub state: State,
-    pub dirty: bool,
-    pub start_time: f64,
-    pub stop_time: Option<f64>,
-}
+mod rules;
+mod snapshot;
 
-const SERIAL_MAGIC: &[u8; 8] = b"FMI2MGLV";
+pub use rules::settable;
+use rules::{bad_vr, not_settable};
+pub(crate) use rules::{check_range, real_set_rule, RealSetRule};
+pub use snapshot::Snapshot;
 
 pub struct Instance<M: Model> {
     pub log: Logger,
@@ -45,17 +39,6 @@ pub struct Instance<M: Model> {
     real_outputs: Vec<u32>,
     /// fmi2SetReal's checks per value reference, derived once from the interface table.
     real_set: Box<[RealSetRule]>,
-}
-
-/// Everything fmi2SetReal checks of one variable, as one mask and two compares: the states in
-/// which it may be set ([`Instance::check_settable`] within the states of fmi2SetReal's row of
-/// the table, one bit per [`State`]) and its range, `min`/`max` or `∓f64::MAX` without, so that NaN and ±inf fail the
-/// same compares. Non-Real value references allow no state.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct RealSetRule {
-    pub(crate) states: u16,
-    pub(crate) lo: f64,
-    pub(crate) hi: f64,
 }
 
 // Raw pointers in `saved` point to boxes this instance owns exclusively.
@@ -178,7 +161,7 @@ impl<M: Model> Instance<M> {
     }
 
     #[inline(always)]
-    fn info(&self, vr: u32, ty: VarType, call: &str) -> R<&'static super::VarInfo> {
+    fn info(&self, vr: u32, ty: VarType, call: &str) -> R<&'static crate::VarInfo> {
         match M::Vars::INFO.get(vr as usize) {
             Some(i) if i.ty == ty => Ok(i),
             other => Err(bad_vr(call, vr, ty, other, M::Vars::INFO.len())),
@@ -213,11 +196,13 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    /// Check that the variable may be set now (FMI 2.0 section 4.2.4 and 2.2.7).
+    /// The variable of `vr`, if it is of type `ty` and may be set now (FMI 2.0 section 4.2.4
+    /// and 2.2.7).
     #[inline]
-    fn check_settable(&self, info: &super::VarInfo, call: &str) -> R {
+    fn check_settable(&self, vr: u32, ty: VarType, call: &str) -> R<&'static crate::VarInfo> {
+        let info = self.info(vr, ty, call)?;
         if settable(info, self.state) {
-            Ok(())
+            Ok(info)
         } else {
             Err(not_settable(info, call, self.state))
         }
@@ -311,8 +296,7 @@ impl<M: Model> Instance<M> {
     fn set_real_rejected(&self, vr: &[u32], values: &[f64]) -> R {
         // The call's state was checked on entry (the table of `calls`).
         for (&r, &v) in vr.iter().zip(values) {
-            let info = self.info(r, VarType::Real, "fmi2SetReal")?;
-            self.check_settable(info, "fmi2SetReal")?;
+            let info = self.check_settable(r, VarType::Real, "fmi2SetReal")?;
             if !v.is_finite() {
                 return Err(format!("fmi2SetReal: value {v} for '{}' is not a finite number", info.name));
             }
@@ -323,8 +307,7 @@ impl<M: Model> Instance<M> {
 
     pub fn set_integer(&mut self, vr: &[u32], values: &[i32]) -> R {
         for (&r, &v) in vr.iter().zip(values) {
-            let info = self.info(r, VarType::Integer, "fmi2SetInteger")?;
-            self.check_settable(info, "fmi2SetInteger")?;
+            let info = self.check_settable(r, VarType::Integer, "fmi2SetInteger")?;
             check_range(info, v as f64, "fmi2SetInteger")?;
         }
         for (&r, &v) in vr.iter().zip(values) {
@@ -336,8 +319,7 @@ impl<M: Model> Instance<M> {
 
     pub fn set_boolean(&mut self, vr: &[u32], values: &[bool]) -> R {
         for &r in vr {
-            let info = self.info(r, VarType::Boolean, "fmi2SetBoolean")?;
-            self.check_settable(info, "fmi2SetBoolean")?;
+            self.check_settable(r, VarType::Boolean, "fmi2SetBoolean")?;
         }
         for (&r, &v) in vr.iter().zip(values) {
             self.vars.set_boolean(r, v);
@@ -348,8 +330,7 @@ impl<M: Model> Instance<M> {
 
     pub fn set_string(&mut self, vr: &[u32], values: &[String]) -> R {
         for &r in vr {
-            let info = self.info(r, VarType::String, "fmi2SetString")?;
-            self.check_settable(info, "fmi2SetString")?;
+            self.check_settable(r, VarType::String, "fmi2SetString")?;
         }
         for (&r, v) in vr.iter().zip(values) {
             self.vars.set_string(r, v);
@@ -402,154 +383,6 @@ impl<M: Model> Instance<M> {
     pub fn last_successful_time(&self) -> f64 {
         self.last_successful_time
     }
-
-    pub fn snapshot(&self) -> Snapshot<M> {
-        Snapshot {
-            model: self.model.clone(),
-            vars: self.vars.clone(),
-            time: self.time,
-            state: self.state,
-            dirty: self.dirty,
-            start_time: self.start_time,
-            stop_time: self.stop_time,
-        }
-    }
-
-    pub fn restore(&mut self, s: &Snapshot<M>) {
-        self.model = s.model.clone();
-        self.vars = s.vars.clone();
-        self.time = s.time;
-        self.state = s.state;
-        self.dirty = s.dirty;
-        self.start_time = s.start_time;
-        self.stop_time = s.stop_time;
-        self.last_successful_time = s.time;
-    }
-
-    pub fn owns(&self, p: *mut Snapshot<M>) -> bool {
-        self.saved.contains(&p)
-    }
-
-    pub fn serialize(&self, s: &Snapshot<M>) -> R<Vec<u8>> {
-        let mut out = Vec::with_capacity(256);
-        out.extend_from_slice(SERIAL_MAGIC);
-        out.extend_from_slice(&(M::Vars::GUID.len() as u32).to_le_bytes());
-        out.extend_from_slice(M::Vars::GUID.as_bytes());
-        let sum_at = out.len();
-        out.extend_from_slice(&[0u8; 8]);
-        bincode::serialize_into(&mut out, s).map_err(|e| format!("fmi2SerializeFMUstate: {e}"))?;
-        let sum = fnv1a64(&out[sum_at + 8..]);
-        out[sum_at..sum_at + 8].copy_from_slice(&sum.to_le_bytes());
-        Ok(out)
-    }
-
-    pub fn deserialize(&self, bytes: &[u8]) -> R<Snapshot<M>> {
-        let bad = |why: &str| Err(format!("fmi2DeSerializeFMUstate: {why}"));
-        if bytes.len() < 12 || &bytes[..8] != SERIAL_MAGIC {
-            return bad("the bytes are not an FMU state serialized by this FMU");
-        }
-        let n = u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
-        if bytes.len() < 12 + n || &bytes[12..12 + n] != M::Vars::GUID.as_bytes() {
-            return bad(&format!("the state was serialized by another FMU or version (this one is {})", M::Vars::GUID));
-        }
-        let rest = &bytes[12 + n..];
-        if rest.len() < 8 {
-            return bad("the bytes are truncated");
-        }
-        let (sum, payload) = rest.split_at(8);
-        if u64::from_le_bytes(sum.try_into().unwrap()) != fnv1a64(payload) {
-            return bad("checksum mismatch: the bytes were corrupted or truncated");
-        }
-        match bincode::deserialize::<Snapshot<M>>(payload) {
-            Ok(s) => Ok(s),
-            Err(e) => bad(&format!("corrupt state: {e}")),
-        }
-    }
-
-    /// Free every FMU state still held (on fmi2FreeInstance).
-    pub fn free_all_states(&mut self) {
-        for p in self.saved.drain(..) {
-            // SAFETY: every pointer in `saved` came from Box::into_raw and is freed once.
-            unsafe { drop(Box::from_raw(p)) };
-        }
-    }
-}
-
-/// FNV-1a, 64 bit: detects corrupted or truncated serialized FMU states before they are
-/// decoded (a flipped bit must not become a plausible but wrong state).
-fn fnv1a64(bytes: &[u8]) -> u64 {
-    let mut h = fnv::FnvHasher::default();
-    std::hash::Hasher::write(&mut h, bytes);
-    std::hash::Hasher::finish(&h)
-}
-
-#[cold]
-#[inline(never)]
-fn bad_vr(call: &str, vr: u32, ty: VarType, info: Option<&super::VarInfo>, n: usize) -> String {
-    match info {
-        Some(i) => format!("{call}: value reference {vr} is '{}', a {:?}, not a {:?}", i.name, i.ty, ty),
-        None => format!("{call}: unknown value reference {vr} (this FMU has {n} variables)"),
-    }
-}
-
-#[cold]
-#[inline(never)]
-fn not_settable(info: &super::VarInfo, call: &str, state: State) -> String {
-    format!(
-        "{call}: variable '{}' ({}, {}) cannot be set in state '{}'",
-        info.name,
-        format!("{:?}", info.causality).to_lowercase(),
-        format!("{:?}", info.variability).to_lowercase(),
-        state.name()
-    )
-}
-
-#[inline]
-/// May a variable be set in this state (FMI 2.0 2.2.7, the table of when variables can be set)?
-pub fn settable(info: &super::VarInfo, state: State) -> bool {
-    match state {
-        State::Instantiated => {
-            info.variability != Variability::Constant
-                && (matches!(info.initial, Some(Initial::Exact | Initial::Approx)) || info.causality == Causality::Input)
-        }
-        State::InitializationMode => {
-            info.variability != Variability::Constant && (info.initial == Some(Initial::Exact) || info.causality == Causality::Input)
-        }
-        State::StepComplete => {
-            info.causality == Causality::Input || (info.causality == Causality::Parameter && info.variability == Variability::Tunable)
-        }
-        _ => false,
-    }
-}
-
-/// [`RealSetRule`] of one variable: the states of fmi2SetReal's row in which it is
-/// [`settable`], and its range.
-pub(crate) fn real_set_rule(info: &super::VarInfo) -> RealSetRule {
-    let states = if info.ty == VarType::Real {
-        State::ALL.iter().filter(|&&s| s.allows(Call::SetReal) && settable(info, s)).fold(0, |m, s| m | s.bit())
-    } else {
-        0
-    };
-    RealSetRule { states, lo: info.min.unwrap_or(f64::MIN).max(f64::MIN), hi: info.max.unwrap_or(f64::MAX).min(f64::MAX) }
-}
-
-#[inline]
-pub(crate) fn check_range(info: &super::VarInfo, v: f64, call: &str) -> R {
-    if info.min.is_some_and(|lo| v < lo) || info.max.is_some_and(|hi| v > hi) {
-        return Err(out_of_range(info, v, call));
-    }
-    Ok(())
-}
-
-#[cold]
-#[inline(never)]
-fn out_of_range(info: &super::VarInfo, v: f64, call: &str) -> String {
-    format!(
-        "{call}: value {v} for '{}' is outside [{}, {}]",
-        info.name,
-        info.min.map_or("-inf".into(), |x| x.to_string()),
-        info.max.map_or("inf".into(), |x| x.to_string())
-    )
 }
 
 impl<M: Model> Drop for Instance<M> {
@@ -563,19 +396,5 @@ pub fn step_error_status(e: &StepError) -> Status {
     match e {
         StepError::Discard(_) => Status::Discard,
         StepError::Error(_) => Status::Error,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::fnv1a64;
-
-    /// The checksum is FNV-1a 64 (the published test vectors): FMU states serialized by an
-    /// earlier build still read back.
-    #[test]
-    fn checksum_is_fnv1a64() {
-        assert_eq!(fnv1a64(b""), 0xcbf29ce484222325);
-        assert_eq!(fnv1a64(b"a"), 0xaf63dc4c8601ec8c);
-        assert_eq!(fnv1a64(b"foobar"), 0x85944171f73967e8);
     }
 }
