@@ -20,6 +20,18 @@ fn end(w: &mut Writer, name: &str) -> R {
     put(w, Event::End(BytesEnd::new(name)))
 }
 
+/// `<name>` around one element per item (written by `item`), or nothing for no items.
+fn optional_list<T>(w: &mut Writer, name: &str, items: &[T], mut item: impl FnMut(&mut Writer, &T) -> R) -> R {
+    if items.is_empty() {
+        return Ok(());
+    }
+    start(w, name)?;
+    for x in items {
+        item(w, x)?;
+    }
+    end(w, name)
+}
+
 impl Interface {
     /// The FMI 2.0 `modelDescription.xml`. `start_overrides` replaces start values by name
     /// (used when a workflow re-packages the FMU with fitted parameters).
@@ -90,11 +102,7 @@ impl Interface {
 
     /// `<UnitDefinitions>`, when the table declares units: each with its SI exponents.
     fn xml_unit_definitions(&self, w: &mut Writer) -> R {
-        if self.units.is_empty() {
-            return Ok(());
-        }
-        start(w, "UnitDefinitions")?;
-        for u in &self.units {
+        optional_list(w, "UnitDefinitions", &self.units, |w, u| {
             let mut ue = BytesStart::new("Unit");
             ue.push_attribute(("name", u.name.as_str()));
             put(w, Event::Start(ue))?;
@@ -105,24 +113,18 @@ impl Interface {
                 }
             }
             put(w, Event::Empty(b))?;
-            end(w, "Unit")?;
-        }
-        end(w, "UnitDefinitions")
+            end(w, "Unit")
+        })
     }
 
     /// `<LogCategories>`.
     fn xml_log_categories(&self, w: &mut Writer) -> R {
-        if self.log_categories.is_empty() {
-            return Ok(());
-        }
-        start(w, "LogCategories")?;
-        for c in &self.log_categories {
+        optional_list(w, "LogCategories", &self.log_categories, |w, c| {
             let mut ce = BytesStart::new("Category");
             ce.push_attribute(("name", c.name.as_str()));
             ce.push_attribute(("description", c.description.as_str()));
-            put(w, Event::Empty(ce))?;
-        }
-        end(w, "LogCategories")
+            put(w, Event::Empty(ce))
+        })
     }
 
     /// `<DefaultExperiment/>`, when the table has one.
@@ -171,17 +173,13 @@ impl Interface {
                     || v.causality == Causality::CalculatedParameter
             })
             .collect();
-        if !initial_unknowns.is_empty() {
-            start(w, "InitialUnknowns")?;
-            for (i, _) in &initial_unknowns {
-                // No `dependencies` attribute: the initial value may depend on every known
-                // (parameters, inputs), which is what an equilibrium start does.
-                let mut u = BytesStart::new("Unknown");
-                u.push_attribute(("index", (i + 1).to_string().as_str()));
-                put(w, Event::Empty(u))?;
-            }
-            end(w, "InitialUnknowns")?;
-        }
+        optional_list(w, "InitialUnknowns", &initial_unknowns, |w, (i, _)| {
+            // No `dependencies` attribute: the initial value may depend on every known
+            // (parameters, inputs), which is what an equilibrium start does.
+            let mut u = BytesStart::new("Unknown");
+            u.push_attribute(("index", (i + 1).to_string().as_str()));
+            put(w, Event::Empty(u))
+        })?;
         end(w, "ModelStructure")
     }
 }
