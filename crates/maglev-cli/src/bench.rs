@@ -422,6 +422,35 @@ fn fmt_ns(ns: f64) -> String {
     }
 }
 
+/// The Markdown table, printed row by row as it is measured.
+struct Table {
+    md: String,
+}
+
+impl Table {
+    fn new(steps: usize) -> Table {
+        println!("maglev bench: h = {H} s, {steps} steps per C-ABI measurement, best of 3; one core\n");
+        let head = "| measurement | ours | alternative | ours ÷ theirs |\n|---|---|---|---|";
+        println!("{head}");
+        Table { md: format!("{head}\n") }
+    }
+
+    fn row(&mut self, what: &str, ours: String, theirs: String, ratio: String) {
+        println!("| {what} | {ours} | {theirs} | {ratio} |");
+        self.md.push_str(&format!("| {what} | {ours} | {theirs} | {ratio} |\n"));
+    }
+
+    /// A row of ours alone: no alternative, no ratio.
+    fn ours(&mut self, what: &str, ours: String) {
+        self.row(what, ours, "—".into(), "—".into());
+    }
+
+    /// A row of the alternative alone.
+    fn theirs(&mut self, what: &str, theirs: String) {
+        self.row(what, "—".into(), theirs, "—".into());
+    }
+}
+
 /// Run everything, printing the table as it goes; returns the Markdown table.
 pub fn run(o: &Options) -> Result<String, String> {
     crate::master::init_logging();
@@ -430,267 +459,274 @@ pub fn run(o: &Options) -> Result<String, String> {
         return Err(format!("no .fmu in {} (run `maglev fmu`)", o.fmu_dir.display()));
     }
     let libs: Vec<Loaded> = paths.iter().map(|p| abi::load(p)).collect::<Result<_, _>>()?;
-    let mut md = String::new();
-    let row = |md: &mut String, what: &str, ours: String, theirs: String, ratio: String| {
-        println!("| {what} | {ours} | {theirs} | {ratio} |");
-        md.push_str(&format!("| {what} | {ours} | {theirs} | {ratio} |\n"));
-    };
-    println!("maglev bench: h = {H} s, {} steps per C-ABI measurement, best of 3; one core\n", o.steps);
-    let head = "| measurement | ours | alternative | ours ÷ theirs |\n|---|---|---|---|";
-    println!("{head}");
-    md.push_str(head);
-    md.push('\n');
+    let mut t = Table::new(o.steps);
+    let costs = step_rows(&mut t, &libs, o.steps);
+    let driver = callgrind_driver(o);
+    if let Some(driver) = &driver {
+        instruction_rows(&mut t, driver, &libs);
+    }
+    plant_rhs_rows(&mut t, &libs, o.steps)?;
+    let loops = closed_loop_rows(&mut t, &libs, o, driver.as_deref())?;
+    python_rows(&mut t, &libs, &costs, &loops, o)?;
+    if !o.skip_commands {
+        command_rows(&mut t, o)?;
+    }
+    Ok(t.md)
+}
 
-    // 1. Every FMU through its C ABI.
+/// Group 1 (numbered as in the module docs): every FMU through its C ABI.
+fn step_rows(t: &mut Table, libs: &[Loaded], steps: usize) -> Vec<StepCost> {
     let mut costs = Vec::new();
-    for lib in &libs {
+    for lib in libs {
         // One FMU that cannot run with its start values must not hide the others.
-        let c = match step_cost(lib, o.steps) {
+        let c = match step_cost(lib, steps) {
             Ok(c) => c,
             Err(e) => {
-                row(&mut md, &format!("{}: step with start values", lib.id()), format!("failed: {e}"), "—".into(), "—".into());
+                t.ours(&format!("{}: step with start values", lib.id()), format!("failed: {e}"));
                 continue;
             }
         };
-        row(
-            &mut md,
+        t.ours(
             &format!("{}: SetReal({} in) + DoStep + GetReal({} out), C ABI", c.id, c.n_in, c.n_out),
             format!("{} /step (DoStep alone {})", fmt_ns(c.ns_per_step), fmt_ns(c.ns_do_step)),
-            "—".into(),
-            "—".into(),
         );
         costs.push(c);
     }
+    costs
+}
 
-    // Instruction counts (callgrind), when valgrind and fmu_driver are there.
-    let driver = std::env::current_exe().ok().and_then(|m| m.parent().map(|d| d.join("fmu_driver")));
+/// `fmu_driver` beside this executable, when instruction counts are asked for and valgrind
+/// and the driver are there.
+fn callgrind_driver(o: &Options) -> Option<PathBuf> {
+    let driver = std::env::current_exe().ok().and_then(|m| m.parent().map(|d| d.join("fmu_driver")))?;
     let have_valgrind = Command::new("valgrind").arg("--version").output().map(|o| o.status.success()).unwrap_or(false);
-    if let (Some(driver), true, true) = (driver.as_ref(), have_valgrind, o.instructions) {
-        if driver.exists() {
-            for lib in &libs {
-                match instructions_per_step(driver, &lib.path) {
-                    Ok(n) => row(
-                        &mut md,
-                        &format!("{}: instructions per SetReal + DoStep + GetReal (callgrind, load-independent)", lib.id()),
-                        format!("{n:.0}"),
-                        "—".into(),
-                        "—".into(),
-                    ),
-                    Err(e) => row(&mut md, &format!("{}: instructions per step", lib.id()), format!("failed: {e}"), "—".into(), "—".into()),
-                }
-            }
+    (have_valgrind && o.instructions && driver.exists()).then_some(driver)
+}
+
+/// Instruction counts per step of every FMU (callgrind).
+fn instruction_rows(t: &mut Table, driver: &Path, libs: &[Loaded]) {
+    for lib in libs {
+        match instructions_per_step(driver, &lib.path) {
+            Ok(n) => t.ours(
+                &format!("{}: instructions per SetReal + DoStep + GetReal (callgrind, load-independent)", lib.id()),
+                format!("{n:.0}"),
+            ),
+            Err(e) => t.ours(&format!("{}: instructions per step", lib.id()), format!("failed: {e}")),
         }
     }
+}
 
-    // 3. Plant RHS cost.
-    if let Some(lib) = libs.iter().find(|l| l.id() == "MaglevPlant") {
-        let (rhs, rhs_ref, n) = plant_rhs_cost()?;
-        let lev = plant_levitating_cost(lib, o.steps)?;
-        row(&mut md, "MaglevPlant: DoStep alone while levitating (u = R i_eq, magnet free), C ABI", fmt_ns(lev), "—".into(), "—".into());
-        row(
-            &mut md,
-            &format!("MaglevPlant: one RHS evaluation, compiled kernel (reference RigParams::rhs beside it); {n} per DoStep (RK4, 4 × {} substeps)", n / 4),
-            format!("{rhs:.1} ns ({rhs_ref:.1} ns); {n} × = {}", fmt_ns(rhs * n as f64)),
-            "—".into(),
-            format!("levitating DoStep ÷ RHS work = {:.2}", lev / (rhs * n as f64)),
-        );
-    }
+/// Group 3: the plant's RHS cost and its levitating DoStep.
+fn plant_rhs_rows(t: &mut Table, libs: &[Loaded], steps: usize) -> Result<(), String> {
+    let Some(lib) = libs.iter().find(|l| l.id() == "MaglevPlant") else { return Ok(()) };
+    let (rhs, rhs_ref, n) = plant_rhs_cost()?;
+    let lev = plant_levitating_cost(lib, steps)?;
+    t.ours("MaglevPlant: DoStep alone while levitating (u = R i_eq, magnet free), C ABI", fmt_ns(lev));
+    t.row(
+        &format!(
+            "MaglevPlant: one RHS evaluation, compiled kernel (reference RigParams::rhs beside it); {n} per DoStep (RK4, 4 × {} substeps)",
+            n / 4
+        ),
+        format!("{rhs:.1} ns ({rhs_ref:.1} ns); {n} × = {}", fmt_ns(rhs * n as f64)),
+        "—".into(),
+        format!("levitating DoStep ÷ RHS work = {:.2}", lev / (rhs * n as f64)),
+    );
+    Ok(())
+}
 
-    // 2. Closed loops.
-    let pairs = closed_loop_pairs(&libs);
-    let mut loop_ns = None;
-    // The 6 mm → 5 mm transient of MaglevPlant + LevitationController (ns/step, trajectory).
-    let mut transient: Option<(f64, Vec<f64>)> = None;
-    for &(i, j) in &pairs {
+/// What the closed loops leave for the comparison with the alternatives.
+struct LoopResults {
+    /// ns per step of the MaglevPlant loop through the C ABI.
+    loop_ns: Option<f64>,
+    /// The 6 mm → 5 mm transient of MaglevPlant + LevitationController (ns/step, trajectory).
+    transient: Option<(f64, Vec<f64>)>,
+}
+
+/// Group 2, the closed loops: every pair through the C ABI and in the built-in master, its instruction
+/// count, and for the plant the internal step's accuracy/speed.
+fn closed_loop_rows(t: &mut Table, libs: &[Loaded], o: &Options, driver: Option<&Path>) -> Result<LoopResults, String> {
+    let mut r = LoopResults { loop_ns: None, transient: None };
+    for (i, j) in closed_loop_pairs(libs) {
         let (a, b) = (&libs[i], &libs[j]);
         let ns = match closed_loop_abi(a, b, o.steps) {
             Ok(ns) => ns,
             Err(e) => {
-                row(&mut md, &format!("{} + {} closed loop", a.id(), b.id()), format!("failed: {e}"), "—".into(), "—".into());
+                t.ours(&format!("{} + {} closed loop", a.id(), b.id()), format!("failed: {e}"));
                 continue;
             }
         };
-        row(
-            &mut md,
+        t.ours(
             &format!("{} + {} closed loop, C ABI (Jacobi, 2 × get/set + 2 × DoStep)", a.id(), b.id()),
             format!("{} /step = {:.0}× real time", fmt_ns(ns), H / (ns * 1e-9)),
-            "—".into(),
-            "—".into(),
         );
-        let what = format!(
-            "{} + {} in the built-in master ({} s, recording {} outputs)",
-            a.id(),
-            b.id(),
-            o.master_seconds,
-            a.md.select(Ty::Real, Causality::Output).len()
-        );
-        match closed_loop_master(a, b, o.master_seconds) {
-            Ok(wall_per_s) => row(&mut md, &what, format!("{:.0}× real time", 1.0 / wall_per_s), "—".into(), "—".into()),
-            Err(e) => row(&mut md, &what, format!("failed: {e}"), "—".into(), "—".into()),
-        }
+        master_row(t, a, b, o.master_seconds);
         if a.id() == "MaglevPlant" {
-            loop_ns = Some(ns);
+            r.loop_ns = Some(ns);
         }
         // Instructions of the closed loop (callgrind), independent of the machine's load.
-        if let (Some(driver), true, true) = (driver.as_ref(), have_valgrind, o.instructions) {
-            if driver.exists() {
-                match instructions_per_loop_step(driver, &a.path, &b.path) {
-                    Ok(n) => row(
-                        &mut md,
-                        &format!("{} + {} closed loop: instructions per step (callgrind)", a.id(), b.id()),
-                        format!("{n:.0}"),
-                        "—".into(),
-                        "—".into(),
-                    ),
-                    Err(e) => row(
-                        &mut md,
-                        &format!("{} + {} closed loop: instructions per step", a.id(), b.id()),
-                        format!("failed: {e}"),
-                        "—".into(),
-                        "—".into(),
-                    ),
-                }
-            }
+        if let Some(driver) = driver {
+            loop_instruction_row(t, driver, a, b);
         }
-        // The plant's internal step h_max is the accuracy/speed knob: the default (one RK4
-        // substep per 1e-4 s communication step) against ten substeps (the old default
-        // 1e-5 s) on a transient (levitating at 6 mm, controller set-point 5 mm).
         if a.id() == "MaglevPlant" && a.md.var("h_max").is_some() && a.md.var("gap0").is_some() {
-            let coarse = closed_loop_abi_with(a, b, o.steps, &[("gap0", 0.006)])?;
-            transient = Some(coarse.clone());
-            let fine = closed_loop_abi_with(a, b, o.steps, &[("gap0", 0.006), ("h_max", H / 10.0)])?;
-            let name = &a.md.select(Ty::Real, Causality::Output)[0].name;
-            let err = fine.1.iter().zip(&coarse.1).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
-            let span = fine.1.iter().fold(f64::MIN, |m, &x| m.max(x)) - fine.1.iter().fold(f64::MAX, |m, &x| m.min(x));
-            row(
-                &mut md,
-                &format!(
-                    "same, plant h_max = 1e-5 s (10 RK4 substeps instead of the default 1); max \\|Δ{name}\\| over a {:.0} mm transient",
-                    span * 1e3
-                ),
-                format!("{} /step = {:.0}× real time", fmt_ns(fine.0), H / (fine.0 * 1e-9)),
-                "—".into(),
-                format!("Δ{name} ≤ {err:.1e} m"),
-            );
+            r.transient = Some(plant_substeps_row(t, a, b, o.steps)?);
         }
     }
+    Ok(r)
+}
 
-    // 4. The alternatives.
+/// The pair in the built-in master, as a real-time factor.
+fn master_row(t: &mut Table, a: &Loaded, b: &Loaded, seconds: f64) {
+    let what = format!(
+        "{} + {} in the built-in master ({} s, recording {} outputs)",
+        a.id(),
+        b.id(),
+        seconds,
+        a.md.select(Ty::Real, Causality::Output).len()
+    );
+    match closed_loop_master(a, b, seconds) {
+        Ok(wall_per_s) => t.ours(&what, format!("{:.0}× real time", 1.0 / wall_per_s)),
+        Err(e) => t.ours(&what, format!("failed: {e}")),
+    }
+}
+
+fn loop_instruction_row(t: &mut Table, driver: &Path, a: &Loaded, b: &Loaded) {
+    match instructions_per_loop_step(driver, &a.path, &b.path) {
+        Ok(n) => t.ours(&format!("{} + {} closed loop: instructions per step (callgrind)", a.id(), b.id()), format!("{n:.0}")),
+        Err(e) => t.ours(&format!("{} + {} closed loop: instructions per step", a.id(), b.id()), format!("failed: {e}")),
+    }
+}
+
+/// The plant's internal step h_max is the accuracy/speed knob: the default (one RK4 substep
+/// per 1e-4 s communication step) against ten substeps (the old default 1e-5 s) on a
+/// transient (levitating at 6 mm, controller set-point 5 mm). Returns the default's run.
+fn plant_substeps_row(t: &mut Table, a: &Loaded, b: &Loaded, steps: usize) -> Result<(f64, Vec<f64>), String> {
+    let coarse = closed_loop_abi_with(a, b, steps, &[("gap0", 0.006)])?;
+    let fine = closed_loop_abi_with(a, b, steps, &[("gap0", 0.006), ("h_max", H / 10.0)])?;
+    let name = &a.md.select(Ty::Real, Causality::Output)[0].name;
+    let err = fine.1.iter().zip(&coarse.1).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    let span = fine.1.iter().fold(f64::MIN, |m, &x| m.max(x)) - fine.1.iter().fold(f64::MAX, |m, &x| m.min(x));
+    t.row(
+        &format!(
+            "same, plant h_max = 1e-5 s (10 RK4 substeps instead of the default 1); max \\|Δ{name}\\| over a {:.0} mm transient",
+            span * 1e3
+        ),
+        format!("{} /step = {:.0}× real time", fmt_ns(fine.0), H / (fine.0 * 1e-9)),
+        "—".into(),
+        format!("Δ{name} ≤ {err:.1e} m"),
+    );
+    Ok(coarse)
+}
+
+/// Group 4, the alternatives (Python venv with fmpy, pythonfmu, scipy).
+fn python_rows(t: &mut Table, libs: &[Loaded], costs: &[StepCost], loops: &LoopResults, o: &Options) -> Result<(), String> {
+    let Some(py) = &o.python else {
+        t.theirs("Python alternatives", "not available (no Python venv: set MAGLEV_PYTHON or run scripts/setup-venv.sh)".into());
+        return Ok(());
+    };
     let alt = crate::package::workspace_root().join("crates/maglev-cli/benches/alternatives");
-    match &o.python {
-        None => {
-            row(
-                &mut md,
-                "Python alternatives",
-                "—".into(),
-                "not available (no Python venv: set MAGLEV_PYTHON or run scripts/setup-venv.sh)".into(),
-                "—".into(),
+    let plant = libs.iter().find(|l| l.id() == "MaglevPlant");
+    let tmp = std::env::temp_dir().join(format!("maglev-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).map_err(|e| e.to_string())?;
+    if let (Some(plant), Some(c)) = (plant, costs.iter().find(|c| c.id == "MaglevPlant")) {
+        pythonfmu_rows(t, py, &alt, &tmp, plant, c, o.python_seconds);
+    }
+    if let (Some(_), Some((ns, traj))) = (loops.loop_ns, &loops.transient) {
+        scipy_row(t, py, &alt, *ns, traj, o.python_seconds)?;
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    Ok(())
+}
+
+/// The same plant in Python (pythonfmu) driven from fmpy, against ours through the C ABI and
+/// driven by the same fmpy script.
+fn pythonfmu_rows(t: &mut Table, py: &Path, alt: &Path, tmp: &Path, plant: &Loaded, c: &StepCost, seconds: f64) {
+    let n_py = ((seconds / H) as usize).max(100).to_string();
+    let res = python(py, &alt.join("plant_pythonfmu.py"), &["--build".into(), tmp.display().to_string()]).and_then(|_| {
+        let fmu = tmp.join("PyMaglevPlant.fmu");
+        let theirs = python(py, &alt.join("drive_fmpy.py"), &[fmu.display().to_string(), n_py.clone()])?;
+        let ours = python(py, &alt.join("drive_fmpy.py"), &[plant.path.display().to_string(), n_py.clone()])?;
+        Ok((value(&theirs, "ns_per_step")?, value(&ours, "ns_per_step")?, value(&theirs, "gap_end")?, value(&ours, "gap_end")?))
+    });
+    match res {
+        Ok((theirs, ours_fmpy, g_theirs, g_ours)) => {
+            t.row(
+                "Plant step, ours (C ABI) vs the same plant in Python (pythonfmu) driven from fmpy",
+                fmt_ns(c.ns_per_step),
+                fmt_ns(theirs),
+                format!("1/{:.0}", theirs / c.ns_per_step),
+            );
+            t.row(
+                &format!(
+                    "Plant step, both driven by the same fmpy loop (gap after 30 ms at 4 V: {:.9} vs {:.9} mm)",
+                    g_ours * 1e3,
+                    g_theirs * 1e3
+                ),
+                fmt_ns(ours_fmpy),
+                fmt_ns(theirs),
+                format!("1/{:.1}", theirs / ours_fmpy),
             );
         }
-        Some(py) => {
-            let plant = libs.iter().find(|l| l.id() == "MaglevPlant");
-            let tmp = std::env::temp_dir().join(format!("maglev-bench-{}", std::process::id()));
+        Err(e) => t.theirs("pythonfmu plant in fmpy", format!("failed: {e}")),
+    }
+}
+
+/// The closed loop 6 → 5 mm, ours through the C ABI (`ns` per step, trajectory `traj`)
+/// against scipy's solve_ivp with a Python controller.
+fn scipy_row(t: &mut Table, py: &Path, alt: &Path, ns: f64, traj: &[f64], seconds: f64) -> Result<(), String> {
+    match python(py, &alt.join("closed_loop_scipy.py"), &[seconds.to_string()]) {
+        Ok(kv) => {
+            let wall = value(&kv, "wall_s")?;
+            let rtf = seconds / wall;
+            let ours_rtf = H / (ns * 1e-9);
+            let n = (seconds / H).round() as usize;
+            let ours_gap = traj.get(n).copied().unwrap_or(f64::NAN);
+            t.row(
+                &format!(
+                    "Closed loop 6 → 5 mm, ours (C ABI) vs scipy solve_ivp (RK45, rtol 1e-8, per sample; Python controller; {:.0} RHS/sample); gap at {} s: {:.6} vs {:.6} mm",
+                    value(&kv, "rhs_evals")? / n as f64,
+                    seconds,
+                    ours_gap * 1e3,
+                    value(&kv, "gap_end")? * 1e3
+                ),
+                format!("{ours_rtf:.0}× real time"),
+                format!("{rtf:.2}× real time"),
+                format!("1/{:.0} (time)", ours_rtf / rtf),
+            );
+        }
+        Err(e) => t.theirs("scipy closed loop", format!("failed: {e}")),
+    }
+    Ok(())
+}
+
+/// Group 5: the wall time of diagnose and sweep.
+fn command_rows(t: &mut Table, o: &Options) -> Result<(), String> {
+    match &o.maglev {
+        Some(m) if has_command(m, "diagnose") => {
+            let tmp = std::env::temp_dir().join(format!("maglev-bench-diag-{}", std::process::id()));
             std::fs::create_dir_all(&tmp).map_err(|e| e.to_string())?;
-            if let (Some(plant), Some(c)) = (plant, costs.iter().find(|c| c.id == "MaglevPlant")) {
-                let n_py = ((o.python_seconds / H) as usize).max(100).to_string();
-                let res = python(py, &alt.join("plant_pythonfmu.py"), &["--build".into(), tmp.display().to_string()]).and_then(|_| {
-                    let fmu = tmp.join("PyMaglevPlant.fmu");
-                    let theirs = python(py, &alt.join("drive_fmpy.py"), &[fmu.display().to_string(), n_py.clone()])?;
-                    let ours = python(py, &alt.join("drive_fmpy.py"), &[plant.path.display().to_string(), n_py.clone()])?;
-                    Ok((value(&theirs, "ns_per_step")?, value(&ours, "ns_per_step")?, value(&theirs, "gap_end")?, value(&ours, "gap_end")?))
-                });
-                match res {
-                    Ok((theirs, ours_fmpy, g_theirs, g_ours)) => {
-                        row(
-                            &mut md,
-                            "Plant step, ours (C ABI) vs the same plant in Python (pythonfmu) driven from fmpy",
-                            fmt_ns(c.ns_per_step),
-                            fmt_ns(theirs),
-                            format!("1/{:.0}", theirs / c.ns_per_step),
-                        );
-                        row(
-                            &mut md,
-                            &format!(
-                                "Plant step, both driven by the same fmpy loop (gap after 30 ms at 4 V: {:.9} vs {:.9} mm)",
-                                g_ours * 1e3,
-                                g_theirs * 1e3
-                            ),
-                            fmt_ns(ours_fmpy),
-                            fmt_ns(theirs),
-                            format!("1/{:.1}", theirs / ours_fmpy),
-                        );
-                    }
-                    Err(e) => row(&mut md, "pythonfmu plant in fmpy", "—".into(), format!("failed: {e}"), "—".into()),
-                }
-            }
-            if let (Some(_), Some((ns, traj))) = (loop_ns, &transient) {
-                match python(py, &alt.join("closed_loop_scipy.py"), &[o.python_seconds.to_string()]) {
-                    Ok(kv) => {
-                        let wall = value(&kv, "wall_s")?;
-                        let rtf = o.python_seconds / wall;
-                        let ours_rtf = H / (ns * 1e-9);
-                        let n = (o.python_seconds / H).round() as usize;
-                        let ours_gap = traj.get(n).copied().unwrap_or(f64::NAN);
-                        row(
-                            &mut md,
-                            &format!(
-                                "Closed loop 6 → 5 mm, ours (C ABI) vs scipy solve_ivp (RK45, rtol 1e-8, per sample; Python controller; {:.0} RHS/sample); gap at {} s: {:.6} vs {:.6} mm",
-                                value(&kv, "rhs_evals")? / n as f64,
-                                o.python_seconds,
-                                ours_gap * 1e3,
-                                value(&kv, "gap_end")? * 1e3
-                            ),
-                            format!("{ours_rtf:.0}× real time"),
-                            format!("{rtf:.2}× real time"),
-                            format!("1/{:.0} (time)", ours_rtf / rtf),
-                        );
-                    }
-                    Err(e) => row(&mut md, "scipy closed loop", "—".into(), format!("failed: {e}"), "—".into()),
-                }
+            match diagnose_run(m, &tmp) {
+                Ok(d) => t.ours(
+                    "`maglev diagnose --base rig-fitted`, 12 s record at 10 kHz (synth-record, flux leakage)",
+                    format!("{:.2} s", d.as_secs_f64()),
+                ),
+                Err(e) => t.ours("`maglev diagnose`, 12 s record at 10 kHz", format!("failed: {e}")),
             }
             let _ = std::fs::remove_dir_all(&tmp);
         }
+        _ => t.ours("`maglev diagnose`, 12 s record at 10 kHz", "not available in this build".into()),
     }
-
-    // 5. diagnose and sweep.
-    if !o.skip_commands {
-        match &o.maglev {
-            Some(m) if has_command(m, "diagnose") => {
-                let tmp = std::env::temp_dir().join(format!("maglev-bench-diag-{}", std::process::id()));
-                std::fs::create_dir_all(&tmp).map_err(|e| e.to_string())?;
-                match diagnose_run(m, &tmp) {
-                    Ok(d) => row(
-                        &mut md,
-                        "`maglev diagnose --base rig-fitted`, 12 s record at 10 kHz (synth-record, flux leakage)",
-                        format!("{:.2} s", d.as_secs_f64()),
-                        "—".into(),
-                        "—".into(),
-                    ),
-                    Err(e) => row(&mut md, "`maglev diagnose`, 12 s record at 10 kHz", format!("failed: {e}"), "—".into(), "—".into()),
-                }
-                let _ = std::fs::remove_dir_all(&tmp);
+    match &o.maglev {
+        Some(m) if has_command(m, "sweep") => {
+            let tmp = std::env::temp_dir().join(format!("maglev-bench-sweep-{}", std::process::id()));
+            let args: Vec<String> =
+                ["sweep", "--no-build", "--out"].iter().map(|s| s.to_string()).chain([tmp.display().to_string()]).collect();
+            match time_command(m, &args) {
+                Ok(d) => t.ours("`maglev sweep` (seed-000 stability sweep, default grid)", format!("{:.2} s", d.as_secs_f64())),
+                Err(e) => t.ours("`maglev sweep`", format!("failed: {e}")),
             }
-            _ => row(&mut md, "`maglev diagnose`, 12 s record at 10 kHz", "not available in this build".into(), "—".into(), "—".into()),
+            let _ = std::fs::remove_dir_all(&tmp);
         }
-        match &o.maglev {
-            Some(m) if has_command(m, "sweep") => {
-                let tmp = std::env::temp_dir().join(format!("maglev-bench-sweep-{}", std::process::id()));
-                let args: Vec<String> =
-                    ["sweep", "--no-build", "--out"].iter().map(|s| s.to_string()).chain([tmp.display().to_string()]).collect();
-                match time_command(m, &args) {
-                    Ok(d) => row(
-                        &mut md,
-                        "`maglev sweep` (seed-000 stability sweep, default grid)",
-                        format!("{:.2} s", d.as_secs_f64()),
-                        "—".into(),
-                        "—".into(),
-                    ),
-                    Err(e) => row(&mut md, "`maglev sweep`", format!("failed: {e}"), "—".into(), "—".into()),
-                }
-                let _ = std::fs::remove_dir_all(&tmp);
-            }
-            _ => row(&mut md, "`maglev sweep` (seed-000 stability sweep)", "not available in this build".into(), "—".into(), "—".into()),
-        }
+        _ => t.ours("`maglev sweep` (seed-000 stability sweep)", "not available in this build".into()),
     }
-    Ok(md)
+    Ok(())
 }
