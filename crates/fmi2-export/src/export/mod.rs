@@ -1,4 +1,4 @@
-//! The FMI 2.0 Co-Simulation C functions, generic over a [`Model`].
+//! The FMI 2.0 Co-Simulation C functions, generic over a [`Model`](crate::Model).
 //!
 //! Every function: catches panics (`catch_unwind`), rejects null pointers and pointers that
 //! are not a live instance of this model, logs the reason of every fmi2Error through the
