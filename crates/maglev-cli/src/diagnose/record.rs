@@ -1,6 +1,6 @@
 //! A measured rig record in the data logger's CSV format (README, "Diagnosing a rig record"),
-//! plain or gzip-compressed: reader with errors that name the file, line and column, and a
-//! writer for generated records.
+//! plain or gzip-compressed: reader (the `csv` crate under it) with errors that name the
+//! file, line and column ([`RecordError`]), and a writer for generated records.
 //!
 //! Columns (SI units, one header line, comma separated, constant sample period): required
 //! `time, gap_ref, u, gap, B, i`; optional `F_track, a_magnet, z_track, v_track`. Other
@@ -127,132 +127,298 @@ fn is_gz_path(path: &Path) -> bool {
     path.extension().is_some_and(|e| e == "gz")
 }
 
-/// Read a record (CSV, or gzip-compressed CSV); every error names the file, and where it
-/// applies the line and column.
-pub fn read(path: &Path) -> Result<Record, String> {
-    let mut bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+/// Where in a record a problem is: the file, and where it applies the line (1-based) and
+/// the column (1-based, with its name from the header when it has one).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Location {
+    pub file: PathBuf,
+    pub line: Option<u64>,
+    pub column: Option<usize>,
+    pub column_name: Option<String>,
+}
+
+impl Location {
+    fn file(path: &Path) -> Location {
+        Location { file: path.to_path_buf(), line: None, column: None, column_name: None }
+    }
+
+    fn line(&self, line: u64) -> Location {
+        Location { line: Some(line), ..self.clone() }
+    }
+
+    fn cell(&self, line: u64, column: usize, name: Option<&str>) -> Location {
+        Location { line: Some(line), column: Some(column), column_name: name.map(str::to_string), file: self.file.clone() }
+    }
+
+    fn error(self, problem: Problem) -> RecordError {
+        RecordError { at: self, problem }
+    }
+}
+
+impl std::fmt::Display for Location {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some(n) = self.line {
+            write!(f, ": line {n}")?;
+        }
+        if let Some(j) = self.column {
+            write!(f, ", column {j}")?;
+        }
+        if let Some(name) = &self.column_name {
+            write!(f, " ('{name}')")?;
+        }
+        Ok(())
+    }
+}
+
+/// What is wrong with a record (the text after its [`Location`]).
+#[derive(Debug, thiserror::Error)]
+pub enum Problem {
+    #[error("cannot read: {0}")]
+    CannotRead(std::io::Error),
+    #[error("gzip data is corrupt or truncated: {0}")]
+    Gzip(std::io::Error),
+    #[error("not UTF-8 text (byte {byte})")]
+    NotUtf8 { byte: usize },
+    #[error("the file is empty (expected a header line with at least the columns {})", REQUIRED.join(","))]
+    Empty,
+    #[error("empty column name in the header")]
+    EmptyColumnName,
+    #[error("column '{name}' appears twice (also column {first})")]
+    DuplicateColumn { name: String, first: usize },
+    #[error(
+        "missing required column '{name}' (the header has: {}; required: {}; optional: {})",
+        header.join(", "),
+        REQUIRED.join(", "),
+        OPTIONAL.join(", ")
+    )]
+    MissingColumn { name: &'static str, header: Vec<String> },
+    #[error("the file has a header but no data rows")]
+    NoDataRows,
+    #[error("empty line inside the data")]
+    EmptyLine,
+    #[error("empty value")]
+    EmptyValue,
+    #[error("'{text}' is not a number")]
+    NotANumber { text: String },
+    #[error("'{text}' is not a finite number")]
+    NotFinite { text: String },
+    #[error("short row: {fields} fields, the header has {columns} (column {} '{first_missing}' onwards missing)", fields + 1)]
+    ShortRow { fields: usize, columns: usize, first_missing: String },
+    #[error("{fields} fields, the header has {columns} (column {} has no name)", columns + 1)]
+    LongRow { fields: usize, columns: usize },
+    #[error("only {rows} data row; a record needs a constant sample period and at least {MIN_DURATION} s")]
+    TooFewRows { rows: usize },
+    #[error("time {time} s is not after the previous row's {previous} s (time must increase)")]
+    TimeNotIncreasing { time: f64, previous: f64 },
+    #[error(
+        "the sample period changes from {period} s (lines {first_line}-{}) to {step} s; the record needs a constant sample period",
+        first_line + 1
+    )]
+    PeriodChanges { period: f64, first_line: u64, step: f64 },
+    #[error("sample period {period} s is longer than {MAX_SAMPLE_PERIOD} s: too coarse for the short-horizon prediction")]
+    PeriodTooLong { period: f64 },
+    #[error("the record lasts {duration} s; the diagnosis needs at least {MIN_DURATION} s")]
+    TooShort { duration: f64 },
+    #[error("{0}")]
+    Csv(csv::Error),
+}
+
+/// A record that cannot be read: where, and what is wrong (`Display`: `FILE[: line N[, column
+/// J ('NAME')]]: PROBLEM`).
+#[derive(Debug, thiserror::Error)]
+#[error("{at}: {problem}")]
+pub struct RecordError {
+    pub at: Location,
+    pub problem: Problem,
+}
+
+/// For callers whose errors are still strings (the `maglev` command's glue).
+impl From<RecordError> for String {
+    fn from(e: RecordError) -> String {
+        e.to_string()
+    }
+}
+
+/// Read a record (CSV, or gzip-compressed CSV, recognized by its content); every error names
+/// the file, and where it applies the line and column.
+pub fn read(path: &Path) -> Result<Record, RecordError> {
+    let at = Location::file(path);
+    let mut bytes = std::fs::read(path).map_err(|e| at.clone().error(Problem::CannotRead(e)))?;
     if bytes.starts_with(&[0x1f, 0x8b]) {
         let mut plain = Vec::with_capacity(bytes.len() * 4);
         std::io::Read::read_to_end(&mut flate2::read::MultiGzDecoder::new(&bytes[..]), &mut plain)
-            .map_err(|e| format!("{}: gzip data is corrupt or truncated: {e}", path.display()))?;
+            .map_err(|e| at.clone().error(Problem::Gzip(e)))?;
         bytes = plain;
     }
-    let text =
-        String::from_utf8(bytes).map_err(|e| format!("{}: not UTF-8 text (byte {})", path.display(), e.utf8_error().valid_up_to()))?;
-    parse(&text, path)
+    let text = std::str::from_utf8(&bytes).map_err(|e| at.clone().error(Problem::NotUtf8 { byte: e.valid_up_to() }))?;
+    parse(text, path)
 }
 
-/// Parse CSV text as a record (`path` is used in messages).
-pub fn parse(text: &str, path: &Path) -> Result<Record, String> {
-    let file = path.display().to_string();
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    if text.trim().is_empty() {
-        return Err(format!("{file}: the file is empty (expected a header line with at least the columns {})", REQUIRED.join(",")));
-    }
-    let mut lines = text.lines().enumerate().map(|(n, l)| (n + 1, l.strip_suffix('\r').unwrap_or(l)));
-    let (_, header) = lines.next().expect("non-empty");
-    let names: Vec<&str> = header.split(',').map(|s| s.trim()).collect();
+/// The header: column names (trimmed), checked for empty and repeated names and the
+/// required columns.
+fn header(rdr: &mut Rows, at: &Location) -> Result<Vec<String>, RecordError> {
+    let Some(line) = rdr.next_row()? else {
+        return Err(at.clone().error(Problem::Empty));
+    };
+    // Blank lines before the header: the header line is empty.
+    let names: Vec<String> = if line == 1 { (0..rdr.row.len()).map(|j| rdr.field(j).to_string()).collect() } else { vec![String::new()] };
     for (j, n) in names.iter().enumerate() {
         if n.is_empty() {
-            return Err(format!("{file}: line 1, column {}: empty column name in the header", j + 1));
+            return Err(at.cell(1, j + 1, None).error(Problem::EmptyColumnName));
         }
         if let Some(first) = names[..j].iter().position(|m| m == n) {
-            return Err(format!("{file}: line 1, column {}: column '{n}' appears twice (also column {})", j + 1, first + 1));
+            return Err(at.cell(1, j + 1, None).error(Problem::DuplicateColumn { name: n.clone(), first: first + 1 }));
         }
     }
-    for r in REQUIRED {
-        if !names.contains(&r) {
-            return Err(format!(
-                "{file}: line 1: missing required column '{r}' (the header has: {}; required: {}; optional: {})",
-                names.join(", "),
-                REQUIRED.join(", "),
-                OPTIONAL.join(", ")
-            ));
-        }
+    if let Some(r) = REQUIRED.into_iter().find(|r| !names.iter().any(|n| n == r)) {
+        return Err(at.line(1).error(Problem::MissingColumn { name: r, header: names }));
     }
-    let ncol = names.len();
-    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); ncol];
-    let body: Vec<(usize, &str)> = lines.collect();
-    // Blank lines are allowed only at the end of the file.
-    let last_nonblank = body.iter().rposition(|(_, l)| !l.trim().is_empty());
-    let body = match last_nonblank {
-        Some(k) => &body[..=k],
-        None => return Err(format!("{file}: the file has a header but no data rows")),
-    };
-    for c in cols.iter_mut() {
-        c.reserve(body.len());
+    Ok(names)
+}
+
+/// The rows of a CSV text, one line each, with the line each is on.
+struct Rows<'a> {
+    text: &'a [u8],
+    csv: csv::Reader<&'a [u8]>,
+    row: csv::StringRecord,
+    at: Location,
+}
+
+impl<'a> Rows<'a> {
+    fn new(text: &'a str, at: &Location) -> Rows<'a> {
+        // The data logger's format: one record a line, fields as they stand (no quoting),
+        // any number of fields a row (checked against the header here, with the line).
+        let csv = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .quoting(false)
+            .terminator(csv::Terminator::Any(b'\n'))
+            .from_reader(text.as_bytes());
+        Rows { text: text.as_bytes(), csv, row: csv::StringRecord::new(), at: at.clone() }
     }
-    for &(n, line) in body {
-        if line.trim().is_empty() {
-            return Err(format!("{file}: line {n}: empty line inside the data"));
-        }
-        let mut count = 0;
-        for (j, field) in line.split(',').enumerate() {
-            count = j + 1;
-            if j >= ncol {
-                continue;
+
+    /// The next row and its line (the csv reader skips empty lines: the caller sees the jump).
+    fn next_row(&mut self) -> Result<Option<u64>, RecordError> {
+        match self.csv.read_record(&mut self.row) {
+            Ok(false) => Ok(None),
+            Ok(true) => {
+                let end = self.csv.position();
+                let ended_by_newline = end.byte() > 0 && self.text[end.byte() as usize - 1] == b'\n';
+                Ok(Some(end.line() - ended_by_newline as u64))
             }
-            let f = field.trim();
+            Err(e) => {
+                let line = e.position().map_or(self.csv.position().line(), |p| p.line());
+                Err(self.at.line(line).error(Problem::Csv(e)))
+            }
+        }
+    }
+
+    /// Field `j` of the current row, trimmed.
+    fn field(&self, j: usize) -> &str {
+        let f = &self.row[j];
+        // Most fields start and end with a printable ASCII byte: nothing to trim.
+        match (f.as_bytes().first(), f.as_bytes().last()) {
+            (Some(a), Some(b)) if a.is_ascii_graphic() && b.is_ascii_graphic() => f,
+            _ => f.trim(),
+        }
+    }
+
+    fn is_blank(&self) -> bool {
+        self.row.len() == 1 && self.field(0).is_empty()
+    }
+}
+
+/// The data rows as columns; returns them with the line of the first row (the rows follow
+/// on consecutive lines: an empty line inside the data is an error).
+fn columns(rdr: &mut Rows, names: &[String], at: &Location) -> Result<(Vec<Vec<f64>>, u64), RecordError> {
+    let ncol = names.len();
+    let capacity = rdr.text.iter().filter(|&&b| b == b'\n').count();
+    let mut cols: Vec<Vec<f64>> = (0..ncol).map(|_| Vec::with_capacity(capacity)).collect();
+    let (mut first_line, mut prev_line, mut blank) = (None, 1, None);
+    while let Some(n) = rdr.next_row()? {
+        if n > prev_line + 1 {
+            blank.get_or_insert(prev_line + 1);
+        }
+        prev_line = n;
+        // Blank lines are allowed only at the end of the file.
+        if rdr.is_blank() {
+            blank.get_or_insert(n);
+            continue;
+        }
+        if let Some(b) = blank {
+            return Err(at.line(b).error(Problem::EmptyLine));
+        }
+        first_line.get_or_insert(n);
+        let count = rdr.row.len();
+        for (j, col) in cols.iter_mut().enumerate().take(count) {
+            let f = rdr.field(j);
             let v: f64 = f.parse().map_err(|_| {
-                if f.is_empty() {
-                    format!("{file}: line {n}, column {} ('{}'): empty value", j + 1, names[j])
-                } else {
-                    format!("{file}: line {n}, column {} ('{}'): '{f}' is not a number", j + 1, names[j])
-                }
+                let problem = if f.is_empty() { Problem::EmptyValue } else { Problem::NotANumber { text: f.to_string() } };
+                at.cell(n, j + 1, Some(&names[j])).error(problem)
             })?;
             if !v.is_finite() {
-                return Err(format!("{file}: line {n}, column {} ('{}'): '{f}' is not a finite number", j + 1, names[j]));
+                return Err(at.cell(n, j + 1, Some(&names[j])).error(Problem::NotFinite { text: f.to_string() }));
             }
-            cols[j].push(v);
+            col.push(v);
         }
         if count < ncol {
-            return Err(format!(
-                "{file}: line {n}: short row: {count} fields, the header has {ncol} (column {} '{}' onwards missing)",
-                count + 1,
-                names[count]
-            ));
+            return Err(at.line(n).error(Problem::ShortRow { fields: count, columns: ncol, first_missing: names[count].clone() }));
         }
         if count > ncol {
-            return Err(format!("{file}: line {n}: {count} fields, the header has {ncol} (column {} has no name)", ncol + 1));
+            return Err(at.line(n).error(Problem::LongRow { fields: count, columns: ncol }));
         }
     }
-    let idx = |name: &str| names.iter().position(|n| *n == name);
-    let take = |name: &str| idx(name).map(|j| cols[j].clone());
-    let time = take("time").expect("required");
-    let tcol = idx("time").expect("required") + 1;
-    let first_line = body[0].0;
+    match first_line {
+        Some(l) => Ok((cols, l)),
+        None => Err(at.clone().error(Problem::NoDataRows)),
+    }
+}
+
+/// The sample period: constant (to 0.1 %) and short enough, from the whole record (the
+/// printed times are rounded); the time column is column `tcol`, its first row on
+/// `first_line`.
+fn sample_period(time: &[f64], tcol: usize, first_line: u64, at: &Location) -> Result<f64, RecordError> {
     if time.len() < 2 {
-        return Err(format!("{file}: only {} data row; a record needs a constant sample period and at least {MIN_DURATION} s", time.len()));
+        return Err(at.clone().error(Problem::TooFewRows { rows: time.len() }));
     }
     let dt = time[1] - time[0];
+    let here = |k: usize| at.cell(first_line + k as u64, tcol, Some("time"));
     for k in 1..time.len() {
         let step = time[k] - time[k - 1];
-        let line = body[k].0;
         if !(step > 0.0) {
-            return Err(format!(
-                "{file}: line {line}, column {tcol} ('time'): time {} s is not after the previous row's {} s (time must increase)",
-                time[k],
-                time[k - 1]
-            ));
+            return Err(here(k).error(Problem::TimeNotIncreasing { time: time[k], previous: time[k - 1] }));
         }
         if (step - dt).abs() > 1e-3 * dt + 1e-12 {
-            return Err(format!(
-                "{file}: line {line}, column {tcol} ('time'): the sample period changes from {dt} s (lines {first_line}-{}) to {step} s; the record needs a constant sample period",
-                first_line + 1
-            ));
+            return Err(here(k).error(Problem::PeriodChanges { period: dt, first_line, step }));
         }
     }
-    // The period from the whole record (the printed times are rounded).
     let dt = (time[time.len() - 1] - time[0]) / (time.len() - 1) as f64;
     if dt > MAX_SAMPLE_PERIOD {
-        return Err(format!(
-            "{file}: sample period {dt} s is longer than {MAX_SAMPLE_PERIOD} s: too coarse for the short-horizon prediction"
-        ));
+        return Err(at.clone().error(Problem::PeriodTooLong { period: dt }));
     }
     let duration = time.len() as f64 * dt;
     if duration < MIN_DURATION {
-        return Err(format!("{file}: the record lasts {duration} s; the diagnosis needs at least {MIN_DURATION} s"));
+        return Err(at.clone().error(Problem::TooShort { duration }));
     }
+    Ok(dt)
+}
+
+/// Parse CSV text as a record (`path` is used in messages).
+pub fn parse(text: &str, path: &Path) -> Result<Record, RecordError> {
+    let at = Location::file(path);
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    if text.trim().is_empty() {
+        return Err(at.error(Problem::Empty));
+    }
+    let mut rdr = Rows::new(text, &at);
+    let names = header(&mut rdr, &at)?;
+    let (mut cols, first_line) = columns(&mut rdr, &names, &at)?;
+    let idx = |name: &str| names.iter().position(|n| n == name);
+    let mut take = |name: &str| idx(name).map(|j| std::mem::take(&mut cols[j]));
+    let tcol = idx("time").expect("required") + 1;
+    let time = take("time").expect("required");
+    let dt = sample_period(&time, tcol, first_line, &at)?;
     Ok(Record {
         source: path.to_path_buf(),
         dt,
@@ -274,7 +440,7 @@ mod tests {
     use super::*;
 
     fn p(text: &str) -> Result<Record, String> {
-        parse(text, Path::new("rec.csv"))
+        parse(text, Path::new("rec.csv")).map_err(|e| e.to_string())
     }
 
     fn rows(n: usize) -> String {
@@ -311,5 +477,50 @@ mod tests {
         assert!(e.contains("rec.csv: line 5, column 1 ('time'): time 0.0001 s is not after the previous row's 0.0002 s"), "{e}");
         let e = p("time,gap_ref,u,gap,B,i\n").unwrap_err();
         assert!(e.contains("no data rows"), "{e}");
+    }
+
+    #[test]
+    fn errors_carry_file_line_and_column() {
+        let s = rows(6000).replacen("0.0003,0.005,4.8,0.005,0.152,1.46", "0.0003,0.005,4.8,x,0.152,1.46", 1);
+        let e = parse(&s, Path::new("rec.csv")).unwrap_err();
+        assert_eq!(e.at.file, Path::new("rec.csv"));
+        assert_eq!((e.at.line, e.at.column, e.at.column_name.as_deref()), (Some(5), Some(4), Some("gap")));
+        assert!(matches!(&e.problem, Problem::NotANumber { text } if text == "x"), "{e:?}");
+        // Empty lines inside the data are refused with their line (the csv reader skips them),
+        // at the end allowed; CRLF line ends and a BOM are read.
+        let e = p(&rows(6000).replacen("\n0.0003,", "\n\n0.0003,", 1)).unwrap_err();
+        assert!(e.contains("rec.csv: line 5: empty line inside the data"), "{e}");
+        let e = p(&rows(6000).replacen("\n0.0003,", "\n\n\n0.0003,0", 1)).unwrap_err();
+        assert!(e.contains("rec.csv: line 5: empty line inside the data"), "{e}");
+        let r = p(&format!("\u{feff}{}\n\n \n", rows(6000).replace('\n', "\r\n"))).unwrap();
+        assert_eq!(r, p(&rows(6000)).unwrap());
+        let e = p(&format!("\n{}", rows(6000))).unwrap_err();
+        assert!(e.contains("rec.csv: line 1, column 1: empty column name in the header"), "{e}");
+        let e = p(&rows(6000).replacen("gap_ref,u", "gap_ref,time", 1)).unwrap_err();
+        assert!(e.contains("rec.csv: line 1, column 3: column 'time' appears twice (also column 1)"), "{e}");
+        let e = p(&rows(6000).replacen("1.46\n", "1.46,2\n", 1)).unwrap_err();
+        assert!(e.contains("rec.csv: line 2: 7 fields, the header has 6 (column 7 has no name)"), "{e}");
+        let e = p(&rows(6000).replacen("0.0003,", "0.00031,", 1)).unwrap_err();
+        assert!(e.contains("rec.csv: line 5, column 1 ('time'): the sample period changes from 0.0001 s (lines 2-3)"), "{e}");
+    }
+
+    #[test]
+    fn gzip_is_read_by_content() {
+        let dir = std::env::temp_dir().join(format!("maglev-record-gz-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let text = rows(6000);
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+        gz.write_all(text.as_bytes()).unwrap();
+        let bytes = gz.finish().unwrap();
+        // Compressed data under a plain name, and a truncated archive.
+        let (plain, cut) = (dir.join("rec.csv"), dir.join("cut.csv.gz"));
+        std::fs::write(&plain, &bytes).unwrap();
+        std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+        let r = read(&plain).unwrap();
+        assert_eq!(Record { source: "rec.csv".into(), ..r }, p(&text).unwrap());
+        let e = read(&cut).unwrap_err();
+        assert!(matches!(e.problem, Problem::Gzip(_)), "{e}");
+        assert!(e.to_string().starts_with(&format!("{}: gzip data is corrupt or truncated: ", cut.display())), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
