@@ -17,6 +17,7 @@
 //! 4. **Update**: the base parameters with the effect switched on and its fitted values.
 
 pub mod candidates;
+pub mod error;
 pub mod lm;
 pub mod localize;
 pub mod model;
@@ -28,7 +29,8 @@ pub mod signal;
 pub mod synth;
 
 use candidates::{Candidate, Value};
-use model::PlantParams;
+pub use error::DiagnoseError;
+use model::{ParamError, PlantParams};
 use record::Record;
 use shoot::{Channel, Data, Model, Prediction, Setup};
 use std::time::Instant;
@@ -205,7 +207,7 @@ fn join(a: Prediction, b: Prediction) -> Prediction {
     Prediction { y, starts, eval: e }
 }
 
-fn model_of(p: &PlantParams) -> Result<Model, String> {
+fn model_of(p: &PlantParams) -> Result<Model, ParamError> {
     let (rig, sensor) = p.physics()?;
     Ok(Model { rig, sensor })
 }
@@ -312,7 +314,7 @@ fn fit_candidate(
             out.nrmse_mean_holdout = pred.nrmse(d, n_fit, d.rec.len());
             out.lag1 = lag1(&pred.eval, d, &setup);
         }
-        Err(e) => out.error = Some(e),
+        Err(e) => out.error = Some(e.to_string()),
     }
     out.seconds = t0.elapsed().as_secs_f64();
     out
@@ -377,26 +379,24 @@ pub fn decide(
 }
 
 /// Run the whole workflow on a record against a base model.
-pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diagnosis, String> {
+pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diagnosis, DiagnoseError> {
     let t_all = Instant::now();
     let mut seconds = Vec::new();
     if !(opts.holdout > 0.0 && opts.holdout < 0.9) {
-        return Err(format!("holdout fraction {} must lie in (0, 0.9)", opts.holdout));
+        return Err(DiagnoseError::Holdout(opts.holdout));
     }
     let setup = opts.setup;
     let d = Data::new(rec);
     let n = rec.len();
     let n_fit = ((1.0 - opts.holdout) * n as f64).round() as usize;
     if n_fit < 10 * setup.len || n - n_fit < 5 * setup.len {
-        return Err(format!(
-            "{}: the record is too short to fit on {:.0} % and validate on {:.0} % with {} ms windows",
-            rec.source.display(),
-            100.0 * (1.0 - opts.holdout),
-            100.0 * opts.holdout,
-            setup.len as f64 * rec.dt * 1e3
-        ));
+        return Err(DiagnoseError::TooShort {
+            file: rec.source.clone(),
+            holdout: opts.holdout,
+            window_ms: setup.len as f64 * rec.dt * 1e3,
+        });
     }
-    let base_model = model_of(base).map_err(|e| format!("base model: {e}"))?;
+    let base_model = model_of(base).map_err(DiagnoseError::BaseModel)?;
     let fit_starts = shoot::windows(0, n_fit, &setup, opts.fit_spacing);
 
     // 1. Compare.
@@ -437,7 +437,8 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     // 4. Update and show the gap shrink.
     let t = Instant::now();
     let updated = chosen.map_or_else(|| base.clone(), |i| results[i].fitted.clone());
-    let updated_model = model_of(&updated)?;
+    let updated_model = model_of(&updated)
+        .map_err(|error| DiagnoseError::UpdatedModel { candidate: chosen.map_or_else(|| "base".into(), |i| results[i].label()), error })?;
     let updated_pred = join(shoot::predict(&updated_model, &d, 0, n_fit, &setup), shoot::predict(&updated_model, &d, n_fit, n, &setup));
     let per = |p: &Prediction| d.channels.iter().map(|&c| (c, p.nrmse_channel(&d, c, n_fit, n))).collect::<Vec<_>>();
     let nrmse_before_channel = per(&base_pred);

@@ -9,10 +9,53 @@ use maglev_fmu::models::maglev_plant::{MaglevPlant, Vars};
 use maglev_fmu::physics::rig::RigParams;
 use maglev_fmu::physics::sensor::GapSensor;
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The named base models of the data README.
 pub const BASES: [&str; 2] = ["rig-empirical", "rig-fitted"];
+
+/// A parameter set that cannot be used: which parameter, entry or file, and what is wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum ParamError {
+    #[error("--base '{spec}': expected rig-empirical, rig-fitted or a parameter file PARAMS.toml")]
+    UnknownBase { spec: String },
+    #[error("MaglevPlant has no parameter '{name}'")]
+    NoSuchParameter { name: String },
+    #[error("{name} = {value} is below its minimum {min}")]
+    BelowMinimum { name: &'static str, value: f64, min: f64 },
+    #[error("{name} = {value} is above its maximum {max}")]
+    AboveMaximum { name: &'static str, value: f64, max: f64 },
+    /// Refused by the plant binding (`MaglevPlant::params_from`, `sensor_from`).
+    #[error("{0}")]
+    Plant(String),
+    #[error("{}: cannot read: {error}", path.display())]
+    CannotRead { path: PathBuf, error: std::io::Error },
+    /// A parameter file's problem, with the file.
+    #[error("{}: {error}", path.display())]
+    File { path: PathBuf, error: Box<ParamError> },
+    #[error("not a valid TOML file: {message}")]
+    Toml { message: String },
+    #[error("expected a [MaglevPlant] table of parameters")]
+    NoTable,
+    #[error("unexpected top-level entry '{key}' (expected only [MaglevPlant])")]
+    UnexpectedEntry { key: String },
+    #[error("[MaglevPlant] {key}: not a parameter of MaglevPlant")]
+    NotAParameter { key: String },
+    #[error("[MaglevPlant] {key} = {value}: expected a {expected}")]
+    WrongType { key: String, value: String, expected: &'static str },
+    #[error("[MaglevPlant] {key} = {value}: not finite")]
+    NotFinite { key: String, value: String },
+    /// The table's values together do not make a plant.
+    #[error("[MaglevPlant]: {0}")]
+    Table(Box<ParamError>),
+}
+
+/// For callers whose errors are still strings (the `maglev` command's glue).
+impl From<ParamError> for String {
+    fn from(e: ParamError) -> String {
+        e.to_string()
+    }
+}
 
 /// Values of the plant's parameters by FMU name (Integer and Boolean as f64).
 #[derive(Debug, Clone, PartialEq)]
@@ -43,7 +86,7 @@ impl PlantParams {
 
     /// `rig-empirical` (force law eq 2), `rig-fitted` (eq 21 with the paper's k1, k2), or a
     /// parameter file written by `maglev diagnose`.
-    pub fn base(spec: &str) -> Result<PlantParams, String> {
+    pub fn base(spec: &str) -> Result<PlantParams, ParamError> {
         let mut p = PlantParams::defaults();
         match spec {
             "rig-fitted" => Ok(p),
@@ -54,7 +97,7 @@ impl PlantParams {
             path => {
                 let path = Path::new(path);
                 if path.extension().and_then(|e| e.to_str()) != Some("toml") && !path.exists() {
-                    return Err(format!("--base '{spec}': expected rig-empirical, rig-fitted or a parameter file PARAMS.toml"));
+                    return Err(ParamError::UnknownBase { spec: spec.to_string() });
                 }
                 PlantParams::read_toml(path)
             }
@@ -65,18 +108,18 @@ impl PlantParams {
         *self.values.get(name).unwrap_or_else(|| panic!("no MaglevPlant parameter '{name}'"))
     }
 
-    pub fn set(&mut self, name: &str, v: f64) -> Result<(), String> {
+    pub fn set(&mut self, name: &str, v: f64) -> Result<(), ParamError> {
         match self.values.get_mut(name) {
             Some(x) => {
                 *x = v;
                 Ok(())
             }
-            None => Err(format!("MaglevPlant has no parameter '{name}'")),
+            None => Err(ParamError::NoSuchParameter { name: name.to_string() }),
         }
     }
 
     /// The variable struct with these parameters (inputs and outputs at their start values).
-    pub fn vars(&self) -> Result<Vars, String> {
+    pub fn vars(&self) -> Result<Vars, ParamError> {
         let mut v = Vars::default();
         for (vr, info) in param_infos() {
             let x = self.values[info.name];
@@ -89,12 +132,12 @@ impl PlantParams {
             debug_assert!(ok);
             if let (Some(lo), VarType::Real) = (info.min, info.ty) {
                 if x < lo {
-                    return Err(format!("{} = {x} is below its minimum {lo}", info.name));
+                    return Err(ParamError::BelowMinimum { name: info.name, value: x, min: lo });
                 }
             }
             if let (Some(hi), VarType::Real) = (info.max, info.ty) {
                 if x > hi {
-                    return Err(format!("{} = {x} is above its maximum {hi}", info.name));
+                    return Err(ParamError::AboveMaximum { name: info.name, value: x, max: hi });
                 }
             }
         }
@@ -102,9 +145,9 @@ impl PlantParams {
     }
 
     /// The physics these parameters describe, exactly as the plant FMU builds it.
-    pub fn physics(&self) -> Result<(RigParams, GapSensor), String> {
+    pub fn physics(&self) -> Result<(RigParams, GapSensor), ParamError> {
         let v = self.vars()?;
-        Ok((MaglevPlant::params_from(&v)?, MaglevPlant::sensor_from(&v)?))
+        Ok((MaglevPlant::params_from(&v).map_err(ParamError::Plant)?, MaglevPlant::sensor_from(&v).map_err(ParamError::Plant)?))
     }
 
     /// Parameters that differ from the FMU's defaults, typed for the interface table (the
@@ -150,36 +193,34 @@ impl PlantParams {
     }
 
     /// Read a parameter file (missing names keep the FMU's defaults; unknown names are errors).
-    pub fn read_toml(path: &Path) -> Result<PlantParams, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-        PlantParams::parse_toml(&text).map_err(|e| format!("{}: {e}", path.display()))
+    pub fn read_toml(path: &Path) -> Result<PlantParams, ParamError> {
+        let text = std::fs::read_to_string(path).map_err(|error| ParamError::CannotRead { path: path.to_path_buf(), error })?;
+        PlantParams::parse_toml(&text).map_err(|e| ParamError::File { path: path.to_path_buf(), error: Box::new(e) })
     }
 
-    pub fn parse_toml(text: &str) -> Result<PlantParams, String> {
-        let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("not a valid TOML file: {}", e.message()))?;
-        let table = doc.get("MaglevPlant").and_then(|t| t.as_table()).ok_or("expected a [MaglevPlant] table of parameters")?;
+    pub fn parse_toml(text: &str) -> Result<PlantParams, ParamError> {
+        let doc: toml::Table = text.parse().map_err(|e: toml::de::Error| ParamError::Toml { message: e.message().to_string() })?;
+        let table = doc.get("MaglevPlant").and_then(|t| t.as_table()).ok_or(ParamError::NoTable)?;
         if let Some(k) = doc.keys().find(|k| *k != "MaglevPlant") {
-            return Err(format!("unexpected top-level entry '{k}' (expected only [MaglevPlant])"));
+            return Err(ParamError::UnexpectedEntry { key: k.clone() });
         }
         let mut p = PlantParams::defaults();
         for (k, v) in table {
-            let info = param_infos()
-                .find(|(_, i)| i.name == k)
-                .map(|(_, i)| i)
-                .ok_or_else(|| format!("[MaglevPlant] {k}: not a parameter of MaglevPlant"))?;
+            let info =
+                param_infos().find(|(_, i)| i.name == k).map(|(_, i)| i).ok_or_else(|| ParamError::NotAParameter { key: k.clone() })?;
             let x = match (info.ty, v) {
                 (VarType::Real, toml::Value::Float(f)) => *f,
                 (VarType::Real, toml::Value::Integer(i)) => *i as f64,
                 (VarType::Integer, toml::Value::Integer(i)) => *i as f64,
                 (VarType::Boolean, toml::Value::Boolean(b)) => *b as i32 as f64,
-                (t, v) => return Err(format!("[MaglevPlant] {k} = {v}: expected a {}", t_name(t))),
+                (t, v) => return Err(ParamError::WrongType { key: k.clone(), value: v.to_string(), expected: t_name(t) }),
             };
             if !x.is_finite() {
-                return Err(format!("[MaglevPlant] {k} = {v}: not finite"));
+                return Err(ParamError::NotFinite { key: k.clone(), value: v.to_string() });
             }
             p.set(k, x)?;
         }
-        p.physics().map_err(|e| format!("[MaglevPlant]: {e}"))?;
+        p.physics().map_err(|e| ParamError::Table(Box::new(e)))?;
         Ok(p)
     }
 }
@@ -207,6 +248,6 @@ mod tests {
         let o = q.start_overrides();
         assert_eq!(o.len(), 3, "{o:?}");
         assert_eq!(o["force_model"], toml::Value::Integer(0));
-        assert!(PlantParams::parse_toml("[MaglevPlant]\nnope = 1\n").unwrap_err().contains("nope"));
+        assert!(PlantParams::parse_toml("[MaglevPlant]\nnope = 1\n").unwrap_err().to_string().contains("nope"));
     }
 }

@@ -6,6 +6,7 @@
 //! `time, gap_ref, u, gap, B, i`; optional `F_track, a_magnet, z_track, v_track`. Other
 //! columns are ignored.
 
+use super::DiagnoseError;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -86,19 +87,19 @@ impl Record {
     }
 
     /// Write as CSV in the data logger's format (temporary file, then rename).
-    pub fn write_csv(&self, path: &Path) -> Result<(), String> {
+    pub fn write_csv(&self, path: &Path) -> Result<(), DiagnoseError> {
         if let Some(d) = path.parent() {
             if !d.as_os_str().is_empty() {
-                std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
+                std::fs::create_dir_all(d).map_err(DiagnoseError::io(d))?;
             }
         }
         let tmp = path.with_extension(format!("csv.{}.part", std::process::id()));
-        let f = std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+        let f = std::fs::File::create(&tmp).map_err(DiagnoseError::io(&tmp))?;
         // `.gz`: gzip-compressed, as rig logs are often archived (read back transparently).
         let sink: Box<dyn Write> =
             if is_gz_path(path) { Box::new(flate2::write::GzEncoder::new(f, flate2::Compression::best())) } else { Box::new(f) };
         let mut w = std::io::BufWriter::new(sink);
-        let io = |e: std::io::Error| format!("{}: {e}", tmp.display());
+        let io = |e: std::io::Error| DiagnoseError::io(&tmp)(e);
         let cols = self.columns();
         writeln!(w, "{}", cols.join(",")).map_err(io)?;
         let data: Vec<&[f64]> = cols.iter().map(|c| self.column(c)).collect();
@@ -119,7 +120,7 @@ impl Record {
         }
         w.flush().map_err(io)?;
         drop(w.into_inner().map_err(|e| io(e.into_error()))?);
-        std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+        std::fs::rename(&tmp, path).map_err(DiagnoseError::io(path))
     }
 }
 

@@ -5,7 +5,7 @@
 
 use super::localize::{Bin, Localization};
 use super::shoot::{Channel, Data, Prediction};
-use super::{signal, CandidateResult, Diagnosis};
+use super::{signal, CandidateResult, DiagnoseError, Diagnosis};
 use crate::plot::{stacked, Panel, Series, COLORS};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -501,7 +501,7 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
 }
 
 /// The plots.
-pub fn plots(diag: &Diagnosis, d: &Data, dir: &Path) -> Result<(), String> {
+pub fn plots(diag: &Diagnosis, d: &Data, dir: &Path) -> Result<(), DiagnoseError> {
     let rec = d.rec;
     let dt = rec.dt;
     let n = rec.len();
@@ -552,7 +552,8 @@ pub fn plots(diag: &Diagnosis, d: &Data, dir: &Path) -> Result<(), String> {
         ),
         "time [s]",
         &panels,
-    )?;
+    )
+    .map_err(DiagnoseError::Plot)?;
     // 2. Residual against time.
     let gap_mm: Vec<f64> = rec.gap.iter().map(|v| v * 1e3).collect();
     let ref_mm: Vec<f64> = rec.gap_ref.iter().map(|v| v * 1e3).collect();
@@ -587,7 +588,7 @@ pub fn plots(diag: &Diagnosis, d: &Data, dir: &Path) -> Result<(), String> {
             ],
         },
     ];
-    stacked(&dir.join("residual_time.png"), "Residual against time", "time [s]", &panels)?;
+    stacked(&dir.join("residual_time.png"), "Residual against time", "time [s]", &panels).map_err(DiagnoseError::Plot)?;
     // 3. Residual against gap (RMS per 0.25 mm bin).
     let gmin = (rec.gap.iter().fold(f64::INFINITY, |a, b| a.min(*b)) * 4000.0).floor() / 4000.0;
     let gmax = rec.gap.iter().fold(f64::NEG_INFINITY, |a, b| a.max(*b));
@@ -616,7 +617,8 @@ pub fn plots(diag: &Diagnosis, d: &Data, dir: &Path) -> Result<(), String> {
             ],
         })
         .collect();
-    stacked(&dir.join("residual_gap.png"), "Residual against measured gap (RMS per 0.25 mm bin, 1 = noise)", "gap [mm]", &panels)?;
+    stacked(&dir.join("residual_gap.png"), "Residual against measured gap (RMS per 0.25 mm bin, 1 = noise)", "gap [mm]", &panels)
+        .map_err(DiagnoseError::Plot)?;
     // 4. Residual spectrum.
     let white = 2.0 * dt;
     let spec = |p: &Prediction, c: Channel| -> (Vec<f64>, Vec<f64>) {
@@ -641,7 +643,8 @@ pub fn plots(diag: &Diagnosis, d: &Data, dir: &Path) -> Result<(), String> {
         "Residual spectrum (periodogram of the 20 ms windows; 0 = white noise of the channel's sigma)",
         "frequency [Hz]",
         &panels,
-    )?;
+    )
+    .map_err(DiagnoseError::Plot)?;
     // 5. Cross-correlation with the inputs.
     let maxlag = (0.02 / dt).round() as usize;
     let step = ((0.0005 / dt).round() as usize).max(1);
@@ -677,49 +680,50 @@ pub fn plots(diag: &Diagnosis, d: &Data, dir: &Path) -> Result<(), String> {
         "Residual-input cross-correlation, both high-passed over 20 ms (positive lag: residual after input)",
         "lag [ms]",
         &panels,
-    )?;
+    )
+    .map_err(DiagnoseError::Plot)?;
     Ok(())
 }
 
 /// A temporary directory beside `out`, renamed to `out` by [`commit`].
-pub fn staging_dir(out: &Path) -> Result<PathBuf, String> {
+pub fn staging_dir(out: &Path) -> Result<PathBuf, DiagnoseError> {
     let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
-    std::fs::create_dir_all(&parent).map_err(|e| format!("{}: {e}", parent.display()))?;
+    std::fs::create_dir_all(&parent).map_err(DiagnoseError::io(&parent))?;
     let name = out.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "diagnosis".into());
     let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
     if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+        std::fs::remove_dir_all(&tmp).map_err(DiagnoseError::io(&tmp))?;
     }
-    std::fs::create_dir(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::create_dir(&tmp).map_err(DiagnoseError::io(&tmp))?;
     Ok(tmp)
 }
 
 /// Move the finished staging directory to `out` (replacing an earlier result).
-pub fn commit(tmp: &Path, out: &Path) -> Result<(), String> {
+pub fn commit(tmp: &Path, out: &Path) -> Result<(), DiagnoseError> {
     if out.exists() {
         let old = tmp.with_file_name(format!("{}.old", tmp.file_name().unwrap().to_string_lossy()));
-        std::fs::rename(out, &old).map_err(|e| format!("{}: cannot replace: {e}", out.display()))?;
-        std::fs::rename(tmp, out).map_err(|e| format!("{}: {e}", out.display()))?;
+        std::fs::rename(out, &old).map_err(|error| DiagnoseError::Replace { path: out.to_path_buf(), error })?;
+        std::fs::rename(tmp, out).map_err(DiagnoseError::io(out))?;
         let _ = std::fs::remove_dir_all(&old);
     } else {
-        std::fs::rename(tmp, out).map_err(|e| format!("{}: {e}", out.display()))?;
+        std::fs::rename(tmp, out).map_err(DiagnoseError::io(out))?;
     }
     Ok(())
 }
 
 /// Write every output into `out` (atomically, see the module doc).
-pub fn write_all(diag: &Diagnosis, d: &Data, base_label: &str, out: &Path, fmu: FmuSource) -> Result<Vec<PathBuf>, String> {
+pub fn write_all(diag: &Diagnosis, d: &Data, base_label: &str, out: &Path, fmu: FmuSource) -> Result<Vec<PathBuf>, DiagnoseError> {
     let tmp = staging_dir(out)?;
-    let r = (|| -> Result<bool, String> {
+    let write = |name: &str, text: String| std::fs::write(tmp.join(name), text).map_err(DiagnoseError::io(tmp.join(name)));
+    let r = (|| -> Result<bool, DiagnoseError> {
         let j = report(diag, d, base_label);
-        std::fs::write(tmp.join("report.json"), serde_json::to_string_pretty(&j).map_err(|e| e.to_string())? + "\n")
-            .map_err(|e| format!("report.json: {e}"))?;
+        write("report.json", serde_json::to_string_pretty(&j).map_err(DiagnoseError::Json)? + "\n")?;
         let comment = format!(
             "MaglevPlant parameters written by maglev diagnose\ndata: {}\nbase: {base_label}\neffect: {}",
             d.rec.source.display(),
             diag.effect
         );
-        std::fs::write(tmp.join("params.toml"), diag.updated.to_toml(&comment)).map_err(|e| format!("params.toml: {e}"))?;
+        write("params.toml", diag.updated.to_toml(&comment))?;
         plots(diag, d, &tmp)?;
         let wrote_fmu = match fmu {
             FmuSource::Skip => false,
@@ -727,20 +731,21 @@ pub fn write_all(diag: &Diagnosis, d: &Data, base_label: &str, out: &Path, fmu: 
                 let spec = maglev_fmu::models::ALL.iter().find(|s| s.model_identifier == "MaglevPlant").expect("MaglevPlant spec");
                 let so = crate::package::cdylib_path(spec);
                 if build || !so.exists() {
-                    crate::package::build_cdylibs(&[spec])?;
+                    crate::package::build_cdylibs(&[spec]).map_err(DiagnoseError::Package)?;
                 }
-                crate::package::write_fmu(spec, &so, &tmp.join("MaglevPlant.fmu"), &diag.updated.start_overrides())?;
+                crate::package::write_fmu(spec, &so, &tmp.join("MaglevPlant.fmu"), &diag.updated.start_overrides())
+                    .map_err(DiagnoseError::Package)?;
                 true
             }
         };
-        std::fs::write(tmp.join("report.md"), markdown(diag, d, base_label, wrote_fmu)).map_err(|e| format!("report.md: {e}"))?;
+        write("report.md", markdown(diag, d, base_label, wrote_fmu))?;
         Ok(wrote_fmu)
     })();
     match r {
         Ok(_) => {
             commit(&tmp, out)?;
             let mut files: Vec<PathBuf> =
-                std::fs::read_dir(out).map_err(|e| e.to_string())?.filter_map(|e| e.ok().map(|e| e.path())).collect();
+                std::fs::read_dir(out).map_err(DiagnoseError::io(out))?.filter_map(|e| e.ok().map(|e| e.path())).collect();
             files.sort();
             Ok(files)
         }

@@ -14,6 +14,7 @@
 use super::model::PlantParams;
 use super::record::Record;
 use super::rng::Rng;
+use super::DiagnoseError;
 use crate::scenarios::weight_drop_force;
 use fmi2_export::{Logger, Model};
 use maglev_fmu::models::levitation_controller::{LevitationController, Vars as CVars};
@@ -117,7 +118,7 @@ pub fn f_track(t: f64, duration: f64) -> f64 {
 }
 
 /// Draw the effect's parameters (changes to `base`); returns (variant, changes).
-pub fn draw(effect: &str, base: &PlantParams, base_name: &str, rng: &mut Rng) -> Result<(String, BTreeMap<String, f64>), String> {
+pub fn draw(effect: &str, base: &PlantParams, base_name: &str, rng: &mut Rng) -> Result<(String, BTreeMap<String, f64>), DiagnoseError> {
     let mut c = BTreeMap::new();
     let variant = match effect {
         "none" => String::new(),
@@ -179,7 +180,7 @@ pub fn draw(effect: &str, base: &PlantParams, base_name: &str, rng: &mut Rng) ->
                 "mode2".into()
             }
         },
-        other => return Err(format!("unknown effect '{other}'; expected none or one of {}", super::candidates::EFFECTS.join(", "))),
+        other => return Err(DiagnoseError::UnknownEffect { effect: other.to_string() }),
     };
     Ok((variant, c))
 }
@@ -204,7 +205,7 @@ pub fn closed_loop(
     noise: &Noise,
     disturbance: Option<(f64, f64)>,
     rng: &mut Rng,
-) -> Result<Record, String> {
+) -> Result<Record, DiagnoseError> {
     let log = Logger::silent();
     let dt = 1e-4;
     let mut pv = truth.vars()?;
@@ -250,26 +251,23 @@ pub fn closed_loop(
     };
     // Initialization (as the master: stimulus, exchange, exit initialization).
     stim(0.0, &mut pv, &mut cv);
-    plant.initialize(&mut pv, &log).map_err(|e| format!("plant: {e}"))?;
+    let init = |part| move |message| DiagnoseError::Initialize { part, message };
+    plant.initialize(&mut pv, &log).map_err(init("plant"))?;
     cv.gap = pv.gap;
     cv.B = pv.B;
     cv.a_magnet = pv.a_magnet;
     cv.z_track = pv.z_track;
     cv.v_track = pv.v_track;
-    ctrl.initialize(&mut cv, &log).map_err(|e| format!("controller: {e}"))?;
+    ctrl.initialize(&mut cv, &log).map_err(init("controller"))?;
     pv.u = cv.u;
-    plant.initialize(&mut pv, &log).map_err(|e| format!("plant: {e}"))?;
+    plant.initialize(&mut pv, &log).map_err(init("plant"))?;
     for k in 0..n {
         let t = k as f64 * dt;
         stim(t, &mut pv, &mut cv);
         pv.u = cv.u;
         plant.update_outputs(&mut pv);
         if pv.contact != 0 || !(pv.gap_true > 0.6e-3 && pv.gap_true < 7.95e-3) {
-            return Err(format!(
-                "the closed loop left the operating range at t = {t:.4} s (gap {:.3} mm, contact {})",
-                pv.gap_true * 1e3,
-                pv.contact
-            ));
+            return Err(DiagnoseError::OperatingRange { t, gap: pv.gap_true, contact: pv.contact });
         }
         // One reading per sensor: the controller and the logger see the same noisy value.
         let gap = pv.gap + noise.gap * rng.normal();
@@ -294,14 +292,15 @@ pub fn closed_loop(
         rec.a_magnet.as_mut().unwrap().push(a);
         rec.z_track.as_mut().unwrap().push(z);
         rec.v_track.as_mut().unwrap().push(v);
-        plant.do_step(&mut pv, t, dt, &log).map_err(|e| format!("plant step at t = {t}: {e:?}"))?;
-        ctrl.do_step(&mut cv, t, dt, &log).map_err(|e| format!("controller step at t = {t}: {e:?}"))?;
+        let step = |part| move |e| DiagnoseError::Step { part, t, message: format!("{e:?}") };
+        plant.do_step(&mut pv, t, dt, &log).map_err(step("plant"))?;
+        ctrl.do_step(&mut cv, t, dt, &log).map_err(step("controller"))?;
     }
     Ok(rec)
 }
 
 /// Generate a record with a hidden effect.
-pub fn synth(opts: &Options) -> Result<Synth, String> {
+pub fn synth(opts: &Options) -> Result<Synth, DiagnoseError> {
     let mut rng = Rng::new(opts.seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ hash(&opts.effect));
     let base_name = opts.base.clone().unwrap_or_else(|| {
         if opts.effect == "flux_leakage" && opts.seed.is_multiple_of(2) {
@@ -313,7 +312,7 @@ pub fn synth(opts: &Options) -> Result<Synth, String> {
     let base = PlantParams::base(&base_name)?;
     // A draw whose closed loop leaves the operating range (the rig would have been stopped)
     // is replaced by the next draw of the same seeded stream.
-    let mut last_err = String::new();
+    let mut last = None;
     for attempt in 1..=MAX_ATTEMPTS {
         let (variant, mut changes) = draw(&opts.effect, &base, &base_name, &mut rng)?;
         changes.extend(opts.set.iter().cloned());
@@ -335,10 +334,11 @@ pub fn synth(opts: &Options) -> Result<Synth, String> {
                     attempts: attempt,
                 })
             }
-            Err(e) => last_err = format!("{e} (with {changes:?})"),
+            Err(e) => last = Some((e, changes)),
         }
     }
-    Err(format!("no stable closed loop in {MAX_ATTEMPTS} draws of {}: {last_err}", opts.effect))
+    let (last, changes) = last.expect("at least one draw");
+    Err(DiagnoseError::NoStableLoop { draws: MAX_ATTEMPTS, effect: opts.effect.clone(), last: Box::new(last), changes })
 }
 
 /// Draws tried before giving up.
