@@ -89,13 +89,18 @@ pub struct CandidateResult {
     pub seconds: f64,
 }
 
+/// A candidate's name in tables and messages: the effect, and its variant when it has one.
+fn label(effect: &str, variant: &str) -> String {
+    if variant.is_empty() {
+        effect.to_string()
+    } else {
+        format!("{effect} ({variant})")
+    }
+}
+
 impl CandidateResult {
     pub fn label(&self) -> String {
-        if self.variant.is_empty() {
-            self.effect.to_string()
-        } else {
-            format!("{} ({})", self.effect, self.variant)
-        }
+        label(self.effect, self.variant)
     }
     pub fn white(&self) -> bool {
         self.lag1.iter().all(|(_, r)| r.abs() < WHITE_MAX_LAG1)
@@ -420,10 +425,7 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     let pb = progress_bar(lib.len(), opts.progress, "fitting candidates");
     let mut results: Vec<CandidateResult> = Vec::with_capacity(lib.len());
     for c in &lib {
-        pb.set_message(format!(
-            "fitting {}",
-            if c.variant.is_empty() { c.effect.to_string() } else { format!("{} ({})", c.effect, c.variant) }
-        ));
+        pb.set_message(format!("fitting {}", label(c.effect, c.variant)));
         results.push(fit_candidate(c, base, &d, &fit_starts, n_fit, opts, base_bic, localization.dominant));
         pb.inc(1);
     }

@@ -55,6 +55,18 @@ impl Record {
         self.f_track.as_ref().map_or(0.0, |f| f[k])
     }
 
+    /// F_track when the track is loaded at some time (the column present and not all zero).
+    pub fn f_track_applied(&self) -> Option<&[f64]> {
+        self.f_track.as_deref().filter(|f| f.iter().any(|x| *x != 0.0))
+    }
+
+    /// The logged inputs: `u`, and `F_track` when it is applied.
+    pub fn inputs(&self) -> Vec<(&'static str, &[f64])> {
+        let mut v: Vec<(&'static str, &[f64])> = vec![("u", &self.u)];
+        v.extend(self.f_track_applied().map(|f| ("F_track", f)));
+        v
+    }
+
     /// Names of the columns present, in the order written.
     pub fn columns(&self) -> Vec<&'static str> {
         let mut c = vec!["time", "gap_ref"];

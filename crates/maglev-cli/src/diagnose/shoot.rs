@@ -585,4 +585,11 @@ impl Prediction {
     pub fn residual(&self, d: &Data, c: Channel, k: usize) -> f64 {
         self.y[c.index()][k] - d.meas(c)[k]
     }
+
+    /// Residuals of channel c over the whole record in units of its noise σ (NaN where not
+    /// predicted).
+    pub fn normalized(&self, d: &Data, c: Channel) -> Vec<f64> {
+        let s = d.sigma(c);
+        (0..d.rec.len()).map(|k| self.residual(d, c, k) / s).collect()
+    }
 }

@@ -39,77 +39,89 @@ pub fn fft(re: &mut [f64], im: &mut [f64]) {
     }
 }
 
+/// Hann window of `n` samples and the sum of its squares.
+fn hann(n: usize) -> (Vec<f64>, f64) {
+    let win: Vec<f64> = (0..n).map(|k| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / n as f64).cos()).collect();
+    let u: f64 = win.iter().map(|w| w * w).sum();
+    (win, u)
+}
+
+/// Periodograms averaged over segments (one-sided, [unit²/Hz]), each with its mean removed, a
+/// Hann taper and zero padding to the FFT length `nfft`.
+struct Periodogram {
+    win: Vec<f64>,
+    u: f64,
+    dt: f64,
+    re: Vec<f64>,
+    im: Vec<f64>,
+    psd: Vec<f64>,
+    count: usize,
+}
+
+impl Periodogram {
+    fn new(len: usize, nfft: usize, dt: f64) -> Periodogram {
+        let (win, u) = hann(len);
+        Periodogram { win, u, dt, re: vec![0.0; nfft], im: vec![0.0; nfft], psd: vec![0.0; nfft / 2 + 1], count: 0 }
+    }
+
+    fn add(&mut self, seg: &[f64]) {
+        let nfft = self.re.len();
+        let mean = seg.iter().sum::<f64>() / seg.len() as f64;
+        self.re.fill(0.0);
+        self.im.fill(0.0);
+        for k in 0..seg.len() {
+            self.re[k] = (seg[k] - mean) * self.win[k];
+        }
+        fft(&mut self.re, &mut self.im);
+        for k in 0..self.psd.len() {
+            let p = (self.re[k] * self.re[k] + self.im[k] * self.im[k]) * self.dt / self.u;
+            self.psd[k] += if k == 0 || k == nfft / 2 { p } else { 2.0 * p };
+        }
+        self.count += 1;
+    }
+
+    /// (frequencies [Hz], mean PSD).
+    fn finish(mut self) -> (Vec<f64>, Vec<f64>) {
+        if self.count > 0 {
+            let count = self.count as f64;
+            self.psd.iter_mut().for_each(|p| *p /= count);
+        }
+        let nfft = self.re.len() as f64;
+        ((0..self.psd.len()).map(|k| k as f64 / (nfft * self.dt)).collect(), self.psd)
+    }
+}
+
 /// One-sided Welch PSD of `x` (NaN samples skipped segment-wise) with Hann segments of
 /// `nseg` samples (power of two), 50 % overlap. Returns (frequencies [Hz], PSD [unit²/Hz]).
 /// White noise of variance σ² has PSD `2 σ² dt`.
 pub fn welch(x: &[f64], dt: f64, nseg: usize) -> (Vec<f64>, Vec<f64>) {
-    let nf = nseg / 2 + 1;
-    let win: Vec<f64> = (0..nseg).map(|k| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / nseg as f64).cos()).collect();
-    let u: f64 = win.iter().map(|w| w * w).sum();
-    let mut psd = vec![0.0; nf];
-    let mut count = 0;
+    let mut p = Periodogram::new(nseg, nseg, dt);
     let mut start = 0;
-    let (mut re, mut im) = (vec![0.0; nseg], vec![0.0; nseg]);
     while start + nseg <= x.len() {
         let seg = &x[start..start + nseg];
         if seg.iter().all(|v| v.is_finite()) {
-            let mean = seg.iter().sum::<f64>() / nseg as f64;
-            for k in 0..nseg {
-                re[k] = (seg[k] - mean) * win[k];
-                im[k] = 0.0;
-            }
-            fft(&mut re, &mut im);
-            for k in 0..nf {
-                let p = (re[k] * re[k] + im[k] * im[k]) * dt / u;
-                psd[k] += if k == 0 || k == nseg / 2 { p } else { 2.0 * p };
-            }
-            count += 1;
+            p.add(seg);
         }
         start += nseg / 2;
     }
-    if count > 0 {
-        psd.iter_mut().for_each(|p| *p /= count as f64);
-    }
-    let f = (0..nf).map(|k| k as f64 / (nseg as f64 * dt)).collect();
-    (f, psd)
+    p.finish()
 }
 
 /// Averaged periodogram over given segments `[k0, k0 + len)` (the prediction windows): each
 /// segment has its mean removed, a Hann taper and zero padding to a power of two. Segments with
 /// NaN are skipped. No artefacts from the window boundaries, resolution `1 / (len dt)`.
 pub fn segment_psd(x: &[f64], starts: &[usize], len: usize, dt: f64) -> (Vec<f64>, Vec<f64>) {
-    let nfft = len.next_power_of_two();
-    let nf = nfft / 2 + 1;
-    let win: Vec<f64> = (0..len).map(|k| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / len as f64).cos()).collect();
-    let u: f64 = win.iter().map(|w| w * w).sum();
-    let mut psd = vec![0.0; nf];
-    let mut count = 0;
-    let (mut re, mut im) = (vec![0.0; nfft], vec![0.0; nfft]);
+    let mut p = Periodogram::new(len, len.next_power_of_two(), dt);
     for &k0 in starts {
         if k0 + len > x.len() {
             continue;
         }
         let seg = &x[k0..k0 + len];
-        if !seg.iter().all(|v| v.is_finite()) {
-            continue;
+        if seg.iter().all(|v| v.is_finite()) {
+            p.add(seg);
         }
-        let mean = seg.iter().sum::<f64>() / len as f64;
-        re.iter_mut().for_each(|v| *v = 0.0);
-        im.iter_mut().for_each(|v| *v = 0.0);
-        for k in 0..len {
-            re[k] = (seg[k] - mean) * win[k];
-        }
-        fft(&mut re, &mut im);
-        for k in 0..nf {
-            let p = (re[k] * re[k] + im[k] * im[k]) * dt / u;
-            psd[k] += if k == 0 || k == nfft / 2 { p } else { 2.0 * p };
-        }
-        count += 1;
     }
-    if count > 0 {
-        psd.iter_mut().for_each(|p| *p /= count as f64);
-    }
-    ((0..nf).map(|k| k as f64 / (nfft as f64 * dt)).collect(), psd)
+    p.finish()
 }
 
 /// `x` minus its centred moving average over `n` samples (a high-pass that keeps what changes

@@ -1,0 +1,345 @@
+//! report.json: the diagnosis as serde structs (the file's keys are their fields).
+
+use crate::diagnose::localize::{Bin, Localization};
+use crate::diagnose::shoot::{Channel, Data};
+use crate::diagnose::{CandidateResult, Diagnosis};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Values per channel, by channel name.
+type ByChannel = BTreeMap<&'static str, f64>;
+
+fn by_channel(v: &[(Channel, f64)]) -> ByChannel {
+    v.iter().map(|(c, x)| (c.name(), *x)).collect()
+}
+
+/// report.json. Numbers that are not finite are written as `null` (serde_json's rule).
+#[derive(Debug, Serialize)]
+pub struct Report<'a> {
+    pub tool: &'static str,
+    pub version: &'static str,
+    pub data: DataInfo,
+    pub base: &'a str,
+    pub effect: &'a str,
+    pub reason: &'a str,
+    /// The chosen candidate's parameters (none: empty).
+    pub parameters: Parameters,
+    pub candidates: Vec<CandidateReport<'a>>,
+    pub nrmse_before: f64,
+    pub nrmse_after: f64,
+    pub nrmse_channel: &'static str,
+    pub nrmse_mean_before: f64,
+    pub nrmse_mean_after: f64,
+    pub nrmse_before_channel: ByChannel,
+    pub nrmse_after_channel: ByChannel,
+    pub nrmse_definition: &'static str,
+    pub rho_before: Rho,
+    pub rho_after: Option<Rho>,
+    pub base_lag1_autocorrelation: ByChannel,
+    /// Per channel, and the input `u`.
+    pub noise_sigma: BTreeMap<&'static str, f64>,
+    pub decision_rule: DecisionRule,
+    pub localization: LocalizationReport<'a>,
+    pub method: Method,
+    pub timing_s: BTreeMap<&'static str, f64>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct DataInfo {
+    pub file: String,
+    pub samples: usize,
+    pub sample_period_s: f64,
+    pub duration_s: f64,
+    pub channels: Vec<&'static str>,
+    pub fit_s: [f64; 2],
+    pub holdout_s: [f64; 2],
+}
+
+/// Fitted parameters by name.
+pub type Parameters = BTreeMap<String, ParameterValue>;
+
+#[derive(Debug, Serialize)]
+pub struct ParameterValue {
+    pub value: f64,
+    pub se: f64,
+    pub unit: String,
+}
+
+fn parameters(v: &[crate::diagnose::candidates::Value]) -> Parameters {
+    v.iter().map(|p| (p.name.clone(), ParameterValue { value: p.value, se: p.se, unit: p.unit.clone() })).collect()
+}
+
+#[derive(Debug, Serialize)]
+pub struct CandidateReport<'a> {
+    pub rank: usize,
+    pub name: &'static str,
+    pub variant: &'static str,
+    pub label: String,
+    pub heldout_nrmse: f64,
+    pub heldout_nrmse_mean: f64,
+    pub delta_bic: f64,
+    pub bic: f64,
+    pub n_params: usize,
+    pub rho_fit: f64,
+    pub rho_holdout: f64,
+    pub white: bool,
+    pub lag1_autocorrelation: ByChannel,
+    pub parameters: Parameters,
+    pub refits: &'static str,
+    pub iterations: usize,
+    pub seconds: f64,
+    pub error: Option<&'a str>,
+}
+
+/// Normalized RMS on the fitting and the held-out part.
+#[derive(Debug, Serialize)]
+pub struct Rho {
+    pub fit: f64,
+    pub holdout: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct DecisionRule {
+    pub none_if_base_rho_at_most: f64,
+    pub white_if_lag1_below: f64,
+    pub candidate_needs_delta_bic_below: f64,
+    pub unexplained_if_best_rho_holdout_above: f64,
+    pub rho_tie_factor: f64,
+    pub ranking: &'static str,
+}
+
+#[derive(Debug, Serialize)]
+pub struct LocalizationReport<'a> {
+    pub summary: &'a [String],
+    pub dominant_channel: &'static str,
+    pub channel_rho: ByChannel,
+    /// The ten worst stretches.
+    pub time_windows: Vec<TimeWindow>,
+    pub fraction_of_windows_above: f64,
+    pub window_rho_threshold: f64,
+    pub gap_bins_m: Vec<BinReport>,
+    #[serde(rename = "flux_bins_T")]
+    pub flux_bins_t: Vec<BinReport>,
+    #[serde(rename = "load_bins_N")]
+    pub load_bins_n: Vec<BinReport>,
+    pub f_track: Vec<FTrackReport<'a>>,
+    pub spectrum_note: &'static str,
+    pub frequency_band_hz: FrequencyBand,
+    pub bands: Vec<ChannelBands>,
+    pub lag_note: &'static str,
+    pub lag: Vec<Lag<'a>>,
+    pub relations: Vec<RelationReport<'a>>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct TimeWindow {
+    pub from_s: f64,
+    pub to_s: f64,
+    pub peak_rho: f64,
+    pub mean_rho: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct BinReport {
+    pub from: f64,
+    pub to: f64,
+    pub samples: usize,
+    pub rho: ByChannel,
+    pub mean: ByChannel,
+}
+
+fn bins(b: &[Bin]) -> Vec<BinReport> {
+    b.iter().map(|b| BinReport { from: b.lo, to: b.hi, samples: b.count, rho: by_channel(&b.rho), mean: by_channel(&b.mean) }).collect()
+}
+
+#[derive(Debug, Serialize)]
+pub struct FTrackReport<'a> {
+    pub when: &'a str,
+    pub samples: usize,
+    pub rho: ByChannel,
+}
+
+#[derive(Debug, Serialize)]
+pub struct FrequencyBand {
+    pub from: f64,
+    pub to: f64,
+    pub excess_over_white: f64,
+    pub channel: &'static str,
+}
+
+#[derive(Debug, Serialize)]
+pub struct ChannelBands {
+    pub channel: &'static str,
+    pub bands: Vec<BandReport>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct BandReport {
+    pub from_hz: f64,
+    pub to_hz: f64,
+    pub excess_over_white: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Lag<'a> {
+    pub input: &'a str,
+    pub channel: &'static str,
+    pub lag_s: f64,
+    pub correlation: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct RelationReport<'a> {
+    pub name: &'static str,
+    pub equation: &'static str,
+    pub rho: f64,
+    pub mean: f64,
+    pub correlation_with_gap: f64,
+    /// (gap bin centre [m], mean error [σ]).
+    pub mean_by_gap_m: &'a [(f64, f64)],
+}
+
+#[derive(Debug, Serialize)]
+pub struct Method {
+    pub comparison: &'static str,
+    pub residuals: &'static str,
+    pub fitting: &'static str,
+    pub bic: &'static str,
+    pub whiteness: &'static str,
+    pub window_samples: usize,
+    pub residual_stride_samples: usize,
+    pub fit_window_spacing_samples: usize,
+    pub holdout_fraction: f64,
+}
+
+fn candidate_report(rank: usize, c: &CandidateResult) -> CandidateReport<'_> {
+    CandidateReport {
+        rank,
+        name: c.effect,
+        variant: c.variant,
+        label: c.label(),
+        heldout_nrmse: c.nrmse_holdout,
+        heldout_nrmse_mean: c.nrmse_mean_holdout,
+        delta_bic: c.delta_bic,
+        bic: c.bic,
+        n_params: c.n_params,
+        rho_fit: c.rho_fit,
+        rho_holdout: c.rho_holdout,
+        white: c.white(),
+        lag1_autocorrelation: by_channel(&c.lag1),
+        parameters: parameters(&c.params),
+        refits: c.refits,
+        iterations: c.iterations,
+        seconds: c.seconds,
+        error: c.error.as_deref(),
+    }
+}
+
+fn localization_report(loc: &Localization) -> LocalizationReport<'_> {
+    let dom = loc.dominant.name();
+    LocalizationReport {
+        summary: &loc.summary,
+        dominant_channel: dom,
+        channel_rho: by_channel(&loc.channel_rho),
+        time_windows: loc
+            .segments
+            .iter()
+            .take(10)
+            .map(|s| TimeWindow { from_s: s.t0, to_s: s.t1, peak_rho: s.peak_rho, mean_rho: s.mean_rho })
+            .collect(),
+        fraction_of_windows_above: loc.frac_windows_above,
+        window_rho_threshold: crate::diagnose::localize::WINDOW_RHO_HIGH,
+        gap_bins_m: bins(&loc.gap_bins),
+        flux_bins_t: bins(&loc.flux_bins),
+        load_bins_n: bins(&loc.load_bins),
+        f_track: loc.f_track_split.iter().map(|(l, b)| FTrackReport { when: l, samples: b.count, rho: by_channel(&b.rho) }).collect(),
+        spectrum_note: "periodogram averaged over the prediction windows (Hann, mean removed): resolution about 1/(window length)",
+        frequency_band_hz: FrequencyBand { from: loc.band.lo, to: loc.band.hi, excess_over_white: loc.band.excess, channel: dom },
+        bands: loc
+            .bands
+            .iter()
+            .map(|(c, b)| ChannelBands {
+                channel: c.name(),
+                bands: b.iter().map(|b| BandReport { from_hz: b.lo, to_hz: b.hi, excess_over_white: b.excess }).collect(),
+            })
+            .collect(),
+        lag_note:
+            "cross-correlation of the dominant channel's residual with each input, both high-passed (window-length moving average removed)",
+        lag: loc.xcorr.iter().map(|(n, _, l, c)| Lag { input: n, channel: dom, lag_s: *l, correlation: *c }).collect(),
+        relations: loc
+            .relations
+            .iter()
+            .map(|r| RelationReport {
+                name: r.name,
+                equation: r.equation,
+                rho: r.rho,
+                mean: r.mean,
+                correlation_with_gap: r.corr_gap,
+                mean_by_gap_m: &r.by_gap,
+            })
+            .collect(),
+    }
+}
+
+fn method(o: &crate::diagnose::Options) -> Method {
+    Method {
+        comparison: "multiple shooting: 20 ms windows, initial state from the measured gap, flux and track (local quadratic fits, velocities from slopes) refined per window by Gauss-Newton (finite-difference sensitivities; more than one iteration only where one leaves the window above 1.5 times the noise) with the measurements as a weak prior; the model simulated with the logged u and F_track held per sample (RK4, one step per sample, the plant's own right-hand side)",
+        residuals: "each channel divided by its noise sigma, estimated from second differences (median absolute deviation)",
+        fitting: "Levenberg-Marquardt with forward-difference Jacobians on windows every 40 ms of the fitting part; standard errors from (J^T J)^-1 s^2",
+        bic: "n ln(RSS/n) + k ln n over the data residuals of the fitting windows, k = the candidate's parameters plus the initial-state entries refined in every window; delta_bic relative to the base model",
+        whiteness: "lag-1 autocorrelation of the held-out residuals between consecutive points (1 ms) of a window",
+        window_samples: o.setup.len,
+        residual_stride_samples: o.setup.stride,
+        fit_window_spacing_samples: o.fit_spacing,
+        holdout_fraction: o.holdout,
+    }
+}
+
+/// report.json's contents.
+pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<'a> {
+    let rec = d.rec;
+    let dt = rec.dt;
+    let mut noise_sigma = by_channel(&diag.noise);
+    noise_sigma.insert("u", diag.sigma_u);
+    Report {
+        tool: "maglev diagnose",
+        version: env!("CARGO_PKG_VERSION"),
+        data: DataInfo {
+            file: rec.source.display().to_string(),
+            samples: rec.len(),
+            sample_period_s: dt,
+            duration_s: rec.duration(),
+            channels: d.channels.iter().map(|c| c.name()).collect(),
+            fit_s: [0.0, diag.n_fit as f64 * dt],
+            holdout_s: [diag.n_fit as f64 * dt, diag.n as f64 * dt],
+        },
+        base: base_label,
+        effect: &diag.effect,
+        reason: &diag.reason,
+        parameters: diag.chosen.map_or_else(Parameters::new, |i| parameters(&diag.candidates[i].params)),
+        candidates: diag.candidates.iter().enumerate().map(|(k, c)| candidate_report(k + 1, c)).collect(),
+        nrmse_before: diag.nrmse_before,
+        nrmse_after: diag.nrmse_after,
+        nrmse_channel: diag.nrmse_channel.name(),
+        nrmse_mean_before: diag.nrmse_mean_before,
+        nrmse_mean_after: diag.nrmse_mean_after,
+        nrmse_before_channel: by_channel(&diag.nrmse_before_channel),
+        nrmse_after_channel: by_channel(&diag.nrmse_after_channel),
+        nrmse_definition: "per channel RMS(prediction - measurement) / std(measurement) over the held-out part (predictions by multiple shooting over 20 ms windows); nrmse_before/after is that of nrmse_channel, the channel where the base model's residuals are largest (chosen by the localization before any fit); nrmse_mean_* averages over the channels present",
+        rho_before: Rho { fit: diag.base_rho_fit, holdout: diag.base_rho_holdout },
+        rho_after: diag.chosen.map(|i| Rho { fit: diag.candidates[i].rho_fit, holdout: diag.candidates[i].rho_holdout }),
+        base_lag1_autocorrelation: by_channel(&diag.base_lag1),
+        noise_sigma,
+        decision_rule: DecisionRule {
+            none_if_base_rho_at_most: crate::diagnose::RHO_NONE,
+            white_if_lag1_below: crate::diagnose::WHITE_MAX_LAG1,
+            candidate_needs_delta_bic_below: crate::diagnose::DBIC_MIN,
+            unexplained_if_best_rho_holdout_above: crate::diagnose::RHO_UNEXPLAINED,
+            rho_tie_factor: crate::diagnose::RHO_TIE,
+            ranking: "by rho_holdout, the held-out normalized RMS (prediction error in units of the noise, all channels)",
+        },
+        localization: localization_report(&diag.localization),
+        method: method(&diag.options),
+        timing_s: diag.seconds.iter().copied().collect(),
+    }
+}

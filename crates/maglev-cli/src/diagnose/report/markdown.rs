@@ -1,0 +1,132 @@
+//! report.md: the answer, the method, the localization, the candidates and the plots, readable
+//! without having run anything.
+
+use crate::diagnose::shoot::Data;
+use crate::diagnose::{Diagnosis, DBIC_MIN, RHO_NONE, RHO_TIE, RHO_UNEXPLAINED, WHITE_MAX_LAG1};
+
+fn fmt_val(v: f64, unit: &str) -> String {
+    match unit {
+        "m" => format!("{:.4} mm", v * 1e3),
+        "s" => format!("{:.3} ms", v * 1e3),
+        "" => format!("{v}"),
+        u => format!("{v:.5} {u}"),
+    }
+}
+
+fn fmt_se(v: f64, unit: &str) -> String {
+    if !v.is_finite() {
+        return "-".into();
+    }
+    match unit {
+        "m" => format!("{:.2e} mm", v * 1e3),
+        "s" => format!("{:.2e} ms", v * 1e3),
+        "" => "-".into(),
+        u => format!("{v:.2e} {u}"),
+    }
+}
+
+/// report.md.
+pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool) -> String {
+    let rec = d.rec;
+    let dt = rec.dt;
+    let loc = &diag.localization;
+    let mut s = String::new();
+    s.push_str(&format!("# Diagnosis of `{}`\n\n", rec.source.display()));
+    s.push_str(&format!("Base model: **{base_label}**. Answer: **`{}`**.\n\n{}.\n\n", diag.effect, diag.reason));
+    if let Some(i) = diag.chosen {
+        let c = &diag.candidates[i];
+        s.push_str(&format!(
+            "The updated model is the base model with **{}** switched on:\n\n| parameter | value | standard error |\n|---|---|---|\n",
+            c.label()
+        ));
+        for p in &c.params {
+            s.push_str(&format!("| `{}` | {} | {} |\n", p.name, fmt_val(p.value, &p.unit), fmt_se(p.se, &p.unit)));
+        }
+        s.push('\n');
+    }
+    s.push_str(&format!(
+        "On the held-out part ({:.2}-{:.2} s, never used for fitting) the NRMSE of `{}`, the channel where the base model disagrees most, goes from **{:.4}** (base) to **{:.4}** (updated); averaged over all channels from {:.4} to {:.4}; the residuals from {:.2} to {:.2} times the noise.\n\n",
+        diag.n_fit as f64 * dt,
+        diag.n as f64 * dt,
+        diag.nrmse_channel.name(),
+        diag.nrmse_before,
+        diag.nrmse_after,
+        diag.nrmse_mean_before,
+        diag.nrmse_mean_after,
+        diag.base_rho_holdout,
+        diag.rho_holdout_after()
+    ));
+    s.push_str("| channel | noise σ | NRMSE before | NRMSE after |\n|---|---|---|---|\n");
+    for (k, (c, sg)) in diag.noise.iter().enumerate() {
+        s.push_str(&format!(
+            "| {} | {:.3e} {} | {:.4} | {:.4} |\n",
+            c.name(),
+            sg,
+            c.unit(),
+            diag.nrmse_before_channel[k].1,
+            diag.nrmse_after_channel[k].1
+        ));
+    }
+    s.push_str(&format!("| u (input; its sample-to-sample content, noise and control activity) | {:.3e} V | | |\n\n", diag.sigma_u));
+    s.push_str("NRMSE: per channel RMS(prediction − measurement) / std(measurement) over the held-out part. A channel the effect does not touch stays at its noise floor (σ / std) before and after, so the headline is the channel where the disagreement sits. Noise σ is estimated from the record's second differences.\n\n");
+    s.push_str("![measured, base and updated on the held-out part](compare.png)\n\n");
+    s.push_str("## How the model was compared with the record\n\n");
+    s.push_str(&format!(
+        "The rig is open-loop unstable and its controller is not known, so the logged voltage cannot be replayed over the record. The record is cut into {:.0} ms windows; in each the model is simulated from the measured state (gap, flux, track displacement and velocity; velocities from local fits) with the logged voltage and track force, and compared with every measured channel in units of its noise. The initial state of each window is refined by Gauss–Newton over the window's own data, with the measured values as a weak prior (multiple shooting with measured initial states); what remains is the model's prediction error. Fitting uses windows every {:.0} ms of the first {:.0} % of the record; the last {:.0} % is held out.\n\n",
+        diag.options.setup.len as f64 * dt * 1e3,
+        diag.options.fit_spacing as f64 * dt * 1e3,
+        100.0 * (1.0 - diag.options.holdout),
+        100.0 * diag.options.holdout
+    ));
+    s.push_str("## Where the base model disagrees\n\n");
+    for line in &loc.summary {
+        s.push_str(&format!("- {line}\n"));
+    }
+    s.push_str("\n![residual against time](residual_time.png)\n\n![residual against gap](residual_gap.png)\n\n![residual spectrum](residual_spectrum.png)\n\n![residual-input cross-correlation](xcorr.png)\n\n");
+    s.push_str("Equation errors of the individual relations (measured channels only, base model; in units of their noise, 1 = consistent):\n\n| relation | equation | RMS [σ] | mean [σ] | corr. with gap |\n|---|---|---|---|---|\n");
+    for r in &loc.relations {
+        s.push_str(&format!("| {} | {} | {:.2} | {:+.2} | {:+.2} |\n", r.name, r.equation, r.rho, r.mean, r.corr_gap));
+    }
+    s.push_str("\n## Candidates\n\nEach candidate is fitted on the fitting part (Levenberg–Marquardt) and ranked by ρ held out, the normalized RMS of its held-out residuals over all channels (1 = noise); ΔBIC is against the base model on the fitting part (negative: better); the held-out NRMSE is of `");
+    s.push_str(&format!("{}` and averaged over the channels; whiteness is the lag-1 autocorrelation of the held-out residuals (below {} in every channel).\n\n| rank | candidate | ρ held out | ΔBIC | ρ fit | NRMSE held out | mean NRMSE | white | parameters |\n|---|---|---|---|---|---|---|---|---|\n", diag.nrmse_channel.name(), WHITE_MAX_LAG1));
+    s.push_str(&format!(
+        "| - | base model | {:.3} | 0 | {:.3} | {:.4} | {:.4} | {} | |\n",
+        diag.base_rho_holdout,
+        diag.base_rho_fit,
+        diag.nrmse_before,
+        diag.nrmse_mean_before,
+        if diag.base_lag1.iter().all(|x| x.1.abs() < WHITE_MAX_LAG1) { "yes" } else { "no" }
+    ));
+    for (k, c) in diag.candidates.iter().enumerate() {
+        let ps: Vec<String> =
+            c.params.iter().filter(|p| !p.unit.is_empty()).map(|p| format!("{} = {}", p.name, fmt_val(p.value, &p.unit))).collect();
+        s.push_str(&format!(
+            "| {} | {}{} | {:.3} | {:.0} | {:.3} | {:.4} | {:.4} | {} | {} |\n",
+            k + 1,
+            c.label(),
+            if Some(k) == diag.chosen { " **(chosen)**" } else { "" },
+            c.rho_holdout,
+            c.delta_bic,
+            c.rho_fit,
+            c.nrmse_holdout,
+            c.nrmse_mean_holdout,
+            if c.white() { "yes" } else { "no" },
+            ps.join(", ")
+        ));
+    }
+    s.push_str(&format!(
+        "\nDecision rule: `none` when the base model's ρ is at most {} on both parts and its residuals are white; otherwise the candidate with the lowest held-out ρ among those with ΔBIC < {} (within a factor {} of the best ρ, the lowest BIC), unless it leaves ρ above {} on the held-out part: then `unexplained`.\n\n",
+        RHO_NONE,
+        DBIC_MIN,
+        RHO_TIE,
+        RHO_UNEXPLAINED
+    ));
+    s.push_str("## Files\n\n- `report.json`: everything above, machine-readable.\n- `params.toml`: the updated model's MaglevPlant parameters (`maglev diagnose --base params.toml` reads it).\n");
+    if fmu_written {
+        s.push_str("- `MaglevPlant.fmu`: the plant FMU re-packaged with these parameters as start values.\n");
+    }
+    s.push_str("- `compare.png`, `residual_time.png`, `residual_gap.png`, `residual_spectrum.png`, `xcorr.png`: the plots.\n\n");
+    let t: Vec<String> = diag.seconds.iter().map(|(k, v)| format!("{k} {v:.1} s")).collect();
+    s.push_str(&format!("Run time: {}.\n", t.join(", ")));
+    s
+}

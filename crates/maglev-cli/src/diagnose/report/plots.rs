@@ -1,0 +1,217 @@
+//! The plots of report.md: measured, base and updated on the held-out part, and the base and
+//! updated models' residuals against time, gap, frequency and the inputs.
+
+use crate::diagnose::shoot::{Channel, Data, Prediction};
+use crate::diagnose::{localize, signal, DiagnoseError, Diagnosis};
+use crate::plot::{stacked, Panel, Series, COLORS};
+use std::path::Path;
+
+/// Colours of the measured, base and updated traces.
+const MEASURED: usize = 0;
+const BASE: usize = 1;
+const UPDATED: usize = 2;
+
+/// A curve: x and y.
+type Curve = (Vec<f64>, Vec<f64>);
+
+/// Every plot, into `dir`.
+pub fn plots(diag: &Diagnosis, d: &Data, dir: &Path) -> Result<(), DiagnoseError> {
+    plot_compare(diag, d, &dir.join("compare.png"))?;
+    plot_residual_time(diag, d, &dir.join("residual_time.png"))?;
+    plot_residual_gap(diag, d, &dir.join("residual_gap.png"))?;
+    plot_residual_spectrum(diag, d, &dir.join("residual_spectrum.png"))?;
+    plot_xcorr(diag, d, &dir.join("xcorr.png"))
+}
+
+fn draw(path: &Path, title: &str, xlabel: &str, panels: &[Panel]) -> Result<(), DiagnoseError> {
+    stacked(path, title, xlabel, panels).map_err(DiagnoseError::Plot)
+}
+
+/// Display scale and axis label of a channel.
+fn ch_scale(c: Channel) -> (f64, &'static str) {
+    match c {
+        Channel::Gap => (1e3, "gap [mm]"),
+        Channel::B => (1.0, "B [T]"),
+        Channel::I => (1.0, "i [A]"),
+        Channel::A => (1.0, "a_magnet [m/s2]"),
+        Channel::Z => (1e3, "z_track [mm]"),
+        Channel::V => (1e3, "v_track [mm/s]"),
+    }
+}
+
+/// A panel of the base model's curve and the updated model's.
+fn base_and_updated<'a>(ylabel: String, base: (&'a [f64], &'a [f64]), updated: (&'a [f64], &'a [f64])) -> Panel<'a> {
+    Panel {
+        ylabel,
+        series: vec![
+            Series { label: "base".into(), x: base.0, y: base.1, color: COLORS[BASE], dashed: false, points: false },
+            Series { label: "updated".into(), x: updated.0, y: updated.1, color: COLORS[UPDATED], dashed: false, points: false },
+        ],
+    }
+}
+
+/// Panels of a base and an updated curve per channel (or input).
+fn curve_panels<'a, K>(curves: &'a [(K, Curve, Curve)], ylabel: impl Fn(&K) -> String) -> Vec<Panel<'a>> {
+    curves.iter().map(|(k, b, u)| base_and_updated(ylabel(k), (&b.0, &b.1), (&u.0, &u.1))).collect()
+}
+
+/// The held-out stretch of 0.2 s from the window where the base model is worst: samples
+/// `[a, b)`.
+fn worst_holdout_stretch(diag: &Diagnosis, dt: f64, n: usize) -> (usize, usize) {
+    let bp = &diag.base_pred;
+    let k_worst = bp
+        .starts
+        .iter()
+        .zip(&bp.eval.window_rho)
+        .filter(|(k, _)| **k >= diag.n_fit)
+        .max_by(|a, b| a.1.partial_cmp(b.1).unwrap())
+        .map(|(k, _)| *k)
+        .unwrap_or(diag.n_fit);
+    let half = (0.1 / dt) as usize;
+    let a = k_worst.saturating_sub(half).max(diag.n_fit);
+    (a, (a + 2 * half).min(n))
+}
+
+/// compare.png: measured, base and updated on the held-out stretch where the base is worst.
+fn plot_compare(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), DiagnoseError> {
+    let rec = d.rec;
+    let (a, b) = worst_holdout_stretch(diag, rec.dt, rec.len());
+    let (bp, up) = (&diag.base_pred, &diag.updated_pred);
+    let scaled = |y: &[f64], sc: f64| -> Vec<f64> { y[a..b].iter().map(|v| v * sc).collect() };
+    let traces: Vec<(Vec<f64>, Vec<f64>, Vec<f64>, &str)> = d
+        .channels
+        .iter()
+        .map(|&c| {
+            let (sc, label) = ch_scale(c);
+            (scaled(d.meas(c), sc), scaled(&bp.y[c as usize], sc), scaled(&up.y[c as usize], sc), label)
+        })
+        .collect();
+    let tt = &rec.time[a..b];
+    let panels: Vec<Panel> = traces
+        .iter()
+        .map(|(m, yb, yu, label)| Panel {
+            ylabel: label.to_string(),
+            series: vec![
+                Series { label: "measured".into(), x: tt, y: m, color: COLORS[MEASURED], dashed: false, points: false },
+                Series { label: "base".into(), x: tt, y: yb, color: COLORS[BASE], dashed: true, points: false },
+                Series { label: "updated".into(), x: tt, y: yu, color: COLORS[UPDATED], dashed: false, points: false },
+            ],
+        })
+        .collect();
+    let title = format!(
+        "Held out: measured, base and updated ({}); NRMSE of {} {:.4} -> {:.4}",
+        diag.effect,
+        diag.nrmse_channel.name(),
+        diag.nrmse_before,
+        diag.nrmse_after
+    );
+    draw(path, &title, "time [s]", &panels)
+}
+
+/// residual_time.png: the gap and its set-point, the window RMS of both models, and the
+/// dominant channel's residual.
+fn plot_residual_time(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), DiagnoseError> {
+    let rec = d.rec;
+    let dt = rec.dt;
+    let time = &rec.time;
+    let (bp, up) = (&diag.base_pred, &diag.updated_pred);
+    let gap_mm: Vec<f64> = rec.gap.iter().map(|v| v * 1e3).collect();
+    let ref_mm: Vec<f64> = rec.gap_ref.iter().map(|v| v * 1e3).collect();
+    let centres =
+        |p: &Prediction| -> Vec<f64> { p.starts.iter().map(|k| (*k as f64 + diag.options.setup.len as f64 / 2.0) * dt).collect() };
+    let (wt, wu) = (centres(bp), centres(up));
+    let dom = diag.localization.dominant;
+    let (rb, ru) = (bp.normalized(d, dom), up.normalized(d, dom));
+    let split = vec![diag.n_fit as f64 * dt; 2];
+    let split_y = vec![0.0, bp.eval.window_rho.iter().fold(1.0f64, |m, v| m.max(*v))];
+    let mut windows = base_and_updated("window RMS [noise sigma]".into(), (&wt, &bp.eval.window_rho), (&wu, &up.eval.window_rho));
+    windows.series.push(Series {
+        label: "start of held-out part".into(),
+        x: &split,
+        y: &split_y,
+        color: COLORS[4],
+        dashed: true,
+        points: false,
+    });
+    let panels = vec![
+        Panel {
+            ylabel: "gap [mm]".into(),
+            series: vec![
+                Series { label: "measured gap".into(), x: time, y: &gap_mm, color: COLORS[MEASURED], dashed: false, points: false },
+                Series { label: "set-point".into(), x: time, y: &ref_mm, color: COLORS[3], dashed: true, points: false },
+            ],
+        },
+        windows,
+        base_and_updated(format!("{} residual [sigma]", dom.name()), (time, &rb), (time, &ru)),
+    ];
+    draw(path, "Residual against time", "time [s]", &panels)
+}
+
+/// RMS of channel c's residual (units of its noise) per gap bin of `edges` (bins of fewer than
+/// 100 samples left out): (bin centre [mm], RMS).
+fn rms_by_gap(d: &Data, p: &Prediction, c: Channel, edges: &[f64]) -> Curve {
+    let gap = &d.rec.gap;
+    let r = p.normalized(d, c);
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for w in edges.windows(2) {
+        let sel: Vec<f64> = (0..gap.len()).filter(|&k| gap[k] >= w[0] && gap[k] < w[1] && r[k].is_finite()).map(|k| r[k]).collect();
+        if sel.len() >= 100 {
+            x.push(0.5 * (w[0] + w[1]) * 1e3);
+            y.push((sel.iter().map(|v| v * v).sum::<f64>() / sel.len() as f64).sqrt());
+        }
+    }
+    (x, y)
+}
+
+/// residual_gap.png: residual RMS per 0.25 mm gap bin, per channel.
+fn plot_residual_gap(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), DiagnoseError> {
+    let gap = &d.rec.gap;
+    let gmin = (gap.iter().fold(f64::INFINITY, |a, b| a.min(*b)) * 4000.0).floor() / 4000.0;
+    let gmax = gap.iter().fold(f64::NEG_INFINITY, |a, b| a.max(*b));
+    let edges: Vec<f64> = (0..).map(|k| gmin + k as f64 * 2.5e-4).take_while(|e| *e <= gmax + 2.5e-4).collect();
+    let curves: Vec<(Channel, Curve, Curve)> =
+        d.channels.iter().map(|&c| (c, rms_by_gap(d, &diag.base_pred, c, &edges), rms_by_gap(d, &diag.updated_pred, c, &edges))).collect();
+    let panels = curve_panels(&curves, |c| format!("{} RMS [sigma]", c.name()));
+    draw(path, "Residual against measured gap (RMS per 0.25 mm bin, 1 = noise)", "gap [mm]", &panels)
+}
+
+/// Periodogram of channel c's residual over the prediction windows up to 1.5 kHz: (frequency
+/// [Hz], log10 of the PSD over that of white noise of the channel's sigma).
+fn spectrum(d: &Data, p: &Prediction, c: Channel, len: usize) -> Curve {
+    let dt = d.rec.dt;
+    let white = 2.0 * dt;
+    let (f, psd) = signal::segment_psd(&p.normalized(d, c), &p.starts, len, dt);
+    let keep: Vec<usize> = (1..f.len()).filter(|&k| f[k] <= 1500.0).collect();
+    (keep.iter().map(|&k| f[k]).collect(), keep.iter().map(|&k| (psd[k] / white).max(1e-6).log10()).collect())
+}
+
+/// residual_spectrum.png: the residual spectrum per channel.
+fn plot_residual_spectrum(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), DiagnoseError> {
+    let len = diag.options.setup.len;
+    let curves: Vec<(Channel, Curve, Curve)> =
+        d.channels.iter().map(|&c| (c, spectrum(d, &diag.base_pred, c, len), spectrum(d, &diag.updated_pred, c, len))).collect();
+    let panels = curve_panels(&curves, |c| format!("{} log10 PSD/white", c.name()));
+    draw(path, "Residual spectrum (periodogram of the 20 ms windows; 0 = white noise of the channel's sigma)", "frequency [Hz]", &panels)
+}
+
+/// xcorr.png: the dominant channel's residual against each input, both high-passed.
+fn plot_xcorr(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), DiagnoseError> {
+    let rec = d.rec;
+    let len = diag.options.setup.len;
+    let dom = diag.localization.dominant;
+    let (rb, ru) = (diag.base_pred.normalized(d, dom), diag.updated_pred.normalized(d, dom));
+    // (lag [ms], correlation).
+    let curve = |r: &[f64], xh: &[f64]| -> Curve {
+        localize::lagged_correlation(&signal::high_pass(r, len), xh, rec.dt).into_iter().map(|(l, v)| (l * 1e3, v)).unzip()
+    };
+    let curves: Vec<(&str, Curve, Curve)> = rec
+        .inputs()
+        .into_iter()
+        .map(|(name, x)| {
+            let xh = signal::high_pass(x, len);
+            (name, curve(&rb, &xh), curve(&ru, &xh))
+        })
+        .collect();
+    let panels = curve_panels(&curves, |name| format!("corr({} residual, {name})", dom.name()));
+    draw(path, "Residual-input cross-correlation, both high-passed over 20 ms (positive lag: residual after input)", "lag [ms]", &panels)
+}
