@@ -164,7 +164,7 @@ impl Location {
     }
 
     fn error(self, problem: Problem) -> RecordError {
-        RecordError { at: self, problem }
+        RecordError { at: Box::new(self), problem }
     }
 }
 
@@ -242,7 +242,8 @@ pub enum Problem {
 #[derive(Debug, thiserror::Error)]
 #[error("{at}: {problem}")]
 pub struct RecordError {
-    pub at: Location,
+    /// (Boxed: the error stays small on the happy path's `Result`.)
+    pub at: Box<Location>,
     pub problem: Problem,
 }
 
