@@ -4,11 +4,11 @@
 //! is written to a temporary directory next to DIR and renamed into place at the end, so a
 //! failed run leaves nothing half-written.
 
-mod json;
-mod markdown;
-mod plots;
+pub mod json;
+pub mod markdown;
+pub mod plots;
 
-pub use json::*;
+pub use json::{report, Report};
 pub use markdown::markdown;
 pub use plots::plots;
 
@@ -23,6 +23,7 @@ pub enum FmuSource {
     /// Do not write an FMU.
     Skip,
 }
+
 /// A temporary directory beside `out`, renamed to `out` by [`commit`].
 pub fn staging_dir(out: &Path) -> Result<PathBuf, DiagnoseError> {
     let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
