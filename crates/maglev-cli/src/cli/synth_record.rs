@@ -7,8 +7,8 @@ use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The effect hidden in the record (a candidate of diagnose), or none
-    #[arg(long, value_name = "NAME|none", default_value_t = synth::Options::default().effect)]
+    /// The effect hidden in the record (a candidate of diagnose), several joined by + (flux_leakage+sensor_delay), or none
+    #[arg(long, value_name = "NAME[+NAME]|none", default_value_t = synth::Options::default().effect)]
     pub effect: String,
     /// Seed of the effect's parameters and the noise
     #[arg(long, value_name = "N", default_value_t = synth::Options::default().seed)]
@@ -22,9 +22,18 @@ pub struct Args {
     /// Model the record is made to be diagnosed against (default: rig-fitted; rig-empirical for flux_leakage on even seeds)
     #[arg(long, value_name = "rig-fitted|rig-empirical")]
     pub base: Option<String>,
-    /// The rig's controller: feedback linearization or PD
-    #[arg(long, value_name = "fl|pd", default_value = "fl", value_parser = controller)]
+    /// The rig's firmware: feedback linearization with the rig's settings, a slow PD, the seed-000 PD (kp 4e4, kd 283), FL with this project's shipped settings
+    #[arg(long, value_name = "fl|pd|pd-fast|fl-shipped", default_value = "fl", value_parser = controller)]
     pub controller: synth::Controller,
+    /// The logger's rate [Hz]; the control runs at 10 kHz (1000, 2000, 2500, 5000 or 10000)
+    #[arg(long, value_name = "HZ", default_value_t = 1e4)]
+    pub rate: f64,
+    /// Sensor noise low-pass filtered at this corner frequency [Hz] (first order, same standard deviations); default white
+    #[arg(long, value_name = "HZ")]
+    pub noise_corner: Option<f64>,
+    /// Leave an optional channel out of the record (F_track, a_magnet, z_track, v_track; repeatable)
+    #[arg(long = "drop", value_name = "CHANNEL")]
+    pub drop: Vec<String>,
     /// Fix a parameter of the effect instead of drawing it (repeatable)
     #[arg(long = "set", value_name = "NAME=VALUE", value_parser = super::name_value)]
     pub set: Vec<(String, f64)>,
@@ -39,11 +48,7 @@ fn duration(s: &str) -> Result<f64, String> {
 }
 
 fn controller(s: &str) -> Result<synth::Controller, String> {
-    match s {
-        "fl" => Ok(synth::Controller::Fl),
-        "pd" => Ok(synth::Controller::Pd),
-        _ => Err("expected fl or pd".to_string()),
-    }
+    synth::Controller::from_name(s).ok_or_else(|| "expected fl, pd, pd-fast or fl-shipped".to_string())
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
@@ -54,6 +59,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         base: a.base,
         controller: a.controller,
         set: a.set,
+        noise_corner: a.noise_corner,
+        logger: synth::DataLogger { rate: a.rate, drop: a.drop },
         ..Default::default()
     };
     let out = a.out;
@@ -61,7 +68,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     s.record.write_csv(&out).map_err(anyhow::Error::msg).with_context(|| format!("writing {}", out.display()))?;
     let file = out.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
     let mut truth = format!(
-        "# Hidden in {file}: effect = {} {}\n# diagnose against base = {}\n[hidden]\neffect = \"{}\"\nvariant = \"{}\"\nbase = \"{}\"\nseed = {}\ncontroller = \"{}\"\nduration = {:?}\n[hidden.parameters]\n",
+        "# Hidden in {file}: effect = {} {}\n# diagnose against base = {}\n[hidden]\neffect = \"{}\"\nvariant = \"{}\"\nbase = \"{}\"\nseed = {}\ncontroller = \"{}\"\nduration = {:?}\n",
         s.effect,
         s.variant,
         s.base_name,
@@ -72,6 +79,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         o.controller.name(),
         o.duration
     );
+    // What the logger did, where it is not the default (10 kHz, white noise, every channel).
+    if o.logger.rate != 1e4 {
+        truth.push_str(&format!("rate = {:?}\n", o.logger.rate));
+    }
+    if let Some(fc) = o.noise_corner {
+        truth.push_str(&format!("noise_corner = {fc:?}\n"));
+    }
+    if !o.logger.drop.is_empty() {
+        truth.push_str(&format!("dropped = {:?}\n", o.logger.drop));
+    }
+    truth.push_str("[hidden.parameters]\n");
     for (k, v) in &s.effect_params {
         truth.push_str(&format!("{k} = {v:e}\n"));
     }

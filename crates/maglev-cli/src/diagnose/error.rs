@@ -33,6 +33,10 @@ pub enum DiagnoseError {
     // Generated records (`synth`).
     #[error("unknown effect '{effect}'; expected none or one of {}", EFFECTS.join(", "))]
     UnknownEffect { effect: String },
+    #[error("logger rate {0} Hz: the rig's control runs at 10 kHz, so the rate must divide it (1, 2, 2.5, 5 or 10 kHz)")]
+    LoggerRate(f64),
+    #[error("channel '{0}' cannot be left out of a record: only the optional F_track, a_magnet, z_track, v_track can")]
+    UnknownChannel(String),
     /// `part`: plant or controller.
     #[error("{part}: {message}")]
     Initialize { part: &'static str, message: String },

@@ -21,6 +21,7 @@ pub mod error;
 pub mod lm;
 pub mod localize;
 pub mod model;
+pub mod noise;
 pub mod record;
 pub mod report;
 pub mod rng;
@@ -40,16 +41,16 @@ use std::time::Instant;
 pub struct Options {
     /// Fraction of the record (at its end) held out for validation.
     pub holdout: f64,
-    pub setup: Setup,
-    /// Spacing of the fitting windows [samples].
-    pub fit_spacing: usize,
+    /// Spacing of the fitting windows [s] (the window layout is [`Setup::for_dt`] of the
+    /// record's sample period).
+    pub fit_spacing: f64,
     /// Show progress bars on stderr.
     pub progress: bool,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { holdout: 0.3, setup: Setup::default(), fit_spacing: 400, progress: false }
+        Options { holdout: 0.3, fit_spacing: 0.04, progress: false }
     }
 }
 
@@ -58,6 +59,9 @@ pub const RHO_NONE: f64 = 1.10;
 pub const WHITE_MAX_LAG1: f64 = 0.25;
 pub const DBIC_MIN: f64 = -50.0;
 pub const RHO_UNEXPLAINED: f64 = 1.30;
+/// Candidates whose held-out NRMSE is computed by full prediction (the best by held-out
+/// normalized RMS; the decision reads only these).
+pub const LEADERS_PREDICTED: usize = 3;
 /// Candidates within this factor of the best held-out normalized RMS count as equally good;
 /// the one with the lowest BIC among them is preferred (parsimony).
 pub const RHO_TIE: f64 = 1.02;
@@ -119,7 +123,11 @@ pub struct Diagnosis {
     /// Ranked by held-out normalized RMS (prediction error in units of the noise).
     pub candidates: Vec<CandidateResult>,
     pub noise: Vec<(Channel, f64)>,
+    /// The noise model of each channel (estimated from the base model's residuals).
+    pub noise_models: Vec<(Channel, noise::ChannelNoise)>,
     pub sigma_u: f64,
+    /// The window layout for the record's sample period.
+    pub setup: Setup,
     pub n_fit: usize,
     pub n: usize,
     pub dt: f64,
@@ -228,59 +236,120 @@ fn progress_bar(n: usize, on: bool, msg: &str) -> indicatif::ProgressBar {
     pb
 }
 
-/// Fit one candidate on the fitting windows and evaluate it on the held-out part.
-#[allow(clippy::too_many_arguments)]
-fn fit_candidate(
-    c: &Candidate,
-    base: &PlantParams,
-    d: &Data,
-    fit_starts: &[usize],
-    n_fit: usize,
-    opts: &Options,
-    base_bic: f64,
-    dom: Channel,
-) -> CandidateResult {
+/// The windows a candidate is fitted and judged on: refined once with the base model, so
+/// that a model is evaluated at one simulation per window ([`shoot::Frozen`]).
+pub struct Windows<'w> {
+    pub fit: &'w shoot::Frozen,
+    pub screen: &'w shoot::Frozen,
+    pub hold: &'w shoot::Frozen,
+}
+
+impl Windows<'_> {
+    fn eval(&self, f: &shoot::Frozen, m: &Model, d: &Data) -> shoot::Eval {
+        eval_on(f, m, d)
+    }
+}
+
+/// Evaluate on frozen windows; a model that refines other initial-state entries than the
+/// windows were frozen with is evaluated in full.
+fn eval_on(f: &shoot::Frozen, m: &Model, d: &Data) -> shoot::Eval {
+    if f.fits(&m.rig) {
+        shoot::evaluate_frozen(m, d, f, &d.setup)
+    } else {
+        shoot::evaluate(m, d, &f.starts, &d.setup)
+    }
+}
+
+/// Refreezes of a candidate's windows around its fitted model, at most: a fit that moves the
+/// model far from the one the windows were refined with (the frozen correction is first
+/// order) is redone on windows refined with the fitted model, until the cost settles.
+const REFREEZE_MAX: usize = 4;
+/// Refreeze when the fit moved the cost by more than this fraction.
+const REFREEZE_CHANGE: f64 = 0.05;
+
+/// Fit one candidate on the fitting windows and evaluate it on the held-out windows.
+fn fit_candidate(c: &Candidate, base: &PlantParams, d: &Data, w: &Windows, base_bic: f64) -> CandidateResult {
     let t0 = Instant::now();
-    let setup = opts.setup;
-    let residual = |theta: &[f64]| -> Vec<f64> {
-        match model_of(&c.apply(base, theta)) {
-            Ok(m) => shoot::evaluate(&m, d, fit_starts, &setup).vector,
-            Err(_) => vec![1e3; 1],
-        }
-    };
-    // The vector's length depends on the states refined per window (a second track mode adds
-    // two): fix it from the candidate's own first start.
-    let n_expected = model_of(&c.apply(base, &c.starts[0])).map(|m| shoot::evaluate(&m, d, fit_starts, &setup).vector.len()).unwrap_or(1);
-    let residual = |theta: &[f64]| -> Vec<f64> {
-        let r = residual(theta);
-        if r.len() == n_expected {
-            r
-        } else {
-            vec![1e3; n_expected]
-        }
-    };
+    let setup = d.setup;
     let lo: Vec<f64> = c.params.iter().map(|p| p.lo).collect();
     let hi: Vec<f64> = c.params.iter().map(|p| p.hi).collect();
     let step: Vec<f64> = c.params.iter().map(|p| p.step).collect();
-    // Run from the best of the starting points and keep the best fit.
-    // (Many starting points are screened on every third fitting window.)
-    let screen: Vec<usize> = if c.starts.len() > 4 { fit_starts.iter().copied().step_by(3).collect() } else { fit_starts.to_vec() };
+    let clamp = |s: &[f64]| -> Vec<f64> { s.iter().zip(lo.iter().zip(&hi)).map(|(v, (l, h))| v.clamp(*l, *h)).collect() };
+    let model = |theta: &[f64]| model_of(&c.apply(base, theta));
+    // Windows frozen with this candidate's own model where it refines other initial-state
+    // entries than the base (a second track mode), from its first starting point.
+    let own = |f: &shoot::Frozen, theta: &[f64]| -> Option<shoot::Frozen> {
+        match model(theta) {
+            Ok(m) if !f.fits(&m.rig) => Some(shoot::Frozen::new(&m, d, &f.starts, &setup)),
+            _ => None,
+        }
+    };
+    let first = clamp(&c.starts[0]);
+    // Many starting points are screened on every third fitting window.
+    let screen_base = if c.starts.len() > 4 { w.screen } else { w.fit };
+    let own_screen = own(screen_base, &first);
+    let screen = own_screen.as_ref().unwrap_or(screen_base);
     let mut starts: Vec<(f64, Vec<f64>)> = c
         .starts
         .iter()
         .map(|s| {
-            let s: Vec<f64> = s.iter().zip(lo.iter().zip(&hi)).map(|(v, (l, h))| v.clamp(*l, *h)).collect();
-            let cost = model_of(&c.apply(base, &s)).map_or(f64::INFINITY, |m| shoot::evaluate(&m, d, &screen, &setup).cost());
+            let s = clamp(s);
+            let cost = model(&s).map_or(f64::INFINITY, |m| eval_on(screen, &m, d).cost());
             (cost, s)
         })
         .collect();
     starts.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
-    let fit = starts
-        .iter()
-        .take(c.lm_runs.max(1))
-        .map(|(_, s)| lm::minimize(&residual, s, &lo, &hi, &step, &lm::Options::default()))
-        .min_by(|a, b| a.cost.partial_cmp(&b.cost).unwrap_or(std::cmp::Ordering::Equal))
-        .expect("at least one start");
+    // Windows frozen at the best start where it is far from the base (its cost on the
+    // screening windows more than REFREEZE_CHANGE off the base's), or where it refines other
+    // entries; else the base's.
+    let base_screen_cost = model_of(base).map_or(f64::INFINITY, |m| eval_on(screen_base, &m, d).cost());
+    let far = starts[0].0.is_finite() && ((starts[0].0 - base_screen_cost) / base_screen_cost.max(1e-300)).abs() > REFREEZE_CHANGE;
+    let freeze_at = |f: &shoot::Frozen, theta: &[f64]| -> Option<shoot::Frozen> {
+        match model(theta) {
+            Ok(m) if far || !f.fits(&m.rig) => Some(shoot::Frozen::new(&m, d, &f.starts, &setup)),
+            _ => None,
+        }
+    };
+    let mut fit_w = freeze_at(w.fit, &starts[0].1);
+    let mut hold_w: Option<shoot::Frozen> = fit_w.as_ref().and(freeze_at(w.hold, &starts[0].1));
+    let mut tries: Vec<Vec<f64>> = starts.iter().take(c.lm_runs.max(1)).map(|(_, s)| s.clone()).collect();
+    let mut fit = None;
+    for round in 0..=REFREEZE_MAX {
+        let f = fit_w.as_ref().unwrap_or(w.fit);
+        // The vector's length depends on the states refined per window.
+        let n_expected = model(&tries[0]).map(|m| eval_on(f, &m, d).vector.len()).unwrap_or(1);
+        let residual = |theta: &[f64]| -> Vec<f64> {
+            let r = model(theta).map_or_else(|_| vec![1e3; 1], |m| eval_on(f, &m, d).vector);
+            if r.len() == n_expected {
+                r
+            } else {
+                vec![1e3; n_expected]
+            }
+        };
+        let best = tries
+            .iter()
+            .map(|s| lm::minimize(&residual, s, &lo, &hi, &step, &lm::Options::default()))
+            .min_by(|a, b| a.cost.partial_cmp(&b.cost).unwrap_or(std::cmp::Ordering::Equal))
+            .expect("at least one start");
+        let start_cost = residual(&tries[0]).iter().map(|r| r * r).sum::<f64>();
+        let moved = (start_cost - best.cost).abs() / start_cost.max(1e-300);
+        let theta = best.theta.clone();
+        if std::env::var_os("MAGLEV_DEBUG_FIT").is_some() { eprintln!("{} round {round}: start {start_cost:.4e} -> {:.4e} theta {:?} iters {}", c.effect, best.cost, best.theta, best.iterations); }
+        fit = Some(best);
+        if round == REFREEZE_MAX || moved < REFREEZE_CHANGE {
+            break;
+        }
+        // Far from the windows' model: refine the windows with the fitted model and refit.
+        match model(&theta) {
+            Ok(m) => {
+                fit_w = Some(shoot::Frozen::new(&m, d, &w.fit.starts, &setup));
+                hold_w = Some(shoot::Frozen::new(&m, d, &w.hold.starts, &setup));
+            }
+            Err(_) => break,
+        }
+        tries = vec![theta];
+    }
+    let fit = fit.expect("one round");
     let se = fit.std_errors();
     let fitted = c.apply(base, &fit.theta);
     let p = c.params.len();
@@ -307,22 +376,30 @@ fn fit_candidate(
     };
     match model_of(&fitted) {
         Ok(m) => {
-            let e_fit = shoot::evaluate(&m, d, fit_starts, &setup);
+            let e_fit = eval_on(fit_w.as_ref().unwrap_or(w.fit), &m, d);
             out.rho_fit = e_fit.rho();
             // BIC on the data residuals (the prior terms of the window states are nuisance).
             b = bic(e_fit.ss.iter().sum(), e_fit.n_data, p + e_fit.n_states);
             out.bic = b;
             out.delta_bic = b - base_bic;
-            let pred = shoot::predict(&m, d, n_fit, d.rec.len(), &setup);
-            out.rho_holdout = pred.eval.rho();
-            out.nrmse_holdout = pred.nrmse_channel(d, dom, n_fit, d.rec.len());
-            out.nrmse_mean_holdout = pred.nrmse(d, n_fit, d.rec.len());
-            out.lag1 = lag1(&pred.eval, d, &setup);
+            let e_hold = eval_on(hold_w.as_ref().unwrap_or(w.hold), &m, d);
+            out.rho_holdout = e_hold.rho();
+            out.lag1 = lag1(&e_hold, d, &setup);
         }
         Err(e) => out.error = Some(e.to_string()),
     }
     out.seconds = t0.elapsed().as_secs_f64();
     out
+}
+
+/// The held-out NRMSE of a candidate by full prediction (its window states refined anew):
+/// the headline channel's and the mean over channels.
+fn candidate_nrmse(c: &mut CandidateResult, d: &Data, n_fit: usize, dom: Channel) {
+    if let (Ok(m), None) = (model_of(&c.fitted), &c.error) {
+        let pred = shoot::predict(&m, d, n_fit, d.rec.len(), &d.setup);
+        c.nrmse_holdout = pred.nrmse_channel(d, dom, n_fit, d.rec.len());
+        c.nrmse_mean_holdout = pred.nrmse(d, n_fit, d.rec.len());
+    }
 }
 
 /// The decision rule. Returns (answer, index of the chosen candidate, reason).
@@ -383,6 +460,25 @@ pub fn decide(
     )
 }
 
+/// Each channel's noise model from a prediction's residuals, window by window (see
+/// [`noise`]); the measurement's own estimate where too little is predicted.
+pub fn noise_from_residuals(d: &Data, p: &Prediction) -> [noise::ChannelNoise; 6] {
+    let mut out = d.noise;
+    let len = d.setup.len;
+    for &c in &d.channels {
+        let res: Vec<Vec<f64>> = p
+            .starts
+            .iter()
+            .map(|&k0| (k0..(k0 + len).min(d.rec.len())).map(|k| p.residual(d, c, k)).filter(|r| r.is_finite()).collect())
+            .collect();
+        let segments: Vec<&[f64]> = res.iter().map(|r| r.as_slice()).collect();
+        if let Some(n) = noise::estimate(&segments, d.rec.dt, 0.0) {
+            out[c as usize] = n;
+        }
+    }
+    out
+}
+
 /// Run the whole workflow on a record against a base model.
 pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diagnosis, DiagnoseError> {
     let t_all = Instant::now();
@@ -390,8 +486,8 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     if !(opts.holdout > 0.0 && opts.holdout < 0.9) {
         return Err(DiagnoseError::Holdout(opts.holdout));
     }
-    let setup = opts.setup;
-    let d = Data::new(rec);
+    let mut d = Data::new(rec);
+    let setup = d.setup;
     let n = rec.len();
     let n_fit = ((1.0 - opts.holdout) * n as f64).round() as usize;
     if n_fit < 10 * setup.len || n - n_fit < 5 * setup.len {
@@ -402,15 +498,24 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
         });
     }
     let base_model = model_of(base).map_err(DiagnoseError::BaseModel)?;
-    let fit_starts = shoot::windows(0, n_fit, &setup, opts.fit_spacing);
+    let spacing = ((opts.fit_spacing / rec.dt).round() as usize).max(1);
+    let fit_starts = shoot::windows(0, n_fit, &setup, spacing);
 
-    // 1. Compare.
+    // 1. Compare; first the noise model, from the base model's residuals over the record.
     let t = Instant::now();
-    let base_fit = shoot::evaluate(&base_model, &d, &fit_starts, &setup);
+    let first = shoot::predict(&base_model, &d, 0, n, &setup);
+    d.set_noise(noise_from_residuals(&d, &first));
+    // The fitting and held-out windows, refined once with the base model.
+    let frozen_fit = shoot::Frozen::new(&base_model, &d, &fit_starts, &setup);
+    let frozen_hold = shoot::Frozen::new(&base_model, &d, &shoot::windows(n_fit, n, &setup, setup.len), &setup);
+    let frozen_screen = frozen_fit.subset(3);
+    let windows = Windows { fit: &frozen_fit, screen: &frozen_screen, hold: &frozen_hold };
+    let base_fit = windows.eval(&frozen_fit, &base_model, &d);
     let base_bic = bic(base_fit.ss.iter().sum(), base_fit.n_data, base_fit.n_states);
     let base_pred = join(shoot::predict(&base_model, &d, 0, n_fit, &setup), shoot::predict(&base_model, &d, n_fit, n, &setup));
     let base_hold = shoot::predict(&base_model, &d, n_fit, n, &setup);
-    let base_lag1 = lag1(&base_hold.eval, &d, &setup);
+    let base_hold_eval = windows.eval(&frozen_hold, &base_model, &d);
+    let base_lag1 = lag1(&base_hold_eval, &d, &setup);
     let base_white = base_lag1.iter().all(|(_, r)| r.abs() < WHITE_MAX_LAG1);
     seconds.push(("compare", t.elapsed().as_secs_f64()));
 
@@ -426,15 +531,20 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     let mut results: Vec<CandidateResult> = Vec::with_capacity(lib.len());
     for c in &lib {
         pb.set_message(format!("fitting {}", label(c.effect, c.variant)));
-        results.push(fit_candidate(c, base, &d, &fit_starts, n_fit, opts, base_bic, localization.dominant));
+        results.push(fit_candidate(c, base, &d, &windows, base_bic));
         pb.inc(1);
     }
     pb.finish_and_clear();
     results.sort_by(|a, b| a.rho_holdout.partial_cmp(&b.rho_holdout).unwrap_or(std::cmp::Ordering::Equal));
-    seconds.push(("fit candidates", t.elapsed().as_secs_f64()));
     let dom = localization.dominant;
+    // The leading candidates' held-out NRMSE by full prediction (the table's others: not
+    // predicted).
+    for c in results.iter_mut().take(LEADERS_PREDICTED) {
+        candidate_nrmse(c, &d, n_fit, dom);
+    }
+    seconds.push(("fit candidates", t.elapsed().as_secs_f64()));
     let base_nrmse_hold = base_hold.nrmse_channel(&d, dom, n_fit, n);
-    let (effect, chosen, reason) = decide(base_fit.rho(), base_hold.eval.rho(), base_white, base_nrmse_hold, &results);
+    let (effect, chosen, reason) = decide(base_fit.rho(), base_hold_eval.rho(), base_white, base_nrmse_hold, &results);
 
     // 4. Update and show the gap shrink.
     let t = Instant::now();
@@ -456,12 +566,14 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
         chosen,
         candidates: results,
         noise: d.channels.iter().map(|&c| (c, d.sigma(c))).collect(),
+        noise_models: d.channels.iter().map(|&c| (c, d.noise[c as usize])).collect(),
+        setup,
         sigma_u: d.sigma_u,
         n_fit,
         n,
         dt: rec.dt,
         base_rho_fit: base_fit.rho(),
-        base_rho_holdout: base_hold.eval.rho(),
+        base_rho_holdout: base_hold_eval.rho(),
         base_lag1,
         base_bic,
         nrmse_channel: dom,

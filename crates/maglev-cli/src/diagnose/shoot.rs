@@ -18,6 +18,7 @@
 //! the model's prediction error over the window, which is white noise of unit variance when
 //! the model is right.
 
+use super::noise::{self, ChannelNoise};
 use super::record::Record;
 use maglev_fmu::physics::integrate::rk4_step;
 use maglev_fmu::physics::rig::{Contact, RigInputs, RigParams, B, NX, V_M, W, W2, W2_DOT, W_DOT, Z_M};
@@ -81,9 +82,9 @@ pub struct Model {
     pub sensor: GapSensor,
 }
 
-/// Noise σ of a channel from its second differences: a smooth signal's second difference at
-/// 10 kHz is far below the noise, white noise's has variance 6 σ². Robust (median absolute
-/// deviation), so transients do not inflate it.
+/// Sample-to-sample variability of a series from its second differences (white noise's have
+/// variance 6 σ²), robust (median absolute deviation): reported for the logged voltage, whose
+/// high-frequency content is partly control activity, not noise.
 pub fn noise_sigma(y: &[f64]) -> f64 {
     if y.len() < 3 {
         return 0.0;
@@ -94,18 +95,34 @@ pub fn noise_sigma(y: &[f64]) -> f64 {
     *m / 0.674_489_75 / 6f64.sqrt()
 }
 
-/// A record prepared for the comparison: channels present, their noise, the sample period.
+/// A record prepared for the comparison: channels present, their noise models, the sample
+/// period and the window layout for it.
 pub struct Data<'a> {
     pub rec: &'a Record,
     pub channels: Vec<Channel>,
+    /// The noise model of each channel present (index by [`Channel`]).
+    pub noise: [ChannelNoise; 6],
+    /// Standard deviation of each channel's measurement noise (`noise[c].sigma`).
     pub sigma: [f64; 6],
+    /// The whitening matrix of each channel for [`Data::setup`]'s window points (row-major,
+    /// lower triangular; `None`: white, divide by `σ`).
+    whiten: [Option<Vec<f64>>; 6],
     inv_sigma: [f64; 6],
     meas: [Option<&'a [f64]>; 6],
     pub sigma_u: f64,
+    /// The window layout for this record's sample period.
+    pub setup: Setup,
 }
 
 impl<'a> Data<'a> {
+    /// The record with the default window layout for its sample period, and each channel's
+    /// noise estimated from the measurement itself (third differences: a first estimate,
+    /// before any model; [`Data::set_noise`] replaces it by one from the model's residuals).
     pub fn new(rec: &'a Record) -> Data<'a> {
+        Data::with_setup(rec, Setup::for_dt(rec.dt))
+    }
+
+    pub fn with_setup(rec: &'a Record, setup: Setup) -> Data<'a> {
         let mut meas: [Option<&[f64]>; 6] = [None; 6];
         meas[0] = Some(&rec.gap);
         meas[1] = Some(&rec.b);
@@ -113,18 +130,44 @@ impl<'a> Data<'a> {
         meas[3] = rec.a_magnet.as_deref();
         meas[4] = rec.z_track.as_deref();
         meas[5] = rec.v_track.as_deref();
-        let mut sigma = [0.0; 6];
-        let mut inv_sigma = [0.0; 6];
+        let mut noise = [ChannelNoise::white(1.0); 6];
         let mut channels = Vec::new();
         for c in ALL_CHANNELS {
             if let Some(y) = meas[c.index()] {
-                let s = noise_sigma(y).max(c.sigma_floor());
-                sigma[c.index()] = s;
-                inv_sigma[c.index()] = 1.0 / s;
+                noise[c.index()] = noise::estimate(&[y], rec.dt, c.sigma_floor()).unwrap_or(ChannelNoise::white(c.sigma_floor()));
                 channels.push(c);
             }
         }
-        Data { rec, channels, sigma, inv_sigma, meas, sigma_u: noise_sigma(&rec.u) }
+        let mut d = Data {
+            rec,
+            channels,
+            noise,
+            sigma: [0.0; 6],
+            whiten: Default::default(),
+            inv_sigma: [0.0; 6],
+            meas,
+            sigma_u: noise_sigma(&rec.u),
+            setup,
+        };
+        d.set_noise(noise);
+        d
+    }
+
+    /// Use these noise models from now on (the whitening of every comparison).
+    pub fn set_noise(&mut self, noise: [ChannelNoise; 6]) {
+        self.noise = noise;
+        for c in self.channels.clone() {
+            let n = &mut self.noise[c.index()];
+            n.sigma = n.sigma.max(c.sigma_floor());
+            let n = *n;
+            self.sigma[c.index()] = n.sigma;
+            self.inv_sigma[c.index()] = 1.0 / n.sigma;
+            self.whiten[c.index()] = if n.a == 0.0 && n.q == 0.0 {
+                None
+            } else {
+                n.whitening(self.setup.points(), self.setup.stride, self.rec.dt)
+            };
+        }
     }
 
     pub fn meas(&self, c: Channel) -> &'a [f64] {
@@ -136,7 +179,7 @@ impl<'a> Data<'a> {
     }
 }
 
-/// Window layout.
+/// Window layout, in samples of one record.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Setup {
     /// Window length [samples].
@@ -145,15 +188,43 @@ pub struct Setup {
     pub stride: usize,
     /// RK4 steps per sample.
     pub substeps: usize,
+    /// Samples of the local fits that give a window's measured initial state.
+    pub fit_q: usize,
+    /// The voltage between logged samples: `false` held (the logger holds it, as at the
+    /// control rate), `true` linear between them (a logger slower than the control loop
+    /// logs a sample of a faster signal).
+    pub u_linear: bool,
 }
+
+/// Window length, residual spacing and local-fit span [s], whatever the sample rate.
+pub const WINDOW: f64 = 0.02;
+pub const RESIDUAL_SPACING: f64 = 1e-3;
+pub const LOCAL_FIT: f64 = 2e-3;
+/// The largest RK4 step [s] of a prediction (a sample is split into equal substeps).
+pub const MAX_STEP: f64 = 1e-4;
 
 impl Default for Setup {
     fn default() -> Setup {
-        Setup { len: 200, stride: 10, substeps: 1 }
+        Setup::for_dt(1e-4)
     }
 }
 
 impl Setup {
+    /// The layout for sample period `dt`: windows of [`WINDOW`], points every
+    /// [`RESIDUAL_SPACING`] (at least every sample), RK4 steps of at most [`MAX_STEP`].
+    pub fn for_dt(dt: f64) -> Setup {
+        let samples = |t: f64| (t / dt).round().max(1.0) as usize;
+        let stride = samples(RESIDUAL_SPACING);
+        let len = (samples(WINDOW) / stride).max(4) * stride;
+        Setup {
+            len,
+            stride,
+            substeps: (dt / MAX_STEP - 1e-6).ceil().max(1.0) as usize,
+            fit_q: samples(LOCAL_FIT).max(4),
+            u_linear: dt > 1.5 * MAX_STEP,
+        }
+    }
+
     pub fn points(&self) -> usize {
         self.len / self.stride + 1
     }
@@ -193,7 +264,7 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], out: 
     out.gap_rate0 = x0[V_M] - x0[W_DOT] - x0[W2_DOT];
     let external = rig.track == Track::External;
     for k in k0..=k0 + setup.len {
-        let inp = RigInputs { u: rec.u[k], f_track: rec.f_track_at(k), ..Default::default() };
+        let mut inp = RigInputs { u: rec.u[k], f_track: rec.f_track_at(k), ..Default::default() };
         if external {
             // A record with track_model = 2: the track follows the measured z_track, v_track.
             if let (Some(z), Some(v)) = (rec.z_track.as_ref(), rec.v_track.as_ref()) {
@@ -207,7 +278,14 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], out: 
         if k == k0 + setup.len {
             break;
         }
-        for _ in 0..setup.substeps {
+        let (du, df) = if setup.u_linear { (rec.u[k + 1] - rec.u[k], rec.f_track_at(k + 1) - rec.f_track_at(k)) } else { (0.0, 0.0) };
+        for s in 0..setup.substeps {
+            if setup.u_linear {
+                // The inputs at the substep's middle, linear between the logged samples.
+                let f = (s as f64 + 0.5) / setup.substeps as f64;
+                inp.u = rec.u[k] + du * f;
+                inp.f_track = rec.f_track_at(k) + df * f;
+            }
             rk4_step(&mut x, dt, |x| rig.rhs(x, &inp, Contact::Free));
         }
         if !x.iter().all(|v| v.is_finite()) || rig.gap(&x) < rig.gap_min {
@@ -248,17 +326,30 @@ fn output(m: &Model, t: &Traj, c: Channel, j: usize, dt: f64) -> f64 {
     m.sensor.reading(delayed)
 }
 
+/// Residuals at the window's points, whitened by each channel's noise model, interleaved
+/// point by point (`[p0 c0, p0 c1, …, p1 c0, …]`).
 fn residuals_into(m: &Model, d: &Data, k0: usize, setup: &Setup, t: &Traj, r: &mut Vec<f64>) {
     r.clear();
+    let (np, nch) = (setup.points(), d.channels.len());
     if !t.ok {
-        r.resize(setup.points() * d.channels.len(), 1e3);
+        r.resize(np * nch, 1e3);
         return;
     }
-    for p in 0..setup.points() {
+    for p in 0..np {
         let j = p * setup.stride;
         for &c in &d.channels {
             let y = output(m, t, c, j, d.rec.dt);
             r.push((y - d.meas(c)[k0 + j]) * d.inv_sigma[c.index()]);
+        }
+    }
+    // Coloured noise: the whitening matrix on each channel's column (r holds raw/σ so far).
+    for (ci, &c) in d.channels.iter().enumerate() {
+        if let Some(w) = &d.whiten[c.index()] {
+            let sigma = d.sigma[c.index()];
+            let raw: Vec<f64> = (0..np).map(|p| r[p * nch + ci] * sigma).collect();
+            for p in 0..np {
+                r[p * nch + ci] = (0..=p).map(|q| w[p * np + q] * raw[q]).sum();
+            }
         }
     }
 }
@@ -314,7 +405,7 @@ pub fn track_estimate(m: &Model, d: &Data) -> Vec<(f64, f64)> {
 fn initial_guess(m: &Model, d: &Data, k0: usize, track: Option<&[(f64, f64)]>) -> [f64; NX] {
     let rec = d.rec;
     let rig = &m.rig;
-    let q = 20;
+    let q = d.setup.fit_q;
     let dt = rec.dt;
     let shift = m.sensor.delay / dt;
     let (g, gs) = local_fit(&rec.gap, k0, q, shift);
@@ -379,37 +470,58 @@ pub struct WindowFit {
 const GN_MAX: usize = 4;
 const GN_AGAIN_RHO: f64 = 1.5;
 
-fn fit_window(m: &Model, d: &Data, k0: usize, setup: &Setup, track: Option<&[(f64, f64)]>) -> WindowFit {
-    let x0g = initial_guess(m, d, k0, track);
-    let free = free_states(&m.rig);
-    let ns = free.len();
-    let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
-    let mut r0 = Vec::new();
-    let mut rs = Vec::new();
-    // With a second mode the split of the measured track motion between the modes is unknown:
-    // both modes get the wide prior (their sum is measured).
+/// The prior σ of the initial-state entries: with a second mode the split of the measured
+/// track motion between the modes is unknown, both modes get the wide prior (their sum is
+/// measured).
+fn prior_sigma(rig: &RigParams) -> [f64; NX] {
     let mut sigma = PRIOR_SIGMA;
-    if m.rig.mode2.is_some() {
+    if rig.mode2.is_some() {
         sigma[W] = PRIOR_SIGMA[W2];
         sigma[W_DOT] = PRIOR_SIGMA[W2_DOT];
     }
+    sigma
+}
+
+/// Finite-difference sensitivities of a window's residuals `r0` (at `x`) to the free
+/// initial-state entries.
+#[allow(clippy::too_many_arguments)]
+fn sensitivity(m: &Model, d: &Data, k0: usize, setup: &Setup, x: &[f64; NX], free: &[usize], r0: &[f64], traj: &mut Traj) -> nalgebra::DMatrix<f64> {
+    let n = r0.len();
+    let mut sens = nalgebra::DMatrix::<f64>::zeros(n, free.len());
+    let mut rs = Vec::with_capacity(n);
+    for (col, &s) in free.iter().enumerate() {
+        let mut xp = *x;
+        xp[s] += X0_STEP[s];
+        simulate(m, d, k0, setup, &xp, traj);
+        residuals_into(m, d, k0, setup, traj, &mut rs);
+        for i in 0..n {
+            sens[(i, col)] = (rs[i] - r0[i]) / X0_STEP[s];
+        }
+    }
+    sens
+}
+
+fn fit_window(m: &Model, d: &Data, k0: usize, setup: &Setup, track: Option<&[(f64, f64)]>) -> WindowFit {
+    fit_window_full(m, d, k0, setup, track).0
+}
+
+/// [`fit_window`], with the sensitivities at the refined state (for [`Frozen`]).
+fn fit_window_full(m: &Model, d: &Data, k0: usize, setup: &Setup, track: Option<&[(f64, f64)]>) -> (WindowFit, [f64; NX], Option<nalgebra::DMatrix<f64>>) {
+    let x0g = initial_guess(m, d, k0, track);
+    let free = free_states(&m.rig);
+    let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
+    let mut r0 = Vec::new();
+    let mut rs = Vec::new();
+    let sigma = prior_sigma(&m.rig);
     let prior_cost = |x: &[f64; NX]| free.iter().map(|&s| ((x[s] - x0g[s]) / sigma[s]).powi(2)).sum::<f64>();
     let mut x = x0g;
     simulate(m, d, k0, setup, &x, &mut traj);
     residuals_into(m, d, k0, setup, &traj, &mut r0);
     let n = r0.len();
     let mut cost = r0.iter().map(|r| r * r).sum::<f64>();
+    let mut last_sens = None;
     for _ in 0..GN_MAX {
-        let mut sens = nalgebra::DMatrix::<f64>::zeros(n, ns);
-        for (col, &s) in free.iter().enumerate() {
-            let mut xp = x;
-            xp[s] += X0_STEP[s];
-            simulate(m, d, k0, setup, &xp, &mut traj);
-            residuals_into(m, d, k0, setup, &traj, &mut rs);
-            for i in 0..n {
-                sens[(i, col)] = (rs[i] - r0[i]) / X0_STEP[s];
-            }
-        }
+        let sens = sensitivity(m, d, k0, setup, &x, &free, &r0, &mut traj);
         // Minimize |r0 + S δ|² + Σ ((x + δ − x0g)/σ)².
         let mut h = sens.transpose() * &sens;
         let mut g = sens.transpose() * nalgebra::DVector::from_column_slice(&r0);
@@ -427,18 +539,123 @@ fn fit_window(m: &Model, d: &Data, k0: usize, setup: &Setup, track: Option<&[(f6
         residuals_into(m, d, k0, setup, &traj, &mut rs);
         let cn = rs.iter().map(|r| r * r).sum::<f64>();
         if !(cn + prior_cost(&xn) < cost + prior_cost(&x)) {
+            last_sens = Some(sens);
             break;
         }
         let gain = (cost - cn) / cost.max(1e-300);
         x = xn;
         std::mem::swap(&mut r0, &mut rs);
         cost = cn;
+        last_sens = None;
         if (cost / n as f64).sqrt() < GN_AGAIN_RHO || gain < 0.01 {
             break;
         }
     }
     let prior = free.iter().map(|&s| (x[s] - x0g[s]) / sigma[s]).collect();
-    WindowFit { r: r0, prior, x0: x }
+    (WindowFit { r: r0, prior, x0: x }, x0g, last_sens)
+}
+
+/// The windows of a set, refined once with a reference model: each window's refined initial
+/// state and guess, and the linear solve of its Gauss–Newton step at that state. Evaluating
+/// another model then costs one simulation per window ([`evaluate_frozen`]): from the
+/// reference's refined state, with one Gauss–Newton correction on the reference's
+/// sensitivities (the window's initial state eliminated to first order: variable projection
+/// with a frozen Jacobian). Models close to the reference (the fits of a candidate's
+/// parameters) are compared at a twenty-fifth of the cost of refining every window anew.
+pub struct Frozen {
+    pub starts: Vec<usize>,
+    free: Vec<usize>,
+    sigma: [f64; NX],
+    windows: Vec<FrozenWindow>,
+}
+
+#[derive(Clone)]
+struct FrozenWindow {
+    x0: [f64; NX],
+    x0g: [f64; NX],
+    /// Sensitivities `S` (residuals × free entries).
+    sens: nalgebra::DMatrix<f64>,
+    /// Cholesky factor of `SᵀS + P` (P: the prior's weights).
+    chol: Option<nalgebra::Cholesky<f64, nalgebra::Dyn>>,
+}
+
+impl Frozen {
+    /// Refine every window of `starts` with `m` (as [`evaluate`] does) and keep what the
+    /// linearized evaluation needs.
+    pub fn new(m: &Model, d: &Data, starts: &[usize], setup: &Setup) -> Frozen {
+        let track = if needs_track_estimate(d) { Some(track_estimate(m, d)) } else { None };
+        let free = free_states(&m.rig);
+        let sigma = prior_sigma(&m.rig);
+        let windows: Vec<FrozenWindow> = starts
+            .par_iter()
+            .map(|&k0| {
+                let (f, x0g, sens) = fit_window_full(m, d, k0, setup, track.as_deref());
+                let sens = sens.unwrap_or_else(|| {
+                    let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
+                    sensitivity(m, d, k0, setup, &f.x0, &free, &f.r, &mut traj)
+                });
+                let mut h = sens.transpose() * &sens;
+                for (col, &s) in free.iter().enumerate() {
+                    h[(col, col)] += 1.0 / (sigma[s] * sigma[s]);
+                }
+                FrozenWindow { x0: f.x0, x0g, sens, chol: h.cholesky() }
+            })
+            .collect();
+        Frozen { starts: starts.to_vec(), free, sigma, windows }
+    }
+
+    /// Every `step`-th window (for screening many starting points).
+    pub fn subset(&self, step: usize) -> Frozen {
+        let step = step.max(1);
+        Frozen {
+            starts: self.starts.iter().copied().step_by(step).collect(),
+            free: self.free.clone(),
+            sigma: self.sigma,
+            windows: self.windows.iter().step_by(step).cloned().collect(),
+        }
+    }
+
+    /// Can models of `rig` be evaluated on these windows (the same initial-state entries free)?
+    pub fn fits(&self, rig: &RigParams) -> bool {
+        free_states(rig) == self.free
+    }
+}
+
+/// Evaluate `m` on frozen windows (see [`Frozen`]); the same bookkeeping as [`evaluate`].
+pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
+    let fits: Vec<WindowFit> = f
+        .starts
+        .par_iter()
+        .zip(&f.windows)
+        .map(|(&k0, w)| {
+            let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
+            let mut r = Vec::new();
+            simulate(m, d, k0, setup, &w.x0, &mut traj);
+            residuals_into(m, d, k0, setup, &traj, &mut r);
+            let mut x = w.x0;
+            if let Some(chol) = &w.chol {
+                let mut g = w.sens.transpose() * nalgebra::DVector::from_column_slice(&r);
+                for (col, &s) in f.free.iter().enumerate() {
+                    g[col] += (x[s] - w.x0g[s]) / (f.sigma[s] * f.sigma[s]);
+                }
+                let delta = -chol.solve(&g);
+                let dr = &w.sens * &delta;
+                for (ri, di) in r.iter_mut().zip(dr.iter()) {
+                    *ri += di;
+                }
+                for (col, &s) in f.free.iter().enumerate() {
+                    x[s] += delta[col];
+                }
+            }
+            let prior = f.free.iter().map(|&s| (x[s] - w.x0g[s]) / f.sigma[s]).collect();
+            WindowFit { r, prior, x0: x }
+        })
+        .collect();
+    let mut e = Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0 };
+    for w in &fits {
+        e.add_window(w, &d.channels);
+    }
+    e
 }
 
 /// Residuals of a set of windows (the fitting objective and its bookkeeping).

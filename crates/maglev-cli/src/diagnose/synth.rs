@@ -36,21 +36,53 @@ pub struct Noise {
     pub v: f64,
 }
 
-/// The rig's controller.
+/// The rig's controller (its firmware: unknown to the diagnosis, which sees only the
+/// logged voltage).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Controller {
-    /// Seed 000 feedback linearization, the paper's gains.
+    /// Seed 000 feedback linearization, the paper's gains, the rig's own settings: flux loop
+    /// a_u = 500 V/T, the model-based track observer at 300 rad/s.
     Fl,
     /// Conventional PD, slow tuning (kp = 2500, kd = 70.7).
     Pd,
+    /// The PD of the seed-000 comparison, kp = 4e4, kd = 283 through the flux loop (a fast
+    /// PD: its voltage carries the gap noise at high frequency).
+    PdFast,
+    /// Feedback linearization with this project's shipped settings (flux loop a_u = 2000 V/T,
+    /// the kinematic track estimate): another FL firmware.
+    FlShipped,
 }
 
 impl Controller {
+    pub const ALL: [Controller; 4] = [Controller::Fl, Controller::Pd, Controller::PdFast, Controller::FlShipped];
+
     pub fn name(self) -> &'static str {
         match self {
             Controller::Fl => "fl",
             Controller::Pd => "pd",
+            Controller::PdFast => "pd-fast",
+            Controller::FlShipped => "fl-shipped",
         }
+    }
+
+    pub fn from_name(s: &str) -> Option<Controller> {
+        Controller::ALL.into_iter().find(|c| c.name() == s)
+    }
+}
+
+/// What the rig's logger writes: its rate and the channels it has.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DataLogger {
+    /// Samples per second; the control runs at 10 kHz, so the rate divides 10 kHz (1, 2,
+    /// 2.5, 5, 10 kHz): the logged `u` is the value applied at the logged instant.
+    pub rate: f64,
+    /// Optional channels left out (`F_track`, `a_magnet`, `z_track`, `v_track`).
+    pub drop: Vec<String>,
+}
+
+impl Default for DataLogger {
+    fn default() -> DataLogger {
+        DataLogger { rate: 1e4, drop: Vec::new() }
     }
 }
 
@@ -65,6 +97,10 @@ pub struct Options {
     pub base: Option<String>,
     pub controller: Controller,
     pub noise: Noise,
+    /// Sensor noise low-pass filtered to this corner frequency [Hz] (first order, the same
+    /// standard deviations), as real gap and Hall sensors deliver it; `None`: white.
+    pub noise_corner: Option<f64>,
+    pub logger: DataLogger,
     /// An unmodelled disturbance force on the magnet (amplitude [N], frequency [Hz]), not
     /// logged: an effect outside the library.
     pub disturbance: Option<(f64, f64)>,
@@ -82,6 +118,8 @@ impl Default for Options {
             base: None,
             controller: Controller::Fl,
             noise: NOISE,
+            noise_corner: None,
+            logger: DataLogger::default(),
             disturbance: None,
             set: Vec::new(),
         }
@@ -198,16 +236,19 @@ fn set_ctrl(v: &mut CVars, name: &str, x: f64) {
 }
 
 /// Run the rig closed loop and log it.
-pub fn closed_loop(
-    truth: &PlantParams,
-    controller: Controller,
-    duration: f64,
-    noise: &Noise,
-    disturbance: Option<(f64, f64)>,
-    rng: &mut Rng,
-) -> Result<Record, DiagnoseError> {
+pub fn closed_loop(truth: &PlantParams, opts: &Options, rng: &mut Rng) -> Result<Record, DiagnoseError> {
+    let (controller, duration, noise, disturbance) = (opts.controller, opts.duration, &opts.noise, opts.disturbance);
     let log = Logger::silent();
     let dt = 1e-4;
+    let every = (1.0 / (opts.logger.rate * dt)).round() as usize;
+    if !(every >= 1 && (every as f64 * dt * opts.logger.rate - 1.0).abs() < 1e-9) {
+        return Err(DiagnoseError::LoggerRate(opts.logger.rate));
+    }
+    for c in &opts.logger.drop {
+        if !super::record::OPTIONAL.contains(&c.as_str()) {
+            return Err(DiagnoseError::UnknownChannel(c.clone()));
+        }
+    }
     let mut pv = truth.vars()?;
     pv.gap0 = 5e-3;
     pv.start_in_equilibrium = true;
@@ -222,29 +263,54 @@ pub fn closed_loop(
     // keeps a flux loop of a_u = 500 V/T and the model-based track observer of seed 000
     // section 4.3 with poles at 300 rad/s, the settings the acceptance matrix was built with
     // (fine on the rig's 20000 N/m track).
-    set_ctrl(&mut cv, "a_u", 500.0);
-    set_ctrl(&mut cv, "observer", 0.0);
-    set_ctrl(&mut cv, "omega_obs", 300.0);
-    if controller == Controller::Pd {
-        set_ctrl(&mut cv, "mode", 1.0);
-        set_ctrl(&mut cv, "kp", 2500.0);
-        set_ctrl(&mut cv, "kd", 70.7);
+    if controller != Controller::FlShipped {
+        set_ctrl(&mut cv, "a_u", 500.0);
+        set_ctrl(&mut cv, "observer", 0.0);
+        set_ctrl(&mut cv, "omega_obs", 300.0);
+    }
+    match controller {
+        Controller::Pd => {
+            set_ctrl(&mut cv, "mode", 1.0);
+            set_ctrl(&mut cv, "kp", 2500.0);
+            set_ctrl(&mut cv, "kd", 70.7);
+        }
+        Controller::PdFast => {
+            set_ctrl(&mut cv, "mode", 1.0);
+            set_ctrl(&mut cv, "kp", 40000.0);
+            set_ctrl(&mut cv, "kd", 283.0);
+        }
+        Controller::Fl | Controller::FlShipped => {}
     }
     let mut ctrl = LevitationController::new(&cv);
     let n = (duration / dt).round() as usize;
+    let n_log = n.div_ceil(every);
+    let has = |c: &str| !opts.logger.drop.iter().any(|d| d == c);
+    let optional = |c: &str| if has(c) { Some(Vec::with_capacity(n_log)) } else { None };
     let mut rec = Record {
         source: PathBuf::from("synth"),
-        dt,
-        time: Vec::with_capacity(n),
-        gap_ref: Vec::with_capacity(n),
-        u: Vec::with_capacity(n),
-        gap: Vec::with_capacity(n),
-        b: Vec::with_capacity(n),
-        i: Vec::with_capacity(n),
-        f_track: Some(Vec::with_capacity(n)),
-        a_magnet: Some(Vec::with_capacity(n)),
-        z_track: Some(Vec::with_capacity(n)),
-        v_track: Some(Vec::with_capacity(n)),
+        dt: dt * every as f64,
+        time: Vec::with_capacity(n_log),
+        gap_ref: Vec::with_capacity(n_log),
+        u: Vec::with_capacity(n_log),
+        gap: Vec::with_capacity(n_log),
+        b: Vec::with_capacity(n_log),
+        i: Vec::with_capacity(n_log),
+        f_track: optional("F_track"),
+        a_magnet: optional("a_magnet"),
+        z_track: optional("z_track"),
+        v_track: optional("v_track"),
+    };
+    // Coloured sensor noise: each sensor's white noise through a first-order low-pass at the
+    // control rate, n_k = c n_(k-1) + sqrt(1 - c^2) e_k (the same standard deviation).
+    let c = opts.noise_corner.map_or(0.0, |fc| (-2.0 * std::f64::consts::PI * fc * dt).exp());
+    let mut coloured = [0.0f64; 6];
+    let mut draw_noise = |rng: &mut Rng, k: usize| -> f64 {
+        let e = rng.normal();
+        if opts.noise_corner.is_none() {
+            return e;
+        }
+        coloured[k] = c * coloured[k] + (1.0 - c * c).sqrt() * e;
+        coloured[k]
     };
     let stim = |t: f64, pv: &mut maglev_fmu::models::maglev_plant::Vars, cv: &mut CVars| {
         cv.gap_ref = gap_ref(t, duration);
@@ -272,28 +338,31 @@ pub fn closed_loop(
             return Err(DiagnoseError::OperatingRange { t, gap: pv.gap_true, contact: pv.contact });
         }
         // One reading per sensor: the controller and the logger see the same noisy value.
-        let gap = pv.gap + noise.gap * rng.normal();
-        let b = pv.B + noise.b * rng.normal();
-        let i = pv.i + noise.i * rng.normal();
-        let a = pv.a_magnet + noise.a * rng.normal();
-        let z = pv.z_track + noise.z * rng.normal();
-        let v = pv.v_track + noise.v * rng.normal();
+        let gap = pv.gap + noise.gap * draw_noise(rng, 0);
+        let b = pv.B + noise.b * draw_noise(rng, 1);
+        let i = pv.i + noise.i * draw_noise(rng, 2);
+        let a = pv.a_magnet + noise.a * draw_noise(rng, 3);
+        let z = pv.z_track + noise.z * draw_noise(rng, 4);
+        let v = pv.v_track + noise.v * draw_noise(rng, 5);
         let u_log = pv.u + noise.u * rng.normal();
         cv.gap = gap;
         cv.B = b;
         cv.a_magnet = a;
         cv.z_track = z;
         cv.v_track = v;
-        rec.time.push(t);
-        rec.gap_ref.push(cv.gap_ref);
-        rec.f_track.as_mut().unwrap().push(pv.F_track);
-        rec.u.push(u_log);
-        rec.gap.push(gap);
-        rec.b.push(b);
-        rec.i.push(i);
-        rec.a_magnet.as_mut().unwrap().push(a);
-        rec.z_track.as_mut().unwrap().push(z);
-        rec.v_track.as_mut().unwrap().push(v);
+        if k % every == 0 {
+            rec.time.push(t);
+            rec.gap_ref.push(cv.gap_ref);
+            rec.u.push(u_log);
+            rec.gap.push(gap);
+            rec.b.push(b);
+            rec.i.push(i);
+            for (col, x) in [(&mut rec.f_track, pv.F_track), (&mut rec.a_magnet, a), (&mut rec.z_track, z), (&mut rec.v_track, v)] {
+                if let Some(col) = col.as_mut() {
+                    col.push(x);
+                }
+            }
+        }
         let step = |part| move |e| DiagnoseError::Step { part, t, message: format!("{e:?}") };
         plant.do_step(&mut pv, t, dt, &log).map_err(step("plant"))?;
         ctrl.do_step(&mut cv, t, dt, &log).map_err(step("controller"))?;
@@ -316,14 +385,14 @@ pub fn synth(opts: &Options) -> Result<Synth, DiagnoseError> {
     // is replaced by the next draw of the same seeded stream.
     let mut last = None;
     for attempt in 1..=MAX_ATTEMPTS {
-        let (variant, mut changes) = draw(&opts.effect, &base, &base_name, &mut rng)?;
+        let (variant, mut changes) = draw_all(&opts.effect, &base, &base_name, &mut rng)?;
         changes.extend(opts.set.iter().cloned());
         let mut truth = base.clone();
         for (k, v) in &changes {
             truth.set(k, *v)?;
         }
         truth.physics()?;
-        match closed_loop(&truth, opts.controller, opts.duration, &opts.noise, opts.disturbance, &mut rng) {
+        match closed_loop(&truth, opts, &mut rng) {
             Ok(record) => {
                 return Ok(Synth {
                     record,
@@ -341,6 +410,21 @@ pub fn synth(opts: &Options) -> Result<Synth, DiagnoseError> {
     }
     let (last, changes) = last.expect("at least one draw");
     Err(DiagnoseError::NoStableLoop { draws: MAX_ATTEMPTS, effect: opts.effect.clone(), last: Box::new(last), changes })
+}
+
+/// The effects of `effect`, one name or several joined by `+` (e.g.
+/// `flux_leakage+sensor_delay`), drawn in turn from the same stream; their changes together.
+pub fn draw_all(effect: &str, base: &PlantParams, base_name: &str, rng: &mut Rng) -> Result<(String, BTreeMap<String, f64>), DiagnoseError> {
+    let mut variants = Vec::new();
+    let mut changes = BTreeMap::new();
+    for e in effect.split('+') {
+        let (v, c) = draw(e, base, base_name, rng)?;
+        if !v.is_empty() {
+            variants.push(v);
+        }
+        changes.extend(c);
+    }
+    Ok((variants.join(", "), changes))
 }
 
 /// Draws tried before giving up.

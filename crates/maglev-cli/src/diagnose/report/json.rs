@@ -38,10 +38,25 @@ pub struct Report<'a> {
     pub base_lag1_autocorrelation: ByChannel,
     /// Per channel, and the input `u`.
     pub noise_sigma: BTreeMap<&'static str, f64>,
+    /// Per channel: the noise model estimated from the record (see `method.residuals`).
+    pub noise_model: BTreeMap<&'static str, NoiseModel>,
     pub decision_rule: DecisionRule,
     pub localization: LocalizationReport<'a>,
     pub method: Method,
     pub timing_s: BTreeMap<&'static str, f64>,
+}
+
+/// One channel's noise model: first-order measurement noise and the random walk of the
+/// unlogged input.
+#[derive(Debug, Serialize)]
+pub struct NoiseModel {
+    pub sigma: f64,
+    /// AR(1) coefficient at the sample rate (0: white).
+    pub ar1: f64,
+    /// Corner frequency of the measurement noise [Hz] (null: white).
+    pub corner_hz: f64,
+    /// Random-walk increment variance per second [unit^2/s].
+    pub random_walk: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -281,16 +296,16 @@ fn localization_report(loc: &Localization) -> LocalizationReport<'_> {
     }
 }
 
-fn method(o: &crate::diagnose::Options) -> Method {
+fn method(o: &crate::diagnose::Options, setup: &crate::diagnose::shoot::Setup, dt: f64) -> Method {
     Method {
         comparison: "multiple shooting: 20 ms windows, initial state from the measured gap, flux and track (local quadratic fits, velocities from slopes) refined per window by Gauss-Newton (finite-difference sensitivities; more than one iteration only where one leaves the window above 1.5 times the noise) with the measurements as a weak prior; the model simulated with the logged u and F_track held per sample (RK4, one step per sample, the plant's own right-hand side)",
-        residuals: "each channel divided by its noise sigma, estimated from second differences (median absolute deviation)",
+        residuals: "each channel whitened by its noise model (first-order measurement noise plus, below the control rate, a random walk of the unlogged input), estimated from third differences of the base model's residuals (median absolute deviation); generalized least squares over each window's points",
         fitting: "Levenberg-Marquardt with forward-difference Jacobians on windows every 40 ms of the fitting part; standard errors from (J^T J)^-1 s^2",
         bic: "n ln(RSS/n) + k ln n over the data residuals of the fitting windows, k = the candidate's parameters plus the initial-state entries refined in every window; delta_bic relative to the base model",
         whiteness: "lag-1 autocorrelation of the held-out residuals between consecutive points (1 ms) of a window",
-        window_samples: o.setup.len,
-        residual_stride_samples: o.setup.stride,
-        fit_window_spacing_samples: o.fit_spacing,
+        window_samples: setup.len,
+        residual_stride_samples: setup.stride,
+        fit_window_spacing_samples: (o.fit_spacing / dt).round() as usize,
         holdout_fraction: o.holdout,
     }
 }
@@ -330,6 +345,11 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
         rho_after: diag.chosen.map(|i| Rho { fit: diag.candidates[i].rho_fit, holdout: diag.candidates[i].rho_holdout }),
         base_lag1_autocorrelation: by_channel(&diag.base_lag1),
         noise_sigma,
+        noise_model: diag
+            .noise_models
+            .iter()
+            .map(|(c, n)| (c.name(), NoiseModel { sigma: n.sigma, ar1: n.a, corner_hz: n.corner(dt), random_walk: n.q }))
+            .collect(),
         decision_rule: DecisionRule {
             none_if_base_rho_at_most: crate::diagnose::RHO_NONE,
             white_if_lag1_below: crate::diagnose::WHITE_MAX_LAG1,
@@ -339,7 +359,7 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
             ranking: "by rho_holdout, the held-out normalized RMS (prediction error in units of the noise, all channels)",
         },
         localization: localization_report(&diag.localization),
-        method: method(&diag.options),
+        method: method(&diag.options, &diag.setup, diag.dt),
         timing_s: diag.seconds.iter().copied().collect(),
     }
 }

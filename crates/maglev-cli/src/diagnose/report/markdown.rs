@@ -68,13 +68,13 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         ));
     }
     s.push_str(&format!("| u (input; its sample-to-sample content, noise and control activity) | {:.3e} V | | |\n\n", diag.sigma_u));
-    s.push_str("NRMSE: per channel RMS(prediction − measurement) / std(measurement) over the held-out part. A channel the effect does not touch stays at its noise floor (σ / std) before and after, so the headline is the channel where the disagreement sits. Noise σ is estimated from the record's second differences.\n\n");
+    s.push_str("NRMSE: per channel RMS(prediction − measurement) / std(measurement) over the held-out part. A channel the effect does not touch stays at its noise floor (σ / std) before and after, so the headline is the channel where the disagreement sits. Noise σ is estimated from the record: from third differences of the base model's residuals (a first-order noise spectrum, plus a random walk of the unlogged voltage where the logger is slower than the control).\n\n");
     s.push_str("![measured, base and updated on the held-out part](compare.png)\n\n");
     s.push_str("## How the model was compared with the record\n\n");
     s.push_str(&format!(
         "The rig is open-loop unstable and its controller is not known, so the logged voltage cannot be replayed over the record. The record is cut into {:.0} ms windows; in each the model is simulated from the measured state (gap, flux, track displacement and velocity; velocities from local fits) with the logged voltage and track force, and compared with every measured channel in units of its noise. The initial state of each window is refined by Gauss–Newton over the window's own data, with the measured values as a weak prior (multiple shooting with measured initial states); what remains is the model's prediction error. Fitting uses windows every {:.0} ms of the first {:.0} % of the record; the last {:.0} % is held out.\n\n",
-        diag.options.setup.len as f64 * dt * 1e3,
-        diag.options.fit_spacing as f64 * dt * 1e3,
+        diag.setup.len as f64 * dt * 1e3,
+        diag.options.fit_spacing * 1e3,
         100.0 * (1.0 - diag.options.holdout),
         100.0 * diag.options.holdout
     ));

@@ -118,7 +118,7 @@ fn plot_residual_time(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), Dia
     let gap_mm: Vec<f64> = rec.gap.iter().map(|v| v * 1e3).collect();
     let ref_mm: Vec<f64> = rec.gap_ref.iter().map(|v| v * 1e3).collect();
     let centres =
-        |p: &Prediction| -> Vec<f64> { p.starts.iter().map(|k| (*k as f64 + diag.options.setup.len as f64 / 2.0) * dt).collect() };
+        |p: &Prediction| -> Vec<f64> { p.starts.iter().map(|k| (*k as f64 + diag.setup.len as f64 / 2.0) * dt).collect() };
     let (wt, wu) = (centres(bp), centres(up));
     let dom = diag.localization.dominant;
     let (rb, ru) = (bp.normalized(d, dom), up.normalized(d, dom));
@@ -187,7 +187,7 @@ fn spectrum(d: &Data, p: &Prediction, c: Channel, len: usize) -> Curve {
 
 /// residual_spectrum.png: the residual spectrum per channel.
 fn plot_residual_spectrum(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), DiagnoseError> {
-    let len = diag.options.setup.len;
+    let len = diag.setup.len;
     let curves: Vec<(Channel, Curve, Curve)> =
         d.channels.iter().map(|&c| (c, spectrum(d, &diag.base_pred, c, len), spectrum(d, &diag.updated_pred, c, len))).collect();
     let panels = curve_panels(&curves, |c| format!("{} log10 PSD/white", c.name()));
@@ -197,7 +197,7 @@ fn plot_residual_spectrum(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(),
 /// xcorr.png: the dominant channel's residual against each input, both high-passed.
 fn plot_xcorr(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), DiagnoseError> {
     let rec = d.rec;
-    let len = diag.options.setup.len;
+    let len = diag.setup.len;
     let dom = diag.localization.dominant;
     let (rb, ru) = (diag.base_pred.normalized(d, dom), diag.updated_pred.normalized(d, dom));
     // (lag [ms], correlation).
