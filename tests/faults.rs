@@ -246,6 +246,40 @@ fn an_input_that_drives_the_plant_to_infinity_is_an_error_not_nan() {
     assert_eq!(s.do_step(0.0, H), abi::OK);
 }
 
+/// A sensor or amplifier parameter out of its range (a gain <= 0 or absurdly large, a Hall
+/// offset beyond 1 T, a negative or absurd amplifier lag, NaN) is refused by fmi2SetReal with
+/// a message naming the parameter and the value; the start values initialize.
+#[test]
+fn a_sensor_or_amplifier_parameter_out_of_range_is_refused_naming_it() {
+    let l = lib("MaglevPlant");
+    for (param, bad) in [
+        ("accel_gain", 0.0),
+        ("accel_gain", 20.0),
+        ("hall_gain", -1.0),
+        ("hall_gain", f64::NAN),
+        ("hall_offset", 2.0),
+        ("gap_sensor_gain", 0.0),
+        ("amp_tau", -1e-3),
+        ("amp_tau", 1.0),
+    ] {
+        let s = Slave::new(l, &format!("range-{param}-{bad}"), false).unwrap();
+        errors_of(&name(&s));
+        assert!(s.set(param, bad).is_err(), "{param} = {bad} accepted");
+        let msgs = errors_of(&name(&s));
+        assert!(
+            msgs.iter().any(|m| m.contains(&format!("'{param}'")) && m.contains(&bad.to_string())),
+            "no error message naming '{param}' and {bad}: {msgs:?}"
+        );
+    }
+    let s = Slave::new(l, "range-defaults", false).unwrap();
+    for (param, ok) in [("accel_gain", 1.02), ("hall_gain", 0.98), ("hall_offset", -2e-3), ("gap_sensor_gain", 1.01), ("amp_tau", 2e-4)] {
+        s.set(param, ok).unwrap();
+    }
+    s.initialize(0.0).unwrap();
+    assert_eq!(s.do_step(0.0, H), abi::OK);
+    all_outputs_finite(&s);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Two versions of the plant in one process; the same FMU 100 times
 // ---------------------------------------------------------------------------------------------

@@ -5,7 +5,7 @@ use fmi2_export::{Logger, Model, StepError};
 use crate::physics::force::ForceLaw;
 use crate::physics::rig::{self, Contact, RigInputs, RigParams, RigState};
 use crate::physics::rig_kernel::RigKernel;
-use crate::physics::sensor::{DelayLine, GapSensor};
+use crate::physics::sensor::{Accelerometer, DelayLine, GapSensor, HallSensor, Sensors};
 use crate::physics::track::{Track, TrackMode};
 use serde::{Deserialize, Serialize};
 
@@ -18,7 +18,8 @@ pub struct MaglevPlant {
     /// The parameters compiled for the step path (set on initialization).
     kernel: Option<RigKernel>,
     state: RigState,
-    sensor: GapSensor,
+    /// Gap sensor, Hall sensor, accelerometer.
+    sensors: Sensors,
     /// History of the true gap at communication points (only with a sensor delay).
     gap_history: DelayLine,
     /// Current time (the last communication point reached).
@@ -45,16 +46,36 @@ impl MaglevPlant {
             r_eddy: v.R_eddy,
             m_payload: v.m_payload,
             mode2: TrackMode::from_params(v.f_mode2, v.m_mode2, v.zeta_mode2)?,
+            amp_tau: v.amp_tau,
         };
         p.validate()?;
         Ok(p)
     }
 
-    /// The gap sensor of the parameters (effects sensor_bias, sensor_delay).
+    /// The gap sensor of the parameters (effects sensor_bias, sensor_delay, its gain).
     pub fn sensor_from(v: &Vars) -> Result<GapSensor, String> {
-        let s = GapSensor { bias: v.gap_sensor_bias, delay: v.gap_sensor_delay };
+        let s = GapSensor { gain: v.gap_sensor_gain, bias: v.gap_sensor_bias, delay: v.gap_sensor_delay };
         s.validate()?;
         Ok(s)
+    }
+
+    /// The Hall sensor of the parameters (its gain and offset).
+    pub fn hall_from(v: &Vars) -> Result<HallSensor, String> {
+        let s = HallSensor { gain: v.hall_gain, offset: v.hall_offset };
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// The accelerometer of the parameters (its gain and bias).
+    pub fn accelerometer_from(v: &Vars) -> Result<Accelerometer, String> {
+        let s = Accelerometer { gain: v.accel_gain, bias: v.accel_bias };
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// The three sensors of the parameters.
+    pub fn sensors_from(v: &Vars) -> Result<Sensors, String> {
+        Sensors::new(Self::sensor_from(v)?, Self::hall_from(v)?, Self::accelerometer_from(v)?)
     }
 
     pub fn inputs(v: &Vars) -> RigInputs {
@@ -68,19 +89,28 @@ impl MaglevPlant {
         }
     }
 
+    /// The sensor outputs with a gain, a Hall offset or a gap-sensor delay (out of line: off
+    /// the default step path): the readings of the true gap of `gap_sensor_delay` earlier (the
+    /// current one before the history reaches back that far), the true flux density and the
+    /// true acceleration.
+    #[inline(never)]
+    fn write_readings(&self, v: &mut Vars, gap: f64, b: f64, a: f64) {
+        let delay = self.sensors.gap().delay;
+        let delayed = if delay > 0.0 { self.gap_history.value_at(self.time - delay).unwrap_or(gap) } else { gap };
+        (v.gap, v.B, v.a_magnet) = self.sensors.readings(delayed, b, a);
+    }
+
     fn write_outputs(&self, k: &RigKernel, v: &mut Vars) {
         let p = &k.p;
         let s = &self.state;
         let inp = Self::inputs(v);
         let x = &s.x;
-        let o = k.outputs(x, &inp, s.contact);
+        let o = k.outputs(x, &inp, s.u_coil, s.contact);
         let gap = p.gap(x);
-        let delayed = if self.sensor.delay > 0.0 { self.gap_history.value_at(self.time - self.sensor.delay).unwrap_or(gap) } else { gap };
-        v.gap = self.sensor.reading(delayed);
         v.gap_true = gap;
-        v.B = x[rig::B];
+        v.B_true = x[rig::B];
+        v.u_coil = s.u_coil;
         v.i = o.current;
-        v.a_magnet = o.a_magnet + v.accel_bias;
         v.z_track = p.track_displacement(x);
         v.v_track = p.track_velocity(x);
         v.F_em = o.force;
@@ -88,6 +118,12 @@ impl MaglevPlant {
         v.v_magnet = if s.contact == Contact::Clamped { 0.0 } else { x[rig::V_M] };
         v.contact = s.contact as i32;
         v.F_load = o.load;
+        // The sensors last: with gains or a delay a tail call, nothing kept across it.
+        if self.sensors.is_plain() {
+            (v.gap, v.B, v.a_magnet) = self.sensors.plain_readings(gap, x[rig::B], o.a_magnet);
+        } else {
+            self.write_readings(v, gap, x[rig::B], o.a_magnet);
+        }
     }
 }
 
@@ -96,8 +132,8 @@ impl Model for MaglevPlant {
     fn new(_vars: &Vars) -> Self {
         MaglevPlant {
             kernel: None,
-            state: RigState { x: [0.0; rig::NX], contact: Contact::Free },
-            sensor: GapSensor::default(),
+            state: RigState { x: [0.0; rig::NX], contact: Contact::Free, u_coil: 0.0 },
+            sensors: Sensors::default(),
             gap_history: DelayLine::new(),
             time: 0.0,
             saturation_reported: false,
@@ -106,7 +142,7 @@ impl Model for MaglevPlant {
 
     fn initialize(&mut self, v: &mut Vars, _log: &Logger) -> Result<(), String> {
         let p = Self::params_from(v).map_err(|e| format!("MaglevPlant parameters: {e}"))?;
-        self.sensor = Self::sensor_from(v).map_err(|e| format!("MaglevPlant parameters: {e}"))?;
+        self.sensors = Self::sensors_from(v).map_err(|e| format!("MaglevPlant parameters: {e}"))?;
         self.state = p.initial_state(v.gap0, v.start_in_equilibrium, &Self::inputs(v))?;
         let k = p.compile();
         self.kernel = Some(k);
@@ -129,14 +165,14 @@ impl Model for MaglevPlant {
         let before = self.state.contact;
         let inp = Self::inputs(v);
         let mut s = self.state;
-        if self.sensor.delay > 0.0 && self.gap_history.is_empty() {
-            self.gap_history.push(t, p.gap(&s.x), self.sensor.delay);
+        if self.sensors.gap().delay > 0.0 && self.gap_history.is_empty() {
+            self.gap_history.push(t, p.gap(&s.x), self.sensors.gap().delay);
         }
         k.step(&mut s, &inp, h).map_err(StepError::Error)?;
         self.state = s;
         self.time = t + h;
-        if self.sensor.delay > 0.0 {
-            self.gap_history.push(self.time, p.gap(&s.x), self.sensor.delay);
+        if self.sensors.gap().delay > 0.0 {
+            self.gap_history.push(self.time, p.gap(&s.x), self.sensors.gap().delay);
         }
         if s.contact != before && log.enabled("logEvents") {
             log.info("logEvents", &format!("contact changed {before:?} -> {:?} at gap {:.6e} m", s.contact, p.gap(&s.x)));

@@ -50,6 +50,31 @@ pub fn rk4_step<const N: usize>(x: &mut [f64; N], dt: f64, mut f: impl FnMut(&[f
     }
 }
 
+/// One RK4 step of the non-autonomous `x' = f(x, v(t))` over `dt`, with an input `v` known at
+/// the stage times: `v = [v(t0), v(t0 + dt/2), v(t0 + dt)]` (classical RK4's nodes 0, 1/2,
+/// 1/2, 1). With `v` constant it is [`rk4_step`]. The plant's amplifier lag drives the coil
+/// with its exact response through it ([`super::amplifier::stage_voltages`]).
+#[inline(always)]
+pub fn rk4_step_forced<const N: usize>(x: &mut [f64; N], dt: f64, v: [f64; 3], mut f: impl FnMut(&[f64; N], f64) -> [f64; N]) {
+    let k1 = f(x, v[0]);
+    let mut tmp = *x;
+    for j in 0..N {
+        tmp[j] = x[j] + 0.5 * dt * k1[j];
+    }
+    let k2 = f(&tmp, v[1]);
+    for j in 0..N {
+        tmp[j] = x[j] + 0.5 * dt * k2[j];
+    }
+    let k3 = f(&tmp, v[1]);
+    for j in 0..N {
+        tmp[j] = x[j] + dt * k3[j];
+    }
+    let k4 = f(&tmp, v[2]);
+    for j in 0..N {
+        x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -73,6 +98,27 @@ mod tests {
             });
         }
         assert_eq!(calls, 4 * n);
+    }
+
+    /// Fourth order in dt for `x' = −x + sin t` (input at the stage times), the same as
+    /// [`rk4_step`] with a constant input.
+    #[test]
+    fn rk4_forced_is_fourth_order_and_reduces_to_rk4() {
+        let exact = |t: f64| 1.5 * (-t).exp() + 0.5 * (t.sin() - t.cos());
+        let err = |n: usize| {
+            let (dt, mut x) = (1.0 / n as f64, [1.0]);
+            for k in 0..n {
+                let t = k as f64 * dt;
+                rk4_step_forced(&mut x, dt, [t.sin(), (t + dt / 2.0).sin(), (t + dt).sin()], |x, v| [-x[0] + v]);
+            }
+            (x[0] - exact(1.0)).abs()
+        };
+        let ratio = err(20) / err(40);
+        assert!((ratio - 16.0).abs() < 1.0, "error ratio {ratio} for dt halved (fourth order: 16)");
+        let (mut a, mut b) = ([1.0, 0.3], [1.0, 0.3]);
+        rk4_step(&mut a, 0.1, |x| [x[1] + 2.0, -x[0]]);
+        rk4_step_forced(&mut b, 0.1, [2.0; 3], |x, v| [x[1] + v, -x[0]]);
+        assert_eq!(a, b);
     }
 
     #[test]

@@ -5,6 +5,7 @@
 //! track), and the air gap is `delta = z_m - w`. The electromagnetic force `F >= 0` pulls the
 //! magnet up (toward the track) and the track down.
 
+pub mod amplifier;
 pub mod beam;
 pub mod coil;
 pub mod dem_module;

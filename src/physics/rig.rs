@@ -4,7 +4,8 @@
 //! - magnet (notes, eq 1 corrected): `(m1 + m_p) z_m'' = (m1 + m_p) g − F + F_magnet`,
 //! - track at the magnet (eq 14): `w'' = (F + F_track)/M − ω1² w − 2 ζ ω1 w'`,
 //! - an optional second track mode `w2` of the same form (off by default: `w2 = 0`),
-//! - coil and flux (eq 5, 6): `N S B' = u − R i`, `i = 2 δ B / (μ0 N)`,
+//! - coil and flux (eq 5, 6): `N S B' = u_c − R i`, `i = 2 δ B / (μ0 N)`, `u_c` the voltage at
+//!   the coil (the command `u`, or with an amplifier lag its output, below),
 //! - force `F = F(B, δ)` by the chosen law (eq 2, 16, 19, 21), `δ = z_m − w − w2`.
 //!
 //! The candidate effects of the diagnosis workflow are switchable parts of this model, all off
@@ -12,8 +13,11 @@
 //! core reluctance `l_core` and saturation `B_sat` change the current of eq (5)
 //! ([`coil::current_with_core`], [`coil::saturation_factor`]); eddy currents `R_eddy` add a
 //! branch to the coil equation ([`coil::flux_rate_with_eddy`]); a payload `m_p` adds to the
-//! magnet's inertia and weight; `mode2` is a track mode the one-mode model lacks. (The gap
-//! sensor's bias and delay act on the plant's output, see [`crate::physics::sensor`].)
+//! magnet's inertia and weight; `mode2` is a track mode the one-mode model lacks; an amplifier
+//! lag `τ_a u_c' = u − u_c` (`amp_tau`) puts a first-order lag between the command and the
+//! coil ([`crate::physics::amplifier`]: its state `u_c` is [`RigState::u_coil`], advanced by
+//! its exact response, not a component of `x`). (The sensors' errors act on the plant's
+//! outputs, see [`crate::physics::sensor`].)
 //!
 //! Contact: the pole faces touch the track at `δ = gap_min`; unlevitated, the magnet rests
 //! on its landing skids on the track at `δ = gap_land` (as an EMS vehicle does, so the
@@ -22,11 +26,11 @@
 //! contact force is whatever keeps them together. A contact is released when the free
 //! relative acceleration points away from it.
 
-use super::coil;
 use super::force::ForceLaw;
-use super::integrate::{rk4_step, substeps};
+use super::integrate::{rk4_step, rk4_step_forced, substeps};
 use super::track::{Track, TrackMode};
 use super::G;
+use super::{amplifier, coil};
 use serde::{Deserialize, Serialize};
 
 pub const Z_M: usize = 0;
@@ -66,11 +70,15 @@ pub struct RigParams {
     pub m_payload: f64,
     /// A second track mode (None = off).
     pub mode2: Option<TrackMode>,
+    /// Amplifier lag `τ_a` [s] between the command `u` and the coil voltage (0 = off: the
+    /// coil gets `u`).
+    pub amp_tau: f64,
 }
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct RigInputs {
-    /// Coil voltage [V].
+    /// Coil voltage command [V] (the coil voltage itself without an amplifier lag; the
+    /// right-hand side [`RigParams::rhs`] takes it as the voltage at the coil).
     pub u: f64,
     /// External force on the track [N], down-positive.
     pub f_track: f64,
@@ -100,6 +108,10 @@ pub enum Contact {
 pub struct RigState {
     pub x: [f64; NX],
     pub contact: Contact,
+    /// Voltage at the coil [V] at the end of the last step: the amplifier's state with an
+    /// amplifier lag (`amp_tau > 0`), else the command held over the step. Starts at the
+    /// voltage that holds the initial flux, `R i` (0 without flux).
+    pub u_coil: f64,
 }
 
 impl RigParams {
@@ -122,6 +134,9 @@ impl RigParams {
         }
         if !(p.m1 + p.m_payload > 0.0) {
             return Err(format!("the magnet's mass m1 + m_payload = {} kg must be > 0", p.m1 + p.m_payload));
+        }
+        if !(p.amp_tau >= 0.0 && p.amp_tau.is_finite()) {
+            return Err(format!("amp_tau = {} s must be finite and >= 0", p.amp_tau));
         }
         if p.mode2.is_some() && p.track == Track::External {
             return Err("a second track mode (f_mode2 > 0) needs track_model 0 or 1, not 2 (external)".into());
@@ -295,7 +310,8 @@ impl RigParams {
         }
     }
 
-    /// Right-hand side `x'` (the one place the equations of motion are evaluated).
+    /// Right-hand side `x'` (the one place the equations of motion are evaluated), `inp.u`
+    /// the voltage at the coil (with an amplifier lag the amplifier's output, not the command).
     #[inline]
     pub fn rhs(&self, x: &[f64; NX], inp: &RigInputs, contact: Contact) -> [f64; NX] {
         let f = self.force(x);
@@ -380,7 +396,9 @@ impl RigParams {
     /// Advance the state over a communication step `h` [s] with inputs held constant
     /// (the reference; the FMU steps with the compiled [`super::rig_kernel::RigKernel`]);
     /// an external track starts from `z_track_in`, `v_track_in`, moving with `a_track_in`:
-    /// its displacement extrapolated quadratically over the step).
+    /// its displacement extrapolated quadratically over the step). With an amplifier lag the
+    /// coil voltage `u_c` follows the command by its exact response, and the flux equation
+    /// gets `u_c` at the RK4 stage times ([`amplifier::stage_voltages`]).
     pub fn step(&self, s: &mut RigState, inp: &RigInputs, h: f64) -> Result<(), String> {
         let n = substeps(h, self.h_max)?;
         let dt = h / n as f64;
@@ -390,8 +408,17 @@ impl RigParams {
         }
         for _ in 0..n {
             let mode = self.contact_mode(&s.x, inp);
-            rk4_step(&mut s.x, dt, |x| self.rhs(x, inp, mode));
+            if self.amp_tau > 0.0 {
+                let v = amplifier::stage_voltages(s.u_coil, inp.u, amplifier::decay(dt / 2.0, self.amp_tau));
+                rk4_step_forced(&mut s.x, dt, v, |x, u| self.rhs(x, &RigInputs { u, ..*inp }, mode));
+                s.u_coil = v[2];
+            } else {
+                rk4_step(&mut s.x, dt, |x| self.rhs(x, inp, mode));
+            }
             self.enforce_stops(&mut s.x);
+        }
+        if self.amp_tau == 0.0 {
+            s.u_coil = inp.u;
         }
         s.contact = self.contact_mode(&s.x, inp);
         if s.x.iter().any(|v| !v.is_finite()) {
@@ -403,7 +430,9 @@ impl RigParams {
     /// Initial state. In equilibrium: magnet levitating at `gap0` with `F = m1 g + F_magnet`,
     /// track statically deflected. Otherwise: magnet at rest at `gap0` with no flux; when
     /// `gap0 = gap_land` it sits on its skids and the track carries its weight, otherwise it
-    /// starts falling and the track is loaded by `F_track` only.
+    /// starts falling and the track is loaded by `F_track` only. The coil voltage `u_coil`
+    /// starts at the equilibrium voltage `R i` of that flux (0 without flux), so that an
+    /// amplifier lag starts in equilibrium too.
     pub fn initial_state(&self, gap0: f64, in_equilibrium: bool, inp: &RigInputs) -> Result<RigState, String> {
         if !(gap0 >= self.gap_min && gap0 <= self.gap_land) {
             return Err(format!("gap0 = {gap0} m must lie in [gap_min, gap_land] = [{}, {}] m", self.gap_min, self.gap_land));
@@ -437,7 +466,9 @@ impl RigParams {
             }
             x[Z_M] = gap0 + x[W] + x[W2];
         }
-        let mut s = RigState { x, contact: Contact::Free };
+        // The amplifier (if any) holds the flux: B' = 0 at u_c = R i (0 without flux).
+        let u_coil = self.r_ohm * self.current(&x);
+        let mut s = RigState { x, contact: Contact::Free, u_coil };
         s.contact = self.contact_mode(&s.x, inp);
         Ok(s)
     }
@@ -468,6 +499,7 @@ pub(crate) fn test_rig() -> RigParams {
         r_eddy: 0.0,
         m_payload: 0.0,
         mode2: None,
+        amp_tau: 0.0,
     }
 }
 

@@ -6,19 +6,21 @@
 //! `ω²` and `2 ζ ω` of the track modes, `1/(μ0 N)`, `1/(N S (1 + R/R_e))`, `1/B_sat²` — so a
 //! right-hand side costs one division (the force law's) plus one more with saturation on.
 //! The candidate effects (core reluctance, saturation, eddy currents, payload, second mode,
-//! external track) are all in it. While the magnet is free (the step path almost always) the
-//! contact test is two compares; held contact is compiled too; the contact test at a stop,
-//! impacts and projections (a few per lift) go through the reference functions unchanged.
+//! external track, amplifier lag) are all in it; the amplifier lag takes a step path of its
+//! own ([`RigKernel::step_lagged`]), so that without it the step is what it was. While the
+//! magnet is free (the step path almost always) the contact test is two compares; held
+//! contact is compiled too; the contact test at a stop, impacts and projections (a few per
+//! lift) go through the reference functions unchanged.
 //!
 //! It agrees with the reference to rounding: the multiplications by reciprocals differ from
 //! the reference's divisions in the last bits (≤ 1e-14 relative per evaluation and over
 //! closed-loop trajectories with every effect, every track and contact; tests below).
 
 use super::force::ForceLaw;
-use super::integrate::{rk4_step, substeps};
+use super::integrate::{rk4_step, rk4_step_forced, substeps};
 use super::rig::{Contact, RigInputs, RigParams, RigState, B, CONTACT_EPS, GAP_FLOOR, NX, V_M, W, W2, W2_DOT, W_DOT, Z_M};
 use super::track::Track;
-use super::{coil, G, MU0};
+use super::{amplifier, coil, G, MU0};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -43,6 +45,8 @@ pub struct RigKernel {
     inv_ns_eff: f64,
     /// Eddy branch of the terminal current `i_e = N S B' / R_e`: this is `N S / R_e` [A s/T] (0 = off).
     ns_over_re: f64,
+    /// An amplifier lag is on (`amp_tau > 0`): the step takes [`RigKernel::step_lagged`].
+    lagged: bool,
 }
 
 /// What the plant reports at a communication point, from [`RigKernel::outputs`].
@@ -83,6 +87,7 @@ impl RigParams {
             inv_bsat_sq: if self.b_sat > 0.0 { 1.0 / (self.b_sat * self.b_sat) } else { 0.0 },
             inv_ns_eff: 1.0 / (self.n_turns * self.s_m2 * eddy),
             ns_over_re: if self.r_eddy == 0.0 { 0.0 } else { self.n_turns * self.s_m2 / self.r_eddy },
+            lagged: self.amp_tau > 0.0,
         }
     }
 }
@@ -159,18 +164,20 @@ impl RigKernel {
         }
     }
 
-    /// Right-hand side `x'` under the given contact mode: the equations of [`RigParams::rhs`].
+    /// Right-hand side `x'` under the given contact mode: the equations of [`RigParams::rhs`]
+    /// (`inp.u` the voltage at the coil).
     #[inline(always)]
     pub fn rhs(&self, x: &[f64; NX], inp: &RigInputs, contact: Contact) -> [f64; NX] {
-        self.rhs_n(x, inp, contact)
+        self.rhs_n(x, inp, inp.u, contact)
     }
 
     /// [`RigKernel::rhs`] on the full state (`N = NX`) or, with the second mode off, on its
-    /// first [`NX1`] entries.
+    /// first [`NX1`] entries, with the coil voltage `u_c` [V] (the command `inp.u`, or the
+    /// amplifier's output).
     #[inline(always)]
-    fn rhs_n<const N: usize>(&self, x: &[f64; N], inp: &RigInputs, contact: Contact) -> [f64; N] {
+    fn rhs_n<const N: usize>(&self, x: &[f64; N], inp: &RigInputs, u_c: f64, contact: Contact) -> [f64; N] {
         let (gap, _, a_m, a_w, a_w2) = self.free(x, inp);
-        let b_dot = (inp.u - self.p.r_ohm * self.current(x[B], gap)) * self.inv_ns_eff;
+        let b_dot = (u_c - self.p.r_ohm * self.current(x[B], gap)) * self.inv_ns_eff;
         let (v_m, a_m, a_w, a_w2) = match contact {
             Contact::Free => (x[V_M], a_m, a_w, a_w2),
             Contact::Clamped => (0.0, 0.0, a_w, a_w2),
@@ -189,13 +196,20 @@ impl RigKernel {
 
     /// Force, magnet acceleration, terminal current and load on the track under the given
     /// contact mode: what [`RigParams::force`], [`RigParams::accelerations`],
-    /// [`RigParams::terminal_current`] and [`RigParams::load_on_track`] give.
+    /// [`RigParams::terminal_current`] and [`RigParams::load_on_track`] give, the voltage at
+    /// the coil (for the eddy branch of the current) the amplifier's output `u_coil` [V] with
+    /// an amplifier lag, else the command `inp.u`.
     #[inline]
-    pub fn outputs(&self, x: &[f64; NX], inp: &RigInputs, contact: Contact) -> RigOutputs {
+    pub fn outputs(&self, x: &[f64; NX], inp: &RigInputs, u_coil: f64, contact: Contact) -> RigOutputs {
         let (gap, f, a_free, a_w, a_w2) = self.free(x, inp);
         let i_m = self.current(x[B], gap);
-        let b_dot = (inp.u - self.p.r_ohm * i_m) * self.inv_ns_eff;
-        let current = if self.ns_over_re == 0.0 { i_m } else { i_m + b_dot * self.ns_over_re };
+        let current = if self.ns_over_re == 0.0 {
+            i_m
+        } else {
+            let u_c = if self.lagged { u_coil } else { inp.u };
+            let b_dot = (u_c - self.p.r_ohm * i_m) * self.inv_ns_eff;
+            i_m + b_dot * self.ns_over_re
+        };
         let mt = self.p.magnet_mass();
         let (a_magnet, load) = match contact {
             Contact::Free => (a_free, f),
@@ -240,13 +254,62 @@ impl RigKernel {
     fn rk4<const N: usize>(&self, x: &mut [f64; N], inp: &RigInputs, mode: Contact, dt: f64) {
         match mode {
             // Free flight, the common case, with its own copy of the stages.
-            Contact::Free => rk4_step(x, dt, |x| self.rhs_n(x, inp, Contact::Free)),
-            mode => rk4_step(x, dt, |x| self.rhs_n(x, inp, mode)),
+            Contact::Free => rk4_step(x, dt, |x| self.rhs_n(x, inp, inp.u, Contact::Free)),
+            mode => rk4_step(x, dt, |x| self.rhs_n(x, inp, inp.u, mode)),
         }
+    }
+
+    /// One substep with the amplifier lag: the coil voltages `v` at the RK4 stage times
+    /// ([`amplifier::stage_voltages`]) drive the flux equation.
+    #[inline(always)]
+    fn substep_lagged(&self, x: &mut [f64; NX], inp: &RigInputs, v: [f64; 3], dt: f64) {
+        let mode = self.contact_mode(x, inp);
+        if self.p.mode2.is_none() {
+            let mut y: [f64; NX1] = std::array::from_fn(|j| x[j]);
+            rk4_step_forced(&mut y, dt, v, |y, u| self.rhs_n(y, inp, u, mode));
+            x[..NX1].copy_from_slice(&y);
+        } else {
+            rk4_step_forced(x, dt, v, |x, u| self.rhs_n(x, inp, u, mode));
+        }
+        self.p.enforce_stops(x);
+    }
+
+    /// [`RigKernel::step`] with the amplifier lag (off the default step path): per substep
+    /// the amplifier advances by its exact response `u_c ← u + (u_c − u) e^(−Δt/τ_a)`, the
+    /// rig by RK4 driven by it.
+    #[inline(never)]
+    fn step_lagged(&self, s: &mut RigState, inp: &RigInputs, h: f64) -> Result<(), String> {
+        let p = &self.p;
+        let n = substeps(h, p.h_max)?;
+        let dt = h / n as f64;
+        if p.track == Track::External {
+            s.x[W] = inp.z_track_in;
+            s.x[W_DOT] = inp.v_track_in;
+        }
+        let d_half = amplifier::decay(0.5 * dt, p.amp_tau);
+        for _ in 0..n {
+            let v = amplifier::stage_voltages(s.u_coil, inp.u, d_half);
+            self.substep_lagged(&mut s.x, inp, v, dt);
+            s.u_coil = v[2];
+        }
+        self.finish_step(s, inp)
+    }
+
+    /// Contact mode at the end of a step; a non-finite state is an error.
+    #[inline(always)]
+    fn finish_step(&self, s: &mut RigState, inp: &RigInputs) -> Result<(), String> {
+        s.contact = self.contact_mode(&s.x, inp);
+        if !s.x.iter().all(|v| v.is_finite()) {
+            return Err(super::rig::non_finite(&s.x));
+        }
+        Ok(())
     }
 
     /// Advance over a communication step `h` [s]: what [`RigParams::step`] does.
     pub fn step(&self, s: &mut RigState, inp: &RigInputs, h: f64) -> Result<(), String> {
+        if self.lagged {
+            return self.step_lagged(s, inp, h);
+        }
         let p = &self.p;
         let n = substeps(h, p.h_max)?;
         let dt = h / n as f64;
@@ -263,11 +326,9 @@ impl RigKernel {
                 self.substep(&mut s.x, inp, dt);
             }
         }
-        s.contact = self.contact_mode(&s.x, inp);
-        if !s.x.iter().all(|v| v.is_finite()) {
-            return Err(super::rig::non_finite(&s.x));
-        }
-        Ok(())
+        // No amplifier: the coil had the command over the step.
+        s.u_coil = inp.u;
+        self.finish_step(s, inp)
     }
 }
 
@@ -354,7 +415,7 @@ mod tests {
                 };
                 let mode = [Contact::Free, Contact::Track, Contact::Landed, Contact::Clamped][(lcg(&mut seed) * 4.0) as usize];
                 let f = p.force(&x);
-                let o = k.outputs(&x, &inp, mode);
+                let o = k.outputs(&x, &inp, inp.u, mode);
                 let reference =
                     [f, p.accelerations(&x, &inp, mode, f).0, p.terminal_current(&x, inp.u), p.load_on_track(&x, &inp, mode, f)];
                 for (j, (got, want)) in [o.force, o.a_magnet, o.current, o.load].into_iter().zip(reference).enumerate() {
@@ -383,57 +444,89 @@ mod tests {
     #[test]
     fn trajectories_agree_with_the_reference_step() {
         for p in variants() {
-            for h_max in [1e-5, 1e-4] {
-                let mut p = p;
-                p.h_max = h_max;
-                let k = p.compile();
-                let inp0 = RigInputs::default();
-                let mut a = p.initial_state(5e-3, true, &inp0).unwrap();
-                let u_eq = p.r_ohm * p.current(&a.x);
-                let mut b = a;
-                let mut max_rel = 0.0f64;
-                let mut contacts = [false; 4];
-                for n in 0..6000 {
-                    let t = n as f64 * 1e-4;
-                    let u = match t {
-                        t if t < 0.1 => u_eq + 0.5,
-                        t if t < 0.2 => 0.6 * u_eq,
-                        // Demagnetize (to 0.02 T), then the magnet falls onto its skids.
-                        t if !(0.4..0.45).contains(&t) => {
-                            if a.x[B] > 0.02 {
-                                -40.0
-                            } else {
-                                0.0
-                            }
+            agrees_with_the_reference_step(p);
+        }
+    }
+
+    /// The same with an amplifier lag, much faster than a substep (3 µs) and slower (0.4 ms):
+    /// the kernel's own step path ([`RigKernel::step_lagged`]) against the reference's. (A
+    /// lag of 1.5 ms lengthens the open-loop unstable free phases enough that, with the 1/δ²
+    /// law, the rounding difference moves a contact instant by a substep.)
+    #[test]
+    fn lagged_trajectories_agree_with_the_reference_step() {
+        for (k, p) in variants().into_iter().enumerate() {
+            let mut p = p;
+            p.amp_tau = [3e-6, 4e-4][k % 2];
+            p.validate().unwrap();
+            agrees_with_the_reference_step(p);
+            // The outputs use the amplifier's output as the coil voltage.
+            let k = p.compile();
+            let s = p.initial_state(5e-3, true, &RigInputs::default()).unwrap();
+            let inp = RigInputs { u: 30.0, ..Default::default() };
+            let o = k.outputs(&s.x, &inp, 4.0, s.contact);
+            let want = p.terminal_current(&s.x, 4.0);
+            assert!((o.current - want).abs() <= 1e-14 * want.abs().max(1.0), "{p:?}: {} vs {want}", o.current);
+        }
+    }
+
+    /// The scenario of [`trajectories_agree_with_the_reference_step`] for one rig, at
+    /// `h_max` 1e-5 and 1e-4 s.
+    fn agrees_with_the_reference_step(p: RigParams) {
+        for h_max in [1e-5, 1e-4] {
+            let mut p = p;
+            p.h_max = h_max;
+            let k = p.compile();
+            let inp0 = RigInputs::default();
+            let mut a = p.initial_state(5e-3, true, &inp0).unwrap();
+            let u_eq = p.r_ohm * p.current(&a.x);
+            assert_eq!(a.u_coil, u_eq, "the coil voltage starts at the equilibrium voltage");
+            let mut b = a;
+            let mut max_rel = 0.0f64;
+            let mut contacts = [false; 4];
+            for n in 0..6000 {
+                let t = n as f64 * 1e-4;
+                let u = match t {
+                    t if t < 0.1 => u_eq + 0.5,
+                    t if t < 0.2 => 0.6 * u_eq,
+                    // Demagnetize (to 0.02 T), then the magnet falls onto its skids.
+                    t if !(0.4..0.45).contains(&t) => {
+                        if a.x[B] > 0.02 {
+                            -40.0
+                        } else {
+                            0.0
                         }
-                        _ => 60.0,
-                    };
-                    let inp = RigInputs {
-                        u,
-                        f_magnet: if t > 0.15 { 5.0 } else { 0.0 },
-                        f_track: 3.0,
-                        z_track_in: 1e-4 * (30.0 * t).sin(),
-                        v_track_in: 3e-3 * (30.0 * t).cos(),
-                        a_track_in: -0.09 * (30.0 * t).sin(),
-                    };
-                    p.step(&mut a, &inp, 1e-4).unwrap();
-                    k.step(&mut b, &inp, 1e-4).unwrap();
-                    assert_eq!(a.contact, b.contact, "{p:?} at t = {t}");
-                    contacts[a.contact as usize] = true;
-                    for j in 0..NX {
-                        let scale = [1e-2, 1.0, 1e-2, 1.0, 1.0, 1e-2, 1.0][j];
-                        max_rel = max_rel.max((a.x[j] - b.x[j]).abs() / scale);
                     }
+                    _ => 60.0,
+                };
+                let inp = RigInputs {
+                    u,
+                    f_magnet: if t > 0.15 { 5.0 } else { 0.0 },
+                    f_track: 3.0,
+                    z_track_in: 1e-4 * (30.0 * t).sin(),
+                    v_track_in: 3e-3 * (30.0 * t).cos(),
+                    a_track_in: -0.09 * (30.0 * t).sin(),
+                };
+                p.step(&mut a, &inp, 1e-4).unwrap();
+                k.step(&mut b, &inp, 1e-4).unwrap();
+                assert_eq!(a.contact, b.contact, "{p:?} at t = {t}");
+                contacts[a.contact as usize] = true;
+                for j in 0..NX {
+                    let scale = [1e-2, 1.0, 1e-2, 1.0, 1.0, 1e-2, 1.0][j];
+                    max_rel = max_rel.max((a.x[j] - b.x[j]).abs() / scale);
                 }
-                // Rounding (1e-16) grows through the open-loop unstable free phases (to
-                // ≤ 3e-10 with the 1/δ² law, ≤ 1e-13 with the others).
-                assert!(max_rel < 1e-9, "{p:?}: kernel differs from the reference by {max_rel:e}");
-                if !p.fix_magnet {
-                    assert!(
-                        contacts[Contact::Free as usize] && contacts[Contact::Track as usize] && contacts[Contact::Landed as usize],
-                        "{p:?}: the scenario should visit free flight and track contact: {contacts:?}"
-                    );
+                max_rel = max_rel.max((a.u_coil - b.u_coil).abs() / 10.0);
+                if p.amp_tau == 0.0 {
+                    assert_eq!(b.u_coil, u, "without a lag the coil had the command");
                 }
+            }
+            // Rounding (1e-16) grows through the open-loop unstable free phases (to
+            // ≤ 3e-10 with the 1/δ² law, ≤ 1e-13 with the others).
+            assert!(max_rel < 1e-9, "{p:?}: kernel differs from the reference by {max_rel:e}");
+            if !p.fix_magnet {
+                assert!(
+                    contacts[Contact::Free as usize] && contacts[Contact::Track as usize] && contacts[Contact::Landed as usize],
+                    "{p:?}: the scenario should visit free flight and track contact: {contacts:?}"
+                );
             }
         }
     }
