@@ -6,6 +6,8 @@
 #   DejaVuSans.ttf                  the plots' font                             -> fonts-dejavu-core
 # Extra groups, for the test command:  scripts/setup-system.sh test
 #   valgrind                        scripts/memcheck.sh                         -> valgrind
+#   libblas.so.3                    openseespy (the OpenSees girder FMU's tests) -> libblas3
+#   liblapack.so.3                  openseespy                                  -> liblapack3
 set -euo pipefail
 
 # True when a libclang that clang-sys (bindgen) accepts is on the machine.
@@ -22,11 +24,22 @@ have_libclang() {
     return 1
 }
 
+# True when the shared library file $1 is in a directory the dynamic loader searches.
+have_lib() {
+    local d
+    for d in /usr/lib/x86_64-linux-gnu /usr/lib/aarch64-linux-gnu /lib/x86_64-linux-gnu /lib/aarch64-linux-gnu /usr/lib /usr/local/lib; do
+        [ -e "$d/$1" ] && return 0
+    done
+    return 1
+}
+
 need=()
 have_libclang || need+=(libclang-dev)
 [ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || need+=(fonts-dejavu-core)
 if [ "${1:-}" = test ]; then
     command -v valgrind >/dev/null 2>&1 || need+=(valgrind)
+    have_lib libblas.so.3 || need+=(libblas3)
+    have_lib liblapack.so.3 || need+=(liblapack3)
 fi
 if [ ${#need[@]} -gt 0 ]; then
     echo "installing: ${need[*]}"

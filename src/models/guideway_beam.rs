@@ -1,6 +1,9 @@
 //! `GuidewayBeam.fmu`: binds the modal girder ([`crate::physics::beam`]) to its interface
 //! table `modelDescription/GuidewayBeam.toml`.
 //!
+//! A row of `n_spans` identical simply supported spans: the load acts on the span it is on
+//! (see [`crate::physics::beam`]); `span` says which.
+//!
 //! The load `F` over each communication step is held, extrapolated or interpolated as the
 //! parameter `F_hold` says ([`LoadHold`]). The load position is `x0 + V (t − t_start)`, `t_start` being the first communication point.
 //! `F_ext` (another load at the load point, e.g. a dropped weight) is held over each step.
@@ -37,6 +40,7 @@ impl GuidewayBeam {
             rho_a: v.rhoA,
             span: v.L,
             n_modes: usize::try_from(v.n_modes).map_err(|_| format!("n_modes = {} must be 1 to 50", v.n_modes))?,
+            n_spans: usize::try_from(v.n_spans).map_err(|_| format!("n_spans = {} must be 1 to 100", v.n_spans))?,
             zeta: v.zeta,
             x0: v.x0,
             speed: v.V,
@@ -55,6 +59,7 @@ impl GuidewayBeam {
         v.z_mid = o.z_mid;
         v.v_mid = o.v_mid;
         v.a_load = o.a_load;
+        v.span = o.span;
     }
 }
 
@@ -74,16 +79,19 @@ impl Model for GuidewayBeam {
 
     fn do_step(&mut self, v: &mut Vars, _t: f64, h: f64, log: &Logger) -> Result<(), StepError> {
         let p = self.params.ok_or_else(|| StepError::Error("not initialized".into()))?;
-        let was_on = p.on_span(self.state.t);
+        let was = p.span_index(p.load_position(self.state.t));
         self.scratch.clone_from(&self.state);
         p.step_cached(&mut self.scratch, v.F, v.F_ext, h, &mut self.cache).map_err(StepError::Error)?;
         std::mem::swap(&mut self.state, &mut self.scratch);
-        let on = p.on_span(self.state.t);
-        if on != was_on && log.enabled("logEvents") {
-            log.info(
-                "logEvents",
-                &format!("load {} the span at x = {:.6} m", if on { "entered" } else { "left" }, p.load_position(self.state.t)),
-            );
+        let x = p.load_position(self.state.t);
+        let now = p.span_index(x);
+        if now != was && log.enabled("logEvents") {
+            let what = match (was, now) {
+                (0, _) => format!("load entered span {now}"),
+                (_, n) if n as usize > p.n_spans => "load left the last span".to_string(),
+                _ => format!("load moved from span {was} to span {now}"),
+            };
+            log.info("logEvents", &format!("{what} at x = {x:.6} m"));
         }
         Self::write_outputs(&p, &self.state, v);
         Ok(())

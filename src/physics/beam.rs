@@ -8,6 +8,13 @@
 //! - projected on `φ_i` (eq 12–13), with modal damping added:
 //!   `q̈_i + 2ζω_i q̇_i + ω_i² q_i = Q_i / M_i`, `Q_i = φ_i(x_F) F`, `M_i = ρA L / 2`.
 //!
+//! **A row of spans.** A guideway is `n_spans` identical simply supported spans end to end,
+//! span `j` (0-based) from `jL` to `(j + 1)L`: each span has its own modal coordinates and
+//! rings on its own (simple supports carry no moment from one span to the next); the load at
+//! `x_F` acts on the span it is on, through that span's mode shapes at the local position
+//! `x_F − jL` ([`BeamParams::span_at`]). Off the row (`x_F < 0` or `x_F > n_spans L`: the
+//! rigid approach and far side) it acts on none.
+//!
 //! With one mode this is eq (14): `w = φ1 q1` obeys `ẅ = (2 φ1² / m2) F − ω1² w − 2ζω1 ẇ`
 //! with `m2 = ρA L`, which is MaglevPlant's internal track (`track_model = 1`) with
 //! `phi1 = φ1(x_F)` and `k_t = m2 ω1²`.
@@ -31,6 +38,9 @@ use std::f64::consts::PI;
 
 /// Largest number of modes the girder takes.
 pub const MAX_MODES: usize = 50;
+
+/// Largest number of spans in a row.
+pub const MAX_SPANS: usize = 100;
 
 /// Eq (11) restricted to the span: `φ_i(x)` for `0 ≤ x ≤ L`, 0 off the girder.
 #[inline]
@@ -207,6 +217,8 @@ pub struct BeamParams {
     /// Span L [m].
     pub span: f64,
     pub n_modes: usize,
+    /// Spans in the row, each of length `span` (1: a single span).
+    pub n_spans: usize,
     /// Modal damping ratio ζ (every mode).
     pub zeta: f64,
     /// Load position at the start [m].
@@ -227,14 +239,19 @@ pub struct BeamOutputs {
     pub z_load: f64,
     pub v_load: f64,
     pub a_load: f64,
-    /// Midspan deflection [m] and velocity [m/s].
+    /// Midspan deflection [m] and velocity [m/s] of the span under the load (the first
+    /// before the row, the last after it).
     pub z_mid: f64,
     pub v_mid: f64,
+    /// 1-based index of the span under the load; 0 before the row, `n_spans + 1` after it.
+    pub span: i32,
 }
 
 /// Modal coordinates, the time since the start and the load history.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct BeamState {
+    /// Modal coordinates [m] and their rates, span by span: `q[j n_modes + k]` is mode
+    /// `k + 1` of span `j`.
     pub q: Vec<f64>,
     pub qd: Vec<f64>,
     /// Time since the start [s] (the load is at `x0 + V t`).
@@ -256,6 +273,9 @@ impl BeamParams {
         }
         if !(1..=MAX_MODES).contains(&p.n_modes) {
             return Err(format!("n_modes = {} must be 1 to {MAX_MODES}", p.n_modes));
+        }
+        if !(1..=MAX_SPANS).contains(&p.n_spans) {
+            return Err(format!("n_spans = {} must be 1 to {MAX_SPANS}", p.n_spans));
         }
         if !(0.0..1.0).contains(&p.zeta) {
             return Err(format!("zeta = {} must be in [0, 1) (underdamped modes)", p.zeta));
@@ -292,17 +312,69 @@ impl BeamParams {
         self.x0 + self.speed * t
     }
 
-    /// Is the load on the span at time `t`?
+    /// Length of the row, `n_spans L` [m].
+    pub fn row_length(&self) -> f64 {
+        self.n_spans as f64 * self.span
+    }
+
+    /// The span under a point `x` of the row and the position on it: `(j, x − jL)` with
+    /// `j = ⌊x/L⌋` (0-based; a point on an inner support belongs to the span after it, where
+    /// every mode shape is 0 there as on the span before), `None` off the row.
+    #[inline]
+    pub fn span_at(&self, x: f64) -> Option<(usize, f64)> {
+        if !(0.0..=self.row_length()).contains(&x) {
+            return None;
+        }
+        if self.n_spans == 1 {
+            return Some((0, x));
+        }
+        let j = ((x / self.span).floor() as usize).min(self.n_spans - 1);
+        Some((j, x - j as f64 * self.span))
+    }
+
+    /// Eq (11) and its slope at a point of the row: the span under it and the basis there
+    /// (`(0, zeros)` off the row).
+    #[inline]
+    fn row_basis(&self, x: f64) -> (Option<usize>, [f64; MAX_MODES], [f64; MAX_MODES]) {
+        match self.span_at(x) {
+            Some((j, local)) => {
+                let (shape, slope) = mode_basis(local, self.span, self.n_modes);
+                (Some(j), shape, slope)
+            }
+            None => (None, [0.0; MAX_MODES], [0.0; MAX_MODES]),
+        }
+    }
+
+    /// The span whose midspan the outputs report: the one under the load at `x`, the first
+    /// before the row, the last after it (0-based).
+    fn reported_span(&self, x: f64) -> usize {
+        match self.span_at(x) {
+            Some((j, _)) => j,
+            None if x < 0.0 => 0,
+            None => self.n_spans - 1,
+        }
+    }
+
+    /// 1-based index of the span under the load at `x`: 0 before the row, `n_spans + 1` after.
+    pub fn span_index(&self, x: f64) -> i32 {
+        match self.span_at(x) {
+            Some((j, _)) => j as i32 + 1,
+            None if x < 0.0 => 0,
+            None => self.n_spans as i32 + 1,
+        }
+    }
+
+    /// Is the load on the row (on a span) at time `t`?
     pub fn on_span(&self, t: f64) -> bool {
-        (0.0..=self.span).contains(&self.load_position(t))
+        self.span_at(self.load_position(t)).is_some()
     }
 
     /// At rest, undeflected, at `t = 0`, with the load input `force_n` and the other load
     /// `f_ext_n` applied from now on.
     pub fn rest(&self, force_n: f64, f_ext_n: f64) -> BeamState {
         BeamState {
-            q: vec![0.0; self.n_modes],
-            qd: vec![0.0; self.n_modes],
+            q: vec![0.0; self.n_modes * self.n_spans],
+            qd: vec![0.0; self.n_modes * self.n_spans],
             t: 0.0,
             f_prev: force_n,
             h_prev: 0.0,
@@ -310,33 +382,41 @@ impl BeamParams {
         }
     }
 
-    /// Statically deflected under `force_n + f_ext_n` at the start position `x0`, at `t = 0`.
+    /// Statically deflected under `force_n + f_ext_n` at the start position `x0` (the span
+    /// it is on; the others undeflected), at `t = 0`.
     pub fn static_state(&self, force_n: f64, f_ext_n: f64) -> BeamState {
         let mut s = self.rest(force_n, f_ext_n);
         let m = self.modal_mass();
-        for (k, q) in s.q.iter_mut().enumerate() {
-            let i = k + 1;
-            *q = static_modal_coordinate(generalized_force(i as u32, self.x0, self.span, force_n + f_ext_n), m, self.omega(i));
+        if let Some((j, local)) = self.span_at(self.x0) {
+            let n = self.n_modes;
+            for (k, q) in s.q[j * n..(j + 1) * n].iter_mut().enumerate() {
+                let i = k + 1;
+                *q = static_modal_coordinate(generalized_force(i as u32, local, self.span, force_n + f_ext_n), m, self.omega(i));
+            }
         }
         s
     }
 
-    /// Eq (9): deflection [m] at `x`.
+    /// The modal coordinates and rates of the span under `x` with the basis there (`None` off
+    /// the row).
+    fn at(&self, x: f64) -> Option<(std::ops::Range<usize>, [f64; MAX_MODES], [f64; MAX_MODES])> {
+        let (j, shape, slope) = self.row_basis(x);
+        j.map(|j| (j * self.n_modes..(j + 1) * self.n_modes, shape, slope))
+    }
+
+    /// Eq (9): deflection [m] at `x` on the row (0 off it).
     pub fn deflection(&self, s: &BeamState, x: f64) -> f64 {
-        let (shape, _) = mode_basis(x, self.span, self.n_modes);
-        s.q.iter().zip(&shape).map(|(q, phi)| phi * q).sum()
+        self.at(x).map_or(0.0, |(r, shape, _)| s.q[r].iter().zip(&shape).map(|(q, phi)| phi * q).sum())
     }
 
     /// Local velocity `∂w/∂t` [m/s] at `x`.
     pub fn velocity(&self, s: &BeamState, x: f64) -> f64 {
-        let (shape, _) = mode_basis(x, self.span, self.n_modes);
-        s.qd.iter().zip(&shape).map(|(qd, phi)| phi * qd).sum()
+        self.at(x).map_or(0.0, |(r, shape, _)| s.qd[r].iter().zip(&shape).map(|(qd, phi)| phi * qd).sum())
     }
 
     /// Slope `∂w/∂x` at `x`.
     pub fn slope(&self, s: &BeamState, x: f64) -> f64 {
-        let (_, slope) = mode_basis(x, self.span, self.n_modes);
-        s.q.iter().zip(&slope).map(|(q, d)| d * q).sum()
+        self.at(x).map_or(0.0, |(r, _, slope)| s.q[r].iter().zip(&slope).map(|(q, d)| d * q).sum())
     }
 
     /// Rate of the deflection under the moving load, `d/dt w(x_F(t), t) = w_t + V w_x` [m/s].
@@ -351,12 +431,13 @@ impl BeamParams {
     pub fn load_point_acceleration(&self, s: &BeamState) -> f64 {
         let x = self.load_position(s.t);
         let (m, v) = (self.modal_mass(), self.speed);
-        let (shape, slope) = mode_basis(x, self.span, self.n_modes);
+        let Some((r, shape, slope)) = self.at(x) else { return 0.0 };
+        let (q, qd) = (&s.q[r.clone()], &s.qd[r]);
         (0..self.n_modes)
             .map(|k| {
                 let curvature = -((k + 1) as f64 * PI / self.span).powi(2) * shape[k];
-                let qdd = modal_acceleration(shape[k] * s.f_end, m, self.omega(k + 1), self.zeta, s.q[k], s.qd[k]);
-                shape[k] * qdd + 2.0 * v * slope[k] * s.qd[k] + v * v * curvature * s.q[k]
+                let qdd = modal_acceleration(shape[k] * s.f_end, m, self.omega(k + 1), self.zeta, q[k], qd[k]);
+                shape[k] * qdd + 2.0 * v * slope[k] * qd[k] + v * v * curvature * q[k]
             })
             .sum()
     }
@@ -368,13 +449,15 @@ impl BeamParams {
     pub fn outputs(&self, s: &BeamState) -> BeamOutputs {
         let x = self.load_position(s.t);
         let (m, v) = (self.modal_mass(), self.speed);
-        let (shape, slope) = mode_basis(x, self.span, self.n_modes);
+        let (_, shape, slope) = self.row_basis(x);
         let (mid, _) = mode_basis(0.5 * self.span, self.span, self.n_modes);
         let root = (self.ei / self.rho_a).sqrt();
-        let mut o = BeamOutputs { x_load: x, ..Default::default() };
+        let mut o = BeamOutputs { x_load: x, span: self.span_index(x), ..Default::default() };
         let (mut w_t, mut w_x) = (0.0, 0.0);
+        // The span under the load (zero shapes off the row) and the one whose midspan is reported.
+        let off = self.reported_span(x) * self.n_modes;
         for k in 0..self.n_modes {
-            let (q, qd) = (s.q[k], s.qd[k]);
+            let (q, qd) = (s.q[off + k], s.qd[off + k]);
             let kk = (k + 1) as f64 * PI / self.span;
             let omega = kk * kk * root; // eq (10)
             o.z_load += shape[k] * q;
@@ -414,18 +497,31 @@ impl BeamParams {
         let (f_line, f_rate) = self.load_line(s, force_n, h);
         let f_start = f_line + f_ext_n;
         let osc = cache.oscillators(self, dt);
-        // Eq (13) per unit modal mass at a substep's start and end: φ_i(x_F) F / M_i.
-        let (mut shape_a, _) = mode_basis(self.load_position(s.t), self.span, self.n_modes);
+        let zeros = [0.0; MAX_MODES];
+        // Eq (13) per unit modal mass at a substep's start and end: φ_i(x_F) F / M_i, on the
+        // span under the load (zero on the others).
+        let (mut span_a, mut shape_a, _) = self.row_basis(self.load_position(s.t));
         for j in 0..n {
             let (ta, tb) = (j as f64 * dt, (j + 1) as f64 * dt);
             let (fa, fb) = (f_start + f_rate * ta, f_start + f_rate * tb);
-            let shape_b = if self.speed == 0.0 { shape_a } else { mode_basis(self.load_position(s.t + tb), self.span, self.n_modes).0 };
-            for (k, o) in osc.iter().enumerate() {
-                let qa = shape_a[k] * fa * inv_m;
-                let qb = shape_b[k] * fb * inv_m;
-                o.advance_ramp(&mut s.q[k], &mut s.qd[k], qa, (qb - qa) / dt);
+            let (span_b, shape_b) = if self.speed == 0.0 {
+                (span_a, shape_a)
+            } else {
+                let (jb, sb, _) = self.row_basis(self.load_position(s.t + tb));
+                (jb, sb)
+            };
+            for span in 0..self.n_spans {
+                // A single span takes the shapes as they are (zeros off it), as before spans.
+                let sa = if self.n_spans == 1 || span_a == Some(span) { &shape_a } else { &zeros };
+                let sb = if self.n_spans == 1 || span_b == Some(span) { &shape_b } else { &zeros };
+                let off = span * self.n_modes;
+                for (k, o) in osc.iter().enumerate() {
+                    let qa = sa[k] * fa * inv_m;
+                    let qb = sb[k] * fb * inv_m;
+                    o.advance_ramp(&mut s.q[off + k], &mut s.qd[off + k], qa, (qb - qa) / dt);
+                }
             }
-            shape_a = shape_b;
+            (span_a, shape_a) = (span_b, shape_b);
         }
         s.t += h;
         s.f_prev = force_n;
@@ -448,6 +544,7 @@ mod tests {
             rho_a: 2.66,
             span: 1.0,
             n_modes: n,
+            n_spans: 1,
             zeta: 0.02,
             x0: 0.25,
             speed: 0.0,
@@ -578,6 +675,89 @@ mod tests {
                 assert!((g - w).abs() <= 1e-12 * w.abs().max(1e-9), "{got:?} vs {want:?}");
             }
         }
+    }
+
+    #[test]
+    fn span_at_splits_the_row() {
+        let mut b = rig_beam(3);
+        b.n_spans = 3;
+        assert_eq!(b.span_at(-1e-9), None);
+        assert_eq!(b.span_at(0.0), Some((0, 0.0)));
+        assert_eq!(b.span_at(0.4), Some((0, 0.4)));
+        let (j, x) = b.span_at(1.25).unwrap();
+        assert!(j == 1 && (x - 0.25).abs() < 1e-15);
+        assert_eq!(b.span_at(3.0), Some((2, 1.0)));
+        assert_eq!(b.span_at(3.0 + 1e-9), None);
+        assert_eq!([b.span_index(-0.1), b.span_index(0.5), b.span_index(2.5), b.span_index(3.5)], [0, 1, 3, 4]);
+        b.n_spans = 0;
+        assert!(b.validate().unwrap_err().contains("n_spans"));
+    }
+
+    /// A load moving slowly over three spans deflects the span it is on as a static point load
+    /// does, `F a² b² / (3 EI L)` under the load at `a` from the span's left support
+    /// (`b = L − a`), and leaves the spans behind it to ring down on their own.
+    #[test]
+    fn row_of_spans_carries_the_load_from_span_to_span() {
+        let mut b = rig_beam(20);
+        b.n_spans = 3;
+        b.zeta = 0.3;
+        b.speed = 0.5;
+        b.x0 = -0.1;
+        let f = 50.0;
+        let mut s = b.rest(f, 0.0);
+        let h = 1e-3;
+        let mut checked = [0; 3];
+        let mut k = 0;
+        while b.load_position(s.t) < 3.1 {
+            b.step(&mut s, f, 0.0, h).unwrap();
+            k += 1;
+            let x = b.load_position(s.t);
+            let o = b.outputs(&s);
+            if let Some((j, a)) = b.span_at(x) {
+                assert_eq!(o.span, j as i32 + 1);
+                // Away from the entry transient (0.15 m into each span) the response is quasi-static.
+                if (0.15..0.85).contains(&a) && k % 20 == 0 {
+                    let exact = f * a * a * (1.0 - a) * (1.0 - a) / (3.0 * b.ei * b.span);
+                    assert!((o.z_load / exact - 1.0).abs() < 0.02, "span {j}, a = {a:.3}: {} vs {exact}", o.z_load);
+                    checked[j] += 1;
+                    // The spans ahead are still undeflected.
+                    for later in j + 1..3 {
+                        assert!(s.q[later * 20..(later + 1) * 20].iter().all(|q| *q == 0.0));
+                    }
+                }
+            } else {
+                assert_eq!(o.z_load, 0.0);
+            }
+        }
+        assert!(checked.iter().all(|c| *c > 10), "{checked:?}");
+        // After the row: every span rings down towards zero.
+        assert_eq!(b.outputs(&s).span, 4);
+        for j in 0..3 {
+            let w = b.deflection(&s, j as f64 + 0.5);
+            assert!(w.abs() < 1e-3 * f / (48.0 * b.ei), "span {j} midspan still at {w}");
+        }
+    }
+
+    /// While the load is on the first span of a row, that span is the single span (the same
+    /// arithmetic, to the bit) and the second is at rest.
+    #[test]
+    fn the_first_span_of_a_row_is_the_single_span() {
+        let mut b = rig_beam(12);
+        b.speed = 20.0;
+        b.x0 = -0.1;
+        b.hold = LoadHold::Extrapolate;
+        let mut row = b;
+        row.n_spans = 2;
+        let (mut s, mut r) = (b.rest(0.0, 0.0), row.rest(0.0, 0.0));
+        for k in 0..500 {
+            let f = 60.0 + k as f64;
+            b.step(&mut s, f, 1.0, 1e-4).unwrap();
+            row.step(&mut r, f, 1.0, 1e-4).unwrap();
+        }
+        assert!(b.load_position(s.t) > 0.8 && b.load_position(s.t) < 1.0);
+        assert_eq!((&r.q[..12], &r.qd[..12]), (&s.q[..], &s.qd[..]));
+        assert!(r.q[12..].iter().chain(&r.qd[12..]).all(|q| *q == 0.0));
+        assert_eq!(row.outputs(&r), b.outputs(&s));
     }
 
     #[test]

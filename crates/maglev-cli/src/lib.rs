@@ -6,6 +6,7 @@
 //! - [`package`]: build the cdylib crates and write `target/fmu/<Model>.fmu`.
 //! - [`scenarios`], [`dem_scenarios`], [`crossing`]: the papers' scenarios (seed 000, seed
 //!   001) and the vehicle crossing.
+//! - [`bridge`]: the controller on a multi-mode girder (issue 14, docs/bridges.md).
 //! - [`coupled`], [`ssp`]: plant + controller (+ girder) systems and their SSP archives.
 //! - [`analysis`]: poles (ERA), stability sweep, force-model fit, response metrics.
 //! - [`diagnose`]: compare a rig record with a model, name the missing effect, add it and
@@ -21,6 +22,7 @@
 pub mod abi;
 pub mod analysis;
 pub mod bench;
+pub mod bridge;
 pub mod cli;
 pub mod coupled;
 pub mod crossing;

@@ -159,7 +159,7 @@ pub fn lightest_stable(cells: &[Cell], grid: &Grid, ci: usize) -> Vec<(f64, Opti
         .collect()
 }
 
-fn color(x: f64) -> plotters::style::RGBColor {
+pub fn color(x: f64) -> plotters::style::RGBColor {
     // x in [0, 1] -> dark blue .. yellow (viridis-like, 5 stops).
     let stops = [(68.0, 1.0, 84.0), (59.0, 82.0, 139.0), (33.0, 145.0, 140.0), (94.0, 201.0, 98.0), (253.0, 231.0, 37.0)];
     let x = x.clamp(0.0, 1.0) * 4.0;

@@ -17,6 +17,8 @@ fn main() -> ExitCode {
         Command::Simulate(a) => cli::simulate::run(a),
         Command::Poles(a) => cli::poles::run(a),
         Command::Sweep(a) => cli::sweep::run(a),
+        Command::BridgePoles(a) => cli::bridge_poles::run(a),
+        Command::BridgeSweep(a) => cli::bridge_sweep::run(a),
         Command::FitForce(a) => cli::fit_force::run(a),
         Command::StaticData(a) => cli::static_data::run(a),
         Command::Interface(a) => cli::interface::run(a),

@@ -13,6 +13,8 @@ use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 
 pub mod bench;
+pub mod bridge_poles;
+pub mod bridge_sweep;
 pub mod coupling;
 pub mod diagnose;
 pub mod fit_force;
@@ -43,6 +45,10 @@ pub enum Command {
     Poles(poles::Args),
     /// Stability chart, track stiffness x loop delay, PD and FL, on all cores
     Sweep(sweep::Args),
+    /// The bridge loop (controller + plant + GuidewayBeam) linearized through the FMUs: the eigenvalue that crosses
+    BridgePoles(bridge_poles::Args),
+    /// Stability chart for bridges, girder first-mode frequency x magnet position, FL and PD, on all cores
+    BridgeSweep(bridge_sweep::Args),
     /// Least-squares fit of the force laws eq (16), (19), (21) to static data
     FitForce(fit_force::Args),
     /// Static levitation data from the plant FMU (clamped magnet, 26 gaps 3-8 mm)
@@ -181,6 +187,11 @@ pub fn scenarios() -> String {
             "The magnet crosses a flexible {} m girder (GuidewayBeam, 10 modes) at 10, 20, 30, 40 m/s, both controllers",
             crate::crossing::SPAN
         ),
+    ));
+    list.push((
+        "bridge-drop",
+        "The issue-14 case: 1 m girder, 10 modes, magnet at midspan, step and a 0.2 kg drop; model-based vs kinematic track estimate"
+            .into(),
     ));
     list.push(("all", "every scenario above".into()));
     let w = list.iter().map(|(n, _)| n.len()).max().unwrap_or(0);

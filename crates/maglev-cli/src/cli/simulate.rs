@@ -26,17 +26,22 @@ pub struct Args {
 pub fn run(a: Args) -> anyhow::Result<()> {
     let which = a.scenario.as_str();
     let crossing = which == "crossing" || which == "all";
+    let bridge = which == "bridge-drop" || which == "all";
     let (list, dem_list): (Vec<&scenarios::Scenario>, Vec<&'static dem_scenarios::DemScenario>) = if which == "all" {
         (scenarios::ALL.iter().collect(), dem_scenarios::ALL.iter().collect())
-    } else if which == "crossing" {
+    } else if which == "crossing" || which == "bridge-drop" {
         (vec![], vec![])
     } else if let Some(sc) = scenarios::find(which) {
         (vec![sc], vec![])
     } else if let Some(sc) = dem_scenarios::find(which) {
         (vec![], vec![sc])
     } else {
-        let names: Vec<&str> =
-            scenarios::ALL.iter().map(|s| s.name).chain(dem_scenarios::ALL.iter().map(|s| s.name)).chain(["crossing", "all"]).collect();
+        let names: Vec<&str> = scenarios::ALL
+            .iter()
+            .map(|s| s.name)
+            .chain(dem_scenarios::ALL.iter().map(|s| s.name))
+            .chain(["crossing", "bridge-drop", "all"])
+            .collect();
         anyhow::bail!("unknown scenario '{which}' (scenarios: {}; see `maglev help`)", names.join(", "));
     };
     if a.ideal_current && !list.is_empty() && dem_list.is_empty() {
@@ -84,6 +89,27 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if crossing {
         println!();
         run_crossing(out).context("scenario crossing")?;
+    }
+    if bridge {
+        println!();
+        run_bridge_drop(out).context("scenario bridge-drop")?;
+    }
+    Ok(())
+}
+
+/// The issue-14 case with both track estimates: CSV, PNG and a summary.
+fn run_bridge_drop(out: &Path) -> anyhow::Result<()> {
+    use crate::bridge;
+    let (summaries, files) = bridge::run_drop(&package::fmu_dir(), out).map_err(anyhow::Error::msg)?;
+    println!("bridge-drop: 1 m girder (13.8 Hz, 10 modes, zeta = 2 %), magnet at midspan, controller told the first mode there");
+    println!("  {:<62} {:>26} {:>22} {:>20}", "track estimate", "max |gap - set-point| [mm]", "last 0.2 s [mm]", "first contact [s]");
+    for (label, s) in &summaries {
+        let title = bridge::ESTIMATES.iter().find(|e| e.0 == *label).map(|e| e.1).unwrap_or(label);
+        let contact = s.first_contact.map(|t| format!("{t:.4}")).unwrap_or_else(|| "none".into());
+        println!("  {:<62} {:>26.3} {:>22.4} {:>20}", title, s.worst * 1e3, s.end * 1e3, contact);
+    }
+    for f in files {
+        println!("  wrote {}", f.display());
     }
     Ok(())
 }
