@@ -34,42 +34,55 @@ pub const T_ENTRY: f64 = 0.8;
 pub const T_ON: f64 = 0.01;
 /// Simulated time after the magnet has left the span [s].
 pub const T_AFTER: f64 = 0.2;
-/// Modes of the girder.
+/// Modes of each span.
 pub const N_MODES: u32 = 10;
+/// Spans in the row the magnet crosses.
+pub const N_SPANS: u32 = 3;
 
-/// The two controllers compared.
+/// The controllers compared.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Law {
-    /// Seed 000 feedback linearization (controller `mode = 0`).
+    /// Seed 000 feedback linearization in its rigid-track form (controller `mode = 0`,
+    /// `track_model = 0`: the dynamic extension), the crossing's FL before issue 14.
     FeedbackLinearization,
+    /// The FL design for an elastic guideway: the controller's defaults (the kinematic track
+    /// estimate) told the span's first mode at midspan (`track_model = 1`, `m2 = ρA L`,
+    /// `phi1 = 1`, `k_t = m2 ω1²`; [`crate::bridge::told_first_mode_at_midspan`]).
+    Elastic,
     /// Conventional PD gap law (`mode = 1`, kp = 4e4 1/s², kd = 283 1/s).
     Pd,
 }
 
 impl Law {
+    /// The laws of the crossing table, in its order.
+    pub const ALL: [Law; 3] = [Law::Elastic, Law::FeedbackLinearization, Law::Pd];
+
     pub fn code(self) -> f64 {
         match self {
-            Law::FeedbackLinearization => 0.0,
+            Law::FeedbackLinearization | Law::Elastic => 0.0,
             Law::Pd => 1.0,
         }
     }
     pub fn short(self) -> &'static str {
         match self {
-            Law::FeedbackLinearization => "fl",
+            Law::Elastic => "fl",
+            Law::FeedbackLinearization => "fl-rigid",
             Law::Pd => "pd",
         }
     }
     pub fn title(self) -> &'static str {
         match self {
+            Law::Elastic => "FL (elastic design, told the first mode at midspan)",
             Law::FeedbackLinearization => "FL (rigid-track law)",
             Law::Pd => "PD",
         }
     }
     pub fn parse(s: &str) -> Result<Law, String> {
         match s {
-            "fl" => Ok(Law::FeedbackLinearization),
+            "fl" => Ok(Law::Elastic),
+            "fl-rigid" => Ok(Law::FeedbackLinearization),
             "pd" => Ok(Law::Pd),
-            _ => Err(format!("controller '{s}': expected fl or pd")),
+            _ => Err(format!("controller '{s}': expected fl, fl-rigid or pd")),
         }
     }
 }
@@ -103,23 +116,32 @@ pub fn spec(v: f64, law: Law) -> Result<SystemSpec, String> {
     let mut s = SystemSpec::from_scenario(base).with_girder(&g);
     s.name = format!("crossing-{}-{}ms", law.short(), v);
     s.description = format!(
-        "{} controller: the magnet lifts off its skids at t = {T_ON} s on the rigid approach and crosses a {} m girder ({} modes, f1 = {:.1} Hz) at {v} m/s from t = {T_ENTRY} s",
+        "{} controller: the magnet lifts off its skids at t = {T_ON} s on the rigid approach and crosses {N_SPANS} simply supported {} m spans ({} modes each, f1 = {:.1} Hz) at {v} m/s from t = {T_ENTRY} s",
         law.title(),
         g.span,
         g.n_modes,
         g.omega1() / (2.0 * std::f64::consts::PI)
     );
+    s.component_mut("beam").ok_or("no girder")?.set("n_spans", N_SPANS as f64);
     let ctrl = s.component_mut("controller").ok_or("no controller")?;
     ctrl.set("mode", law.code());
     ctrl.set("t_on", T_ON);
-    ctrl.set("track_model", 0.0);
+    match law {
+        Law::Elastic => {
+            for (k, x) in crate::bridge::told_first_mode_at_midspan(&g) {
+                ctrl.set(k, x);
+            }
+        }
+        Law::FeedbackLinearization | Law::Pd => ctrl.set("track_model", 0.0),
+    }
     // A whole number of communication steps (FMUs refuse to step past their stop time).
-    s.t_end = ((T_ENTRY + g.span / v + T_AFTER) / s.h).ceil() * s.h;
+    s.t_end = ((T_ENTRY + N_SPANS as f64 * g.span / v + T_AFTER) / s.h).ceil() * s.h;
     Ok(s)
 }
 
 /// Variables recorded in a crossing run.
-pub const RECORD: &[&str] = &["beam.x_load", "plant.gap", "beam.z_mid", "beam.z_load", "plant.F_load", "controller.u", "plant.contact"];
+pub const RECORD: &[&str] =
+    &["beam.x_load", "plant.gap", "beam.z_mid", "beam.z_load", "plant.F_load", "controller.u", "plant.contact", "beam.span"];
 
 fn constant_5mm(_t: f64) -> Stimulus {
     Stimulus { gap_ref: 0.005, ..Default::default() }
@@ -178,7 +200,7 @@ pub fn summarize(t: &Table, v: f64, law: Law) -> Summary {
 pub fn plot(runs: &[(f64, Table)], law: Law, path: &Path) -> Result<(), String> {
     use crate::plot::{stacked, Panel, Series, COLORS};
     let span = girder(1.0).span;
-    let (lo, hi) = (-0.25 * span, 2.0 * span);
+    let (lo, hi) = (-0.25 * span, (N_SPANS as f64 + 1.0) * span);
     let mut data: Vec<(String, Vec<f64>, Vec<f64>, Vec<f64>)> = Vec::new();
     for (v, t) in runs {
         let (x, gap, mid) = (t.col("beam.x_load"), t.col("plant.gap"), t.col("beam.z_mid"));
@@ -202,9 +224,9 @@ pub fn plot(runs: &[(f64, Table)], law: Law, path: &Path) -> Result<(), String> 
         .collect();
     let panels = vec![
         Panel { ylabel: "gap [mm]".into(), series: gap_series },
-        Panel { ylabel: "midspan deflection [mm]".into(), series: mid_series },
+        Panel { ylabel: "midspan deflection of the span under the magnet [mm]".into(), series: mid_series },
     ];
-    let title = format!("Magnet crossing a {span} m girder (13.8 Hz, 10 modes), {} controller", law.title());
+    let title = format!("Magnet crossing {N_SPANS} spans of {span} m (13.8 Hz, 10 modes), {}", law.title());
     stacked(path, &title, "load position x [m]", &panels)
 }
 
@@ -213,7 +235,7 @@ pub fn plot(runs: &[(f64, Table)], law: Law, path: &Path) -> Result<(), String> 
 pub fn run_all(fmu_dir: &Path, out: &Path) -> Result<(Vec<Summary>, Vec<PathBuf>), String> {
     let mut summaries = Vec::new();
     let mut files = Vec::new();
-    for law in [Law::FeedbackLinearization, Law::Pd] {
+    for law in Law::ALL {
         let mut runs = Vec::new();
         for &v in SPEEDS {
             let t = simulate(v, law, fmu_dir)?;

@@ -18,8 +18,8 @@ pub struct Args {
     /// Crossing speed [m/s] (with --beam)
     #[arg(long, value_name = "V", default_value = "20", value_parser = speed, allow_negative_numbers = true, requires = "beam")]
     pub speed: f64,
-    /// Controller of the crossing (with --beam): feedback linearization or PD
-    #[arg(long, value_name = "fl|pd", default_value = "fl", value_parser = crossing::Law::parse, requires = "beam")]
+    /// Controller of the crossing (with --beam): FL elastic design, FL rigid-track law, or PD
+    #[arg(long, value_name = "fl|fl-rigid|pd", default_value = "fl", value_parser = crossing::Law::parse, requires = "beam")]
     pub controller: crossing::Law,
     /// Also run the system in the built-in master and write its trajectory to FILE
     #[arg(long, value_name = "FILE")]
