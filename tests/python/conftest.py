@@ -114,6 +114,25 @@ def fe_beam_fmu(tmp_path_factory) -> pathlib.Path:
 
 
 @pytest.fixture(scope="session")
+def opensees_girder_fmu(tmp_path_factory) -> pathlib.Path:
+    """tests/python/opensees_girder/opensees_girder.py (an OpenSees girder) exported with
+    pythonfmu into a temporary directory, once per session."""
+    import sys
+
+    out = tmp_path_factory.mktemp("opensees-girder")
+    script = REPO_ROOT / "tests" / "python" / "opensees_girder" / "opensees_girder.py"
+    r = subprocess.run(
+        [sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    fmu = out / "OpenSeesGirder.fmu"
+    assert r.returncode == 0 and fmu.is_file(), f"pythonfmu build failed ({r.returncode}):\n{r.stdout}\n{r.stderr}"
+    return fmu
+
+
+@pytest.fixture(scope="session")
 def maglev_bin() -> pathlib.Path:
     p = target_dir() / "release" / "maglev"
     if not (p.is_file() and os.access(p, os.X_OK)):

@@ -3,7 +3,10 @@
 - ``run_fmpy``: a fixed-step Jacobi master over fmpy's FMU2Slave, with the call order of the
   built-in master (crates/maglev-cli/src/master/mod.rs): parameters, setupExperiment, enterInitializationMode,
   stimulus and one exchange in connection order, exitInitializationMode; then per step:
-  stimulus, exchange, record, doStep on every FMU.
+  stimulus, exchange, record, doStep on every FMU; with ``ordering="gauss-seidel"`` the built-in
+  master's Gauss-Seidel steps: before the doStep of every FMU after the first (in the order of
+  ``fmus``) the connections into it are exchanged again, so that it steps with the outputs of
+  the FMUs before it at t + h.
 - ``run_libcosim``: the same system in libcosim (libcosimpy): local slaves, connections,
   initial values, an override manipulator for the stimulus (set before each step), a
   last-value observer read after each step. libcosim's fixed-step algorithm is Jacobi too
@@ -92,7 +95,9 @@ def _split(dotted):
     return s, v
 
 
-def run_fmpy(fmus, params, connections, t_end, h, stimulus, record):
+def run_fmpy(fmus, params, connections, t_end, h, stimulus, record, ordering="jacobi"):
+    if ordering not in ("jacobi", "gauss-seidel"):
+        raise ValueError(f"ordering {ordering!r}: expected 'jacobi' or 'gauss-seidel'")
     slaves = {name: Slave(name, path) for name, path in fmus.items()}
     order = list(fmus)
     try:
@@ -130,7 +135,11 @@ def run_fmpy(fmus, params, connections, t_end, h, stimulus, record):
             for j, (s, var) in enumerate(rec, start=1):
                 rows[k, j] = s.get(var)
             if k < steps:
-                for n in order:
+                for i, n in enumerate(order):
+                    if ordering == "gauss-seidel" and i > 0:
+                        for a, av, b, bv in conns:
+                            if b is slaves[n]:
+                                b.set(bv, a.get(av))
                     slaves[n].fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
         for n in order:
             slaves[n].fmu.terminate()
