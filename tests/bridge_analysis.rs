@@ -57,11 +57,12 @@ fn the_flux_loop_lag_takes_part_in_the_crossing() {
 
 /// Cells of the bridge chart (10 modes, ζ = 0.5 %, a tap at 0.2 s). Expectations: the
 /// issue's girder (13.8 Hz) holds for FL at midspan and at a quarter span, and for PD; FL
-/// told a first mode of 5 Hz at midspan sees a modal stiffness M ω1² = 1300 N/m, below the
-/// 3900 N/m the rig's stability chart needs (docs/seed000.md), and fails; PD holds there.
+/// told a first mode of 5 Hz at midspan (modal stiffness M ω1² = 1300 N/m, the magnet 5.6
+/// times the modal mass) fails, as the Python linearization of the loop says (unstable below
+/// about 9 Hz, docs/bridges.md); PD holds there.
 #[test]
 fn bridge_chart_cells() {
-    let grid = bridge_sweep::Grid::new(3.0, 30.0, 2, 0.05, 2, 10, 0.005, 3.0).unwrap();
+    let grid = bridge_sweep::Grid::new((3.0, 30.0, 2), (0.05, 2), 10, 0.005, 3.0).unwrap();
     let dir = &common::fmus().dir;
     let f_issue = (20000.0f64 / 2.66).sqrt() / (2.0 * std::f64::consts::PI);
     for (ci, f1, x, stable) in
@@ -74,8 +75,8 @@ fn bridge_chart_cells() {
             assert!(!c.contact && c.late < 0.5 * c.early, "{c:?}");
         }
     }
-    assert!(bridge_sweep::Grid::new(3.0, 30.0, 2, 0.6, 2, 10, 0.005, 3.0).unwrap_err().contains("x_min"));
-    assert!(bridge_sweep::Grid::new(3.0, 30.0, 2, 0.05, 2, 10, 0.005, 1.0).unwrap_err().contains("t_end"));
+    assert!(bridge_sweep::Grid::new((3.0, 30.0, 2), (0.6, 2), 10, 0.005, 3.0).unwrap_err().contains("x_min"));
+    assert!(bridge_sweep::Grid::new((3.0, 30.0, 2), (0.05, 2), 10, 0.005, 1.0).unwrap_err().contains("t_end"));
 }
 
 /// `maglev simulate bridge-drop`: the model-based estimate loses the magnet from about

@@ -43,9 +43,11 @@ pub struct Grid {
 }
 
 impl Grid {
-    /// `nf` frequencies log-spaced over [f_lo, f_hi] Hz and `nx` positions evenly over
-    /// [x_lo, 0.5] of the span (the span is symmetric about its middle).
-    pub fn new(f_lo: f64, f_hi: f64, nf: usize, x_lo: f64, nx: usize, n_modes: u32, zeta: f64, t_end: f64) -> Result<Grid, String> {
+    /// `nf` frequencies log-spaced over [f_lo, f_hi] Hz (`f = (f_lo, f_hi, nf)`) and `nx`
+    /// positions evenly over [x_lo, 0.5] of the span (`x = (x_lo, nx)`; the span is symmetric
+    /// about its middle).
+    pub fn new(f: (f64, f64, usize), x: (f64, usize), n_modes: u32, zeta: f64, t_end: f64) -> Result<Grid, String> {
+        let ((f_lo, f_hi, nf), (x_lo, nx)) = (f, x);
         if !(f_lo > 0.0 && f_hi > f_lo && nf >= 2) {
             return Err(format!("bridge chart: need 0 < f_min < f_max and at least 2 frequencies (got {f_lo}, {f_hi}, {nf})"));
         }

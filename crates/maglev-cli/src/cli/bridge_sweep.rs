@@ -38,7 +38,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let grid = bridge_sweep::Grid::new(a.f_min, a.f_max, a.nf, a.x_min, a.nx, a.modes, a.zeta, a.t_end).map_err(anyhow::Error::msg)?;
+    let grid = bridge_sweep::Grid::new((a.f_min, a.f_max, a.nf), (a.x_min, a.nx), a.modes, a.zeta, a.t_end).map_err(anyhow::Error::msg)?;
     fmus(&a.build, ["MaglevPlant", "LevitationController", "GuidewayBeam"])?;
     let cells = bridge_sweep::run(&grid, &crate::package::fmu_dir(), true);
     let (csv, png) = (a.out.out.join("bridge-sweep.csv"), a.out.out.join("bridge-sweep.png"));

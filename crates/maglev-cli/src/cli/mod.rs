@@ -184,7 +184,8 @@ pub fn scenarios() -> String {
     list.push((
         "crossing",
         format!(
-            "The magnet crosses a flexible {} m girder (GuidewayBeam, 10 modes) at 10, 20, 30, 40 m/s, both controllers",
+            "The magnet crosses {} simply supported {} m spans (GuidewayBeam, 10 modes) at 10-40 m/s: FL elastic, FL rigid-track, PD",
+            crate::crossing::N_SPANS,
             crate::crossing::SPAN
         ),
     ));
