@@ -51,6 +51,8 @@ fn help_lists_every_command_once() {
         "simulate",
         "poles",
         "sweep",
+        "bridge-poles",
+        "bridge-sweep",
         "fit-force",
         "static-data",
         "ssp",

@@ -113,7 +113,8 @@ struct Run {
     samples_taken: u64,
     /// Time of sample 0 (the first communication point).
     t0: Option<f64>,
-    /// The measured gap and the time at the previous communication point (the gap rate).
+    /// The measured gap at the previous communication point and the step that followed it
+    /// (the gap rate).
     gap_prev: Option<(f64, f64)>,
 }
 
@@ -383,12 +384,13 @@ impl Model for LevitationController {
         // The next sample instant falls in [t, t + h).
         let due = |run: &Run| t0 + run.samples_taken as f64 * cfg.ts < end;
         let mut m_now = Self::measure(v);
-        if let Some((g, tp)) = run.gap_prev {
-            if t > tp {
-                m_now.gap_rate = (m_now.gap - g) / (t - tp);
-            }
+        // The time since the previous communication point is that step's size, as the master
+        // gave it (not a difference of two communication points, which rounding would make
+        // depend on how a master counts its time).
+        if let Some((g, h_prev)) = run.gap_prev {
+            m_now.gap_rate = (m_now.gap - g) / h_prev;
         }
-        run.gap_prev = Some((m_now.gap, t));
+        run.gap_prev = Some((m_now.gap, h));
         if h <= cfg.ts {
             // At most one sample instant in [t, t + h): the usual step of one Ts.
             if due(run) {

@@ -102,7 +102,11 @@ pub fn girder(v: f64) -> Girder {
     g.rho_a = RHO_A;
     g.ei = omega1 * omega1 * RHO_A * (SPAN / std::f64::consts::PI).powi(4);
     g.speed = v;
-    g.x0 = -v * T_ENTRY;
+    // The load reaches the span half a communication step after T_ENTRY, so that no span
+    // boundary falls on a communication point: there the slope the magnet sees jumps (a
+    // kink at the support), and which side a master's rounding of the time picks would
+    // decide the step.
+    g.x0 = -v * (T_ENTRY + 0.5 * scenarios::H);
     g
 }
 
