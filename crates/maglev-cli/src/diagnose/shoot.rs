@@ -572,7 +572,6 @@ pub struct Frozen {
 #[derive(Clone)]
 struct FrozenWindow {
     x0: [f64; NX],
-    x0g: [f64; NX],
     /// Sensitivities `S` (residuals × free entries).
     sens: nalgebra::DMatrix<f64>,
     /// Cholesky factor of `SᵀS + P` (P: the prior's weights).
@@ -589,7 +588,7 @@ impl Frozen {
         let windows: Vec<FrozenWindow> = starts
             .par_iter()
             .map(|&k0| {
-                let (f, x0g, sens) = fit_window_full(m, d, k0, setup, track.as_deref());
+                let (f, _, sens) = fit_window_full(m, d, k0, setup, track.as_deref());
                 let sens = sens.unwrap_or_else(|| {
                     let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
                     sensitivity(m, d, k0, setup, &f.x0, &free, &f.r, &mut traj)
@@ -598,7 +597,7 @@ impl Frozen {
                 for (col, &s) in free.iter().enumerate() {
                     h[(col, col)] += 1.0 / (sigma[s] * sigma[s]);
                 }
-                FrozenWindow { x0: f.x0, x0g, sens, chol: h.cholesky() }
+                FrozenWindow { x0: f.x0, sens, chol: h.cholesky() }
             })
             .collect();
         Frozen { starts: starts.to_vec(), free, sigma, windows }
@@ -621,13 +620,17 @@ impl Frozen {
     }
 }
 
-/// Evaluate `m` on frozen windows (see [`Frozen`]); the same bookkeeping as [`evaluate`].
+/// Evaluate `m` on frozen windows (see [`Frozen`]); the same bookkeeping as [`evaluate`]. The
+/// measured initial state (the prior's centre) is `m`'s own: it depends on the gap sensor's
+/// bias and delay and, without track channels, on the track model.
 pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
+    let track = if needs_track_estimate(d) { Some(track_estimate(m, d)) } else { None };
     let fits: Vec<WindowFit> = f
         .starts
         .par_iter()
         .zip(&f.windows)
         .map(|(&k0, w)| {
+            let x0g = initial_guess(m, d, k0, track.as_deref());
             let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
             let mut r = Vec::new();
             simulate(m, d, k0, setup, &w.x0, &mut traj);
@@ -636,7 +639,7 @@ pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
             if let Some(chol) = &w.chol {
                 let mut g = w.sens.transpose() * nalgebra::DVector::from_column_slice(&r);
                 for (col, &s) in f.free.iter().enumerate() {
-                    g[col] += (x[s] - w.x0g[s]) / (f.sigma[s] * f.sigma[s]);
+                    g[col] += (x[s] - x0g[s]) / (f.sigma[s] * f.sigma[s]);
                 }
                 let delta = -chol.solve(&g);
                 let dr = &w.sens * &delta;
@@ -647,7 +650,7 @@ pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
                     x[s] += delta[col];
                 }
             }
-            let prior = f.free.iter().map(|&s| (x[s] - w.x0g[s]) / f.sigma[s]).collect();
+            let prior = f.free.iter().map(|&s| (x[s] - x0g[s]) / f.sigma[s]).collect();
             WindowFit { r, prior, x0: x }
         })
         .collect();
