@@ -334,7 +334,6 @@ fn fit_candidate(c: &Candidate, base: &PlantParams, d: &Data, w: &Windows, base_
         let start_cost = residual(&tries[0]).iter().map(|r| r * r).sum::<f64>();
         let moved = (start_cost - best.cost).abs() / start_cost.max(1e-300);
         let theta = best.theta.clone();
-        if std::env::var_os("MAGLEV_DEBUG_FIT").is_some() { eprintln!("{} round {round}: start {start_cost:.4e} -> {:.4e} theta {:?} iters {}", c.effect, best.cost, best.theta, best.iterations); }
         fit = Some(best);
         if round == REFREEZE_MAX || moved < REFREEZE_CHANGE {
             break;
