@@ -6,6 +6,8 @@
 #   DejaVuSans.ttf                  the plots' font                             -> fonts-dejavu-core
 # Extra groups, for the test command:  scripts/setup-system.sh test
 #   valgrind                        scripts/memcheck.sh                         -> valgrind
+#   /usr/sbin/munged                scripts/slurm-test.sh (the single-node Slurm) -> munge
+#   /usr/sbin/slurmctld             scripts/slurm-test.sh                         -> slurm-wlm
 set -euo pipefail
 
 # True when a libclang that clang-sys (bindgen) accepts is on the machine.
@@ -27,6 +29,8 @@ have_libclang || need+=(libclang-dev)
 [ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || need+=(fonts-dejavu-core)
 if [ "${1:-}" = test ]; then
     command -v valgrind >/dev/null 2>&1 || need+=(valgrind)
+    [ -x /usr/sbin/munged ] || need+=(munge)
+    [ -x /usr/sbin/slurmctld ] || need+=(slurm-wlm)
 fi
 if [ ${#need[@]} -gt 0 ]; then
     echo "installing: ${need[*]}"

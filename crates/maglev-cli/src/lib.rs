@@ -11,6 +11,8 @@
 //! - [`diagnose`]: compare a rig record with a model, name the missing effect, add it and
 //!   show the gap shrink (`maglev diagnose`).
 //! - [`abi`]: any packaged `.fmu` through its C ABI, known only from its modelDescription.xml.
+//! - [`batch`]: batches as plans of independent tasks, run on the local pool or as a Slurm
+//!   job array, and gathered (sweep, crossing grid, Monte Carlo, batch diagnosis).
 //! - [`bench`], [`plot`]: benchmarks and PNG plots.
 //! - [`cli`]: the `maglev` command, one module per subcommand (clap).
 
@@ -20,6 +22,7 @@
 
 pub mod abi;
 pub mod analysis;
+pub mod batch;
 pub mod bench;
 pub mod cli;
 pub mod coupled;

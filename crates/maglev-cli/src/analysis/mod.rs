@@ -1,11 +1,13 @@
 //! Analyses of seed 000 run through the packaged FMUs in the built-in master (feature
 //! `master`): closed-loop poles and Bode by system identification of the co-simulation
 //! ([`poles`], [`era`]), the stability chart over track stiffness and loop delay ([`sweep`]),
-//! the force-model least squares of section 3 ([`fit_force`]), and the response figures the
-//! paper quotes ([`metrics`]).
+//! the force-model least squares of section 3 ([`fit_force`]), the response figures the
+//! paper quotes ([`metrics`]), and a Monte Carlo set over the plant, the loop delay and the
+//! guideway's irregularity ([`montecarlo`]).
 
 pub mod era;
 pub mod fit_force;
 pub mod metrics;
+pub mod montecarlo;
 pub mod poles;
 pub mod sweep;

@@ -25,6 +25,10 @@ fn main() -> ExitCode {
         Command::Bench(a) => cli::bench::run(a),
         Command::Diagnose(a) => cli::diagnose::run(a),
         Command::SynthRecord(a) => cli::synth_record::run(a),
+        Command::Crossing(a) => cli::crossing::run(a),
+        Command::Montecarlo(a) => cli::montecarlo::run(a),
+        Command::Task(a) => cli::task::run(a),
+        Command::Gather(a) => cli::gather::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

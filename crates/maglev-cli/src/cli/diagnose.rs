@@ -1,15 +1,18 @@
 //! `maglev diagnose`: compare a rig record with a base model, name the missing effect, add it
-//! to MaglevPlant.fmu and show the gap shrink on a held-out part (docs/diagnosis.md).
+//! to MaglevPlant.fmu and show the gap shrink on a held-out part (docs/diagnosis.md). With a
+//! pattern (or several records) a batch: every record diagnosed on the chosen engine
+//! (crate::batch), one report folder each and a summary table.
 
+use crate::batch::{self, kinds::diagnose::Diagnose, Engine, EngineArgs};
 use crate::diagnose::{self, model::PlantParams, record, report};
-use anyhow::Context;
+use anyhow::{bail, Context};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The rig record: CSV (or .csv.gz) with time, u, gap, B, i (and a_magnet, z_track, v_track, F_track)
-    #[arg(long, value_name = "FILE.csv")]
-    pub data: PathBuf,
+    /// The rig record: CSV (or .csv.gz) with time, u, gap, B, i (and a_magnet, z_track, v_track, F_track); a pattern ('DIR/*.csv') or several --data: a batch, one report folder per record in DIR and a summary table
+    #[arg(long, value_name = "FILE.csv|PATTERN", required = true)]
+    pub data: Vec<String>,
     /// Base model: rig-empirical, rig-fitted, or a params.toml an earlier diagnosis wrote
     #[arg(long, value_name = "rig-empirical|rig-fitted|PARAMS.toml")]
     pub base: String,
@@ -25,24 +28,34 @@ pub struct Args {
     /// No progress bars on stderr
     #[arg(long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub engine: EngineArgs,
+}
+
+fn is_pattern(s: &str) -> bool {
+    s.contains(['*', '?', '['])
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
+    if a.data.len() > 1 || a.data.iter().any(|d| is_pattern(d)) || a.engine.engine != Engine::Local {
+        return run_batch(a);
+    }
+    let data = PathBuf::from(&a.data[0]);
     let opts = diagnose::Options { progress: !a.quiet, holdout: a.holdout, ..Default::default() };
     let base = PlantParams::base(&a.base).map_err(anyhow::Error::msg).context("diagnose: base model")?;
     let t0 = std::time::Instant::now();
-    let rec = record::read(&a.data).map_err(anyhow::Error::msg).context("diagnose: reading the record")?;
+    let rec = record::read(&data).map_err(anyhow::Error::msg).context("diagnose: reading the record")?;
     let d = diagnose::shoot::Data::new(&rec);
     eprintln!(
         "{}: {} samples at {} Hz, {:.1} s; channels {}",
-        a.data.display(),
+        data.display(),
         rec.len(),
         format!("{:.6}", 1.0 / rec.dt).trim_end_matches('0').trim_end_matches('.'),
         rec.duration(),
         d.channels.iter().map(|c| c.name()).collect::<Vec<_>>().join(", ")
     );
     let diag =
-        diagnose::diagnose(&rec, &base, &opts).map_err(anyhow::Error::msg).with_context(|| format!("diagnosing {}", a.data.display()))?;
+        diagnose::diagnose(&rec, &base, &opts).map_err(anyhow::Error::msg).with_context(|| format!("diagnosing {}", data.display()))?;
     let files = report::write_all(&diag, &d, &a.base, &a.out, report::FmuSource::Build { build: a.build })
         .map_err(anyhow::Error::msg)
         .with_context(|| format!("writing the report into {}", a.out.display()))?;
@@ -81,4 +94,68 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     println!("run time {:.1} s", t0.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// The records of `--data`: each pattern expanded (in its sorted order), each plain path as
+/// it is; none twice.
+pub fn records(data: &[String]) -> anyhow::Result<Vec<PathBuf>> {
+    let mut v: Vec<PathBuf> = Vec::new();
+    for d in data {
+        let found: Vec<PathBuf> = if is_pattern(d) {
+            let paths = glob::glob(d).with_context(|| format!("--data '{d}': not a valid pattern"))?;
+            let mut f = Vec::new();
+            for p in paths {
+                let p = p.with_context(|| format!("--data '{d}'"))?;
+                if p.is_file() {
+                    f.push(p);
+                }
+            }
+            if f.is_empty() {
+                bail!("--data '{d}': the pattern matches no file");
+            }
+            f
+        } else {
+            let p = PathBuf::from(d);
+            if !p.is_file() {
+                bail!("--data '{d}': no such file");
+            }
+            vec![p]
+        };
+        for p in found {
+            if !v.contains(&p) {
+                v.push(p);
+            }
+        }
+    }
+    Ok(v)
+}
+
+/// Batch diagnosis: every record on the engine, one report folder each, the summary table.
+fn run_batch(a: Args) -> anyhow::Result<()> {
+    use crate::batch::kinds::diagnose::{record_name, Task};
+    PlantParams::base(&a.base).map_err(anyhow::Error::msg).context("diagnose: base model")?;
+    let recs = records(&a.data)?;
+    let mut tasks: Vec<Task> = Vec::new();
+    for r in recs {
+        let name = record_name(&r);
+        if let Some(other) = tasks.iter().find(|t| t.name == name) {
+            bail!(
+                "{} and {} would both report into {}: give records of different names",
+                other.record.display(),
+                r.display(),
+                a.out.join(&name).display()
+            );
+        }
+        tasks.push(Task { record: r, name });
+    }
+    // The plant library the reports' FMUs are packaged from: built once here, not by every task.
+    let spec = maglev_fmu::models::ALL.iter().find(|s| s.model_identifier == "MaglevPlant").context("no MaglevPlant spec")?;
+    if a.build || !crate::package::cdylib_path(spec).exists() {
+        crate::package::build_cdylibs(&[spec]).map_err(anyhow::Error::msg).context("building the plant library")?;
+    }
+    // The first record's length stands for all of them (the chunks' size).
+    let mean_duration = record::read(&tasks[0].record).map(|r| r.duration()).unwrap_or(12.0);
+    eprintln!("{} records to diagnose against {} into {}", tasks.len(), a.base, a.out.display());
+    let kind = Diagnose { base: a.base.clone(), holdout: a.holdout, out: a.out.clone(), mean_duration };
+    batch::execute(kind, tasks, &a.engine, !a.quiet)
 }

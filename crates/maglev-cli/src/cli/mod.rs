@@ -14,16 +14,20 @@ use std::path::{Path, PathBuf};
 
 pub mod bench;
 pub mod coupling;
+pub mod crossing;
 pub mod diagnose;
 pub mod fit_force;
 pub mod fmu;
+pub mod gather;
 pub mod interface;
+pub mod montecarlo;
 pub mod poles;
 pub mod simulate;
 pub mod ssp;
 pub mod static_data;
 pub mod sweep;
 pub mod synth_record;
+pub mod task;
 
 /// maglev — EMS maglev plant and controller FMUs (FMI 2.0 Co-Simulation)
 #[derive(clap::Parser, Debug)]
@@ -59,6 +63,14 @@ pub enum Command {
     Diagnose(diagnose::Args),
     /// Generate a closed-loop rig record with a hidden effect (and its truth file)
     SynthRecord(synth_record::Args),
+    /// The vehicle-crossing grid: speeds x controllers over the flexible girder
+    Crossing(crossing::Args),
+    /// Monte Carlo over plant parameters, loop delay and guideway irregularity (seeded)
+    Montecarlo(montecarlo::Args),
+    /// Run task K or chunk C of a batch plan (what one Slurm array element does)
+    Task(task::Args),
+    /// Gather a batch plan's results into its outputs (following its Slurm job first)
+    Gather(gather::Args),
 }
 
 /// `--no-build`, shared by the commands that run the packaged FMUs.

@@ -90,13 +90,18 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 
 /// The crossing: every speed, both controllers; CSV, PNG and a summary.
 fn run_crossing(out: &Path) -> anyhow::Result<()> {
-    use crate::crossing;
-    let (summaries, files) = crossing::run_all(&package::fmu_dir(), out).map_err(anyhow::Error::msg)?;
+    let (summaries, files) = crate::crossing::run_all(&package::fmu_dir(), out).map_err(anyhow::Error::msg)?;
+    print_crossing(&summaries, &files);
+    Ok(())
+}
+
+/// The crossing's summary table and the files written (`simulate crossing`, `maglev crossing`).
+pub fn print_crossing(summaries: &[crate::crossing::Summary], files: &[std::path::PathBuf]) {
     println!(
         "{:<24} {:>8} {:>7} {:>22} {:>24} {:>18} {:>8}",
         "crossing", "V [m/s]", "alpha", "max |gap-5mm| [um]", "before entry [um]", "max mid [mm] (DAF)", "stop hit"
     );
-    for s in &summaries {
+    for s in summaries {
         println!(
             "{:<24} {:>8} {:>7.3} {:>22.2} {:>24.4} {:>11.3} ({:.2}) {:>8}",
             s.law.title(),
@@ -112,5 +117,4 @@ fn run_crossing(out: &Path) -> anyhow::Result<()> {
     for f in files {
         println!("wrote {}", f.display());
     }
-    Ok(())
 }

@@ -1,8 +1,9 @@
-//! `maglev sweep`: stability chart, track stiffness x loop delay, PD and FL.
+//! `maglev sweep`: stability chart, track stiffness x loop delay, PD and FL; one task per
+//! cell on the chosen engine (crate::batch).
 
-use super::{plant_and_controller, write, Build, OutDir};
+use super::{plant_and_controller, Build, OutDir};
 use crate::analysis::sweep;
-use anyhow::Context;
+use crate::batch::{self, kinds::sweep::Sweep, EngineArgs};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -28,28 +29,25 @@ pub struct Args {
     /// Simulated time per cell [s]
     #[arg(long, default_value = "3", allow_negative_numbers = true)]
     pub t_end: f64,
+    #[command(flatten)]
+    pub engine: EngineArgs,
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let grid = sweep::Grid::new(a.k_min, a.k_max, a.nk, a.d_max, a.nd, a.t_end).map_err(anyhow::Error::msg)?;
+    sweep::Grid::new(a.k_min, a.k_max, a.nk, a.d_max, a.nd, a.t_end).map_err(anyhow::Error::msg)?;
     let (plant, ctrl) = plant_and_controller(&a.build)?;
-    let ctrls = sweep::pd_and_fl();
-    let cells = sweep::run(&grid, &ctrls, &plant, &ctrl, true);
-    let (csv, png) = (a.out.out.join("sweep.csv"), a.out.out.join("sweep.png"));
-    write(&csv, &sweep::to_csv(&cells, &ctrls))?;
-    sweep::plot(&cells, &grid, &ctrls, &png).map_err(anyhow::Error::msg).with_context(|| format!("plotting {}", png.display()))?;
-    for (ci, c) in ctrls.iter().enumerate() {
-        println!("{}: lightest stable track per loop delay", c.label);
-        for (d, k) in sweep::lightest_stable(&cells, &grid, ci) {
-            match k {
-                Some(k) => println!("  T_delay = {:.2} ms: k_t >= {:.0} N/m", d * 1e3, k),
-                None => println!("  T_delay = {:.2} ms: unstable at every k_t of the grid", d * 1e3),
-            }
-        }
-        let n = cells.iter().filter(|x| x.controller == ci).count();
-        let ns = cells.iter().filter(|x| x.controller == ci && x.stable()).count();
-        println!("  {ns} of {n} cells stable");
-    }
-    println!("wrote {} and {}", csv.display(), png.display());
-    Ok(())
+    let kind = Sweep {
+        plant_fmu: plant,
+        controller_fmu: ctrl,
+        out: a.out.out.clone(),
+        k_min: a.k_min,
+        k_max: a.k_max,
+        nk: a.nk,
+        d_max: a.d_max,
+        nd: a.nd,
+        t_end: a.t_end,
+        controllers: sweep::pd_and_fl().iter().map(|c| c.label.to_string()).collect(),
+    };
+    let tasks = kind.tasks().map_err(anyhow::Error::msg)?;
+    batch::execute(kind, tasks, &a.engine, true)
 }
