@@ -115,5 +115,5 @@ echo "slurm-test: single-node Slurm up (SLURM_CONF=$SLURM_CONF, node $host, $cpu
 if [ $# -gt 0 ]; then
     "$@"
 else
-    MAGLEV_SLURM=1 cargo test --release --test slurm -- --ignored
+    cargo test --release --test slurm -- --ignored --test-threads=1
 fi

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The test command (README): set up everything on a fresh machine, build and package every
 # FMU, run the Rust tests and the Python interop tests (fmpy, libcosimpy, pythonfmu), the
-# format and lint checks, and valgrind memcheck.
+# format and lint checks, valgrind memcheck, and the batch tests on a single-node Slurm.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup-system.sh test
@@ -16,6 +16,9 @@ cargo build --release --workspace --quiet
 cargo run --release --quiet --bin maglev -- fmu
 # --no-fail-fast: one failing test binary does not hide the results of the others.
 cargo test --release --workspace --no-fail-fast
+# The tests that need a Slurm (tests/slurm.rs, ignored above): on a single-node Slurm started
+# here as root and stopped again (scripts/slurm-test.sh).
+bash scripts/slurm-test.sh
 # Lints (warnings are errors), where the toolchain has clippy.
 if cargo clippy --version >/dev/null 2>&1; then
     cargo clippy --release --workspace --all-targets --quiet -- -D warnings

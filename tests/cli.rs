@@ -59,6 +59,10 @@ fn help_lists_every_command_once() {
         "bench",
         "diagnose",
         "synth-record",
+        "crossing",
+        "montecarlo",
+        "task",
+        "gather",
         "help",
     ];
     for cmd in commands {

@@ -32,20 +32,20 @@ pub use plan::{Plan, Spec};
 /// Where the tasks of a batch run.
 #[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Engine {
-    /// This machine's cores (rayon), with a progress bar
+    // This machine's cores (rayon), with a progress bar.
     #[default]
     Local,
-    /// A Slurm job array: write the job script, submit, follow, resubmit failed elements once, gather
+    // A Slurm job array: write the job script, submit, follow, resubmit failed elements once, gather.
     Slurm,
-    /// Write the plan and its job script only: run the chunks yourself (`maglev task`), then `maglev gather`
+    // Write the plan and its job script only: run the chunks yourself (`maglev task`), then `maglev gather`.
     Plan,
 }
 
 /// The engine options, shared by the commands that run a batch.
 #[derive(clap::Args, Debug, Clone)]
 pub struct EngineArgs {
-    /// Where the tasks run: local (this machine's cores), slurm (a job array), plan (write the plan only)
-    #[arg(long, value_enum, default_value = "local")]
+    /// Where the tasks run: local (this machine's cores), slurm (a Slurm job array), plan (write the plan and job script only)
+    #[arg(long, value_enum, value_name = "local|slurm|plan", default_value = "local", hide_possible_values = true)]
     pub engine: Engine,
     /// Tasks per Slurm array element (default: about a minute of work each)
     #[arg(long, value_name = "N")]
@@ -147,7 +147,7 @@ where
             let script = slurm::write_script(&plan, &opts)?;
             if engine.engine == Engine::Plan {
                 println!(
-                    "wrote {} ({} tasks in {} chunks of {}) and its job script {}",
+                    "wrote {} ({} tasks in {} chunk(s) of {}) and its job script {}",
                     plan.path.display(),
                     plan.header.tasks,
                     plan.chunks(),

@@ -164,14 +164,15 @@ impl Plan {
             name,
             cwd: std::env::current_dir().context("the working directory")?,
             tasks: tasks.len(),
-            chunk: chunk.max(1),
+            chunk: chunk.clamp(1, tasks.len()),
             spec,
         };
         let mut text = serde_json::to_string(&header).context("the plan's header")? + "\n";
         let mut values = Vec::with_capacity(tasks.len());
         for (k, t) in tasks.iter().enumerate() {
             let v = serde_json::to_value(t).context("a task of the plan")?;
-            text.push_str(&serde_json::to_string(&Line { task: k, params: &v })?);
+            // From the task itself: its fields in their order, as the reader expects them.
+            text.push_str(&serde_json::to_string(&Line { task: k, params: t })?);
             text.push('\n');
             values.push(v);
         }

@@ -71,8 +71,9 @@ pub fn threads() -> usize {
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
-/// `maglev task`: task `k`, or chunk `c` (default: Slurm's `SLURM_ARRAY_TASK_ID`).
-pub fn run_plan(plan: &Plan, task: Option<usize>, chunk: Option<usize>) -> anyhow::Result<()> {
+/// `maglev task`: task `k`, or chunk `c` (default: Slurm's `SLURM_ARRAY_TASK_ID`), on
+/// `threads` (default: [`threads`]).
+pub fn run_plan(plan: &Plan, task: Option<usize>, chunk: Option<usize>, threads: Option<usize>) -> anyhow::Result<()> {
     let range = match (task, chunk) {
         (Some(k), _) => {
             if k >= plan.header.tasks {
@@ -96,5 +97,5 @@ pub fn run_plan(plan: &Plan, task: Option<usize>, chunk: Option<usize>) -> anyho
     };
     std::env::set_current_dir(&plan.header.cwd)
         .map_err(|e| anyhow::anyhow!("the plan's working directory {}: {e}", plan.header.cwd.display()))?;
-    crate::batch_dispatch!(&plan.header.spec, k => run_range(k, plan, range, threads()))
+    crate::batch_dispatch!(&plan.header.spec, k => run_range(k, plan, range, threads.unwrap_or_else(self::threads)))
 }

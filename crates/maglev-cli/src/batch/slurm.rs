@@ -53,7 +53,7 @@ pub fn write_script(plan: &Plan, o: &Options) -> anyhow::Result<PathBuf> {
     let dir = plan.dir();
     let mut s = String::from("#!/bin/bash\n");
     s.push_str(&format!(
-        "# maglev batch '{}': {} tasks in {} chunks of {}, one chunk per array element (plan: {}).\n\
+        "# maglev batch '{}': {} tasks in {} chunk(s) of {}, one chunk per array element (plan: {}).\n\
          # Submitted by `maglev ... --engine slurm`; by hand: sbatch {}, then maglev gather {}\n",
         plan.header.name,
         plan.header.tasks,

@@ -45,7 +45,7 @@ pub enum Command {
     Simulate(simulate::Args),
     /// Closed-loop poles and Bode identified from the FMUs (ideal loop and as shipped)
     Poles(poles::Args),
-    /// Stability chart, track stiffness x loop delay, PD and FL, on all cores
+    /// Stability chart, track stiffness x loop delay, PD and FL, on all cores or a Slurm job array
     Sweep(sweep::Args),
     /// Least-squares fit of the force laws eq (16), (19), (21) to static data
     FitForce(fit_force::Args),

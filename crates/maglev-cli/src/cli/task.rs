@@ -14,9 +14,12 @@ pub struct Args {
     /// Run this chunk of tasks (default: $SLURM_ARRAY_TASK_ID)
     #[arg(long, value_name = "C")]
     pub chunk: Option<usize>,
+    /// Threads for the chunk's tasks (default: $SLURM_CPUS_PER_TASK, else every core)
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
     let plan = Plan::read(&a.plan)?;
-    run::run_plan(&plan, a.task, a.chunk)
+    run::run_plan(&plan, a.task, a.chunk, a.threads)
 }

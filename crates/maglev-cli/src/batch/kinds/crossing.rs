@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Measured seconds of one crossing point on one core (docs/batch.md).
-pub const SECONDS_PER_CROSSING: f64 = 0.5;
+pub const SECONDS_PER_CROSSING: f64 = 0.1;
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Crossing {

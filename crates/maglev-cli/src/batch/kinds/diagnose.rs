@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 /// Measured seconds of the diagnosis of one second of a 10 kHz record on one core
 /// (docs/batch.md).
-pub const SECONDS_PER_RECORD_SECOND: f64 = 1.0;
+pub const SECONDS_PER_RECORD_SECOND: f64 = 1.6;
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Diagnose {

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Measured seconds of one sample (3 s simulated) on one core (docs/batch.md).
-pub const SECONDS_PER_SAMPLE: f64 = 0.03;
+pub const SECONDS_PER_SAMPLE: f64 = 0.05;
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MonteCarlo {

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Measured seconds of one cell (3 s simulated) on one core (docs/batch.md).
-pub const SECONDS_PER_CELL: f64 = 0.027;
+pub const SECONDS_PER_CELL: f64 = 0.05;
 
 /// The sweep: the grid, the FMUs and the output folder.
 #[derive(Debug, Clone, Serialize, Deserialize)]
