@@ -246,6 +246,8 @@ def test_beam_has_no_direct_feedthrough(beam_fmu):
     with zipfile.ZipFile(beam_fmu) as z:
         root = ET.fromstring(z.read("modelDescription.xml"))
     outputs = list(root.find("ModelStructure").find("Outputs"))
-    assert len(outputs) == 6
+    declared = [sv.get("name") for sv in root.iter("ScalarVariable") if sv.get("causality") == "output"]
+    assert {"z_load", "v_load", "a_load"} <= set(declared)
+    assert len(outputs) == len(declared)
     for u in outputs:
         assert u.get("dependencies") == "", f"GuidewayBeam output #{u.get('index')} has dependencies {u.get('dependencies')!r}"
