@@ -6,6 +6,8 @@
 #   DejaVuSans.ttf                  the plots' font                             -> fonts-dejavu-core
 # Extra groups, for the test command:  scripts/setup-system.sh test
 #   valgrind                        scripts/memcheck.sh                         -> valgrind
+#   /usr/sbin/munged                scripts/slurm-test.sh (the single-node Slurm) -> munge
+#   /usr/sbin/slurmctld             scripts/slurm-test.sh                         -> slurm-wlm
 #   libblas.so.3                    openseespy (the OpenSees girder FMU's tests) -> libblas3
 #   liblapack.so.3                  openseespy                                  -> liblapack3
 set -euo pipefail
@@ -38,6 +40,8 @@ have_libclang || need+=(libclang-dev)
 [ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || need+=(fonts-dejavu-core)
 if [ "${1:-}" = test ]; then
     command -v valgrind >/dev/null 2>&1 || need+=(valgrind)
+    [ -x /usr/sbin/munged ] || need+=(munge)
+    [ -x /usr/sbin/slurmctld ] || need+=(slurm-wlm)
     have_lib libblas.so.3 || need+=(libblas3)
     have_lib liblapack.so.3 || need+=(liblapack3)
 fi

@@ -16,16 +16,20 @@ pub mod bench;
 pub mod bridge_poles;
 pub mod bridge_sweep;
 pub mod coupling;
+pub mod crossing;
 pub mod diagnose;
 pub mod fit_force;
 pub mod fmu;
+pub mod gather;
 pub mod interface;
+pub mod montecarlo;
 pub mod poles;
 pub mod simulate;
 pub mod ssp;
 pub mod static_data;
 pub mod sweep;
 pub mod synth_record;
+pub mod task;
 
 /// maglev — EMS maglev plant and controller FMUs (FMI 2.0 Co-Simulation)
 #[derive(clap::Parser, Debug)]
@@ -43,7 +47,7 @@ pub enum Command {
     Simulate(simulate::Args),
     /// Closed-loop poles and Bode identified from the FMUs (ideal loop and as shipped)
     Poles(poles::Args),
-    /// Stability chart, track stiffness x loop delay, PD and FL, on all cores
+    /// Stability chart, track stiffness x loop delay, PD and FL, on all cores or a Slurm job array
     Sweep(sweep::Args),
     /// The bridge loop (controller + plant + GuidewayBeam) linearized through the FMUs: the eigenvalue that crosses
     BridgePoles(bridge_poles::Args),
@@ -65,6 +69,14 @@ pub enum Command {
     Diagnose(diagnose::Args),
     /// Generate a closed-loop rig record with a hidden effect (and its truth file)
     SynthRecord(synth_record::Args),
+    /// The vehicle-crossing grid: speeds x controllers over the flexible girder
+    Crossing(crossing::Args),
+    /// Monte Carlo over plant parameters, loop delay and guideway irregularity (seeded)
+    Montecarlo(montecarlo::Args),
+    /// Run task K or chunk C of a batch plan (what one Slurm array element does)
+    Task(task::Args),
+    /// Gather a batch plan's results into its outputs (following its Slurm job first)
+    Gather(gather::Args),
 }
 
 /// `--no-build`, shared by the commands that run the packaged FMUs.
