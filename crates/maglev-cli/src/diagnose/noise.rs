@@ -58,7 +58,13 @@ impl ChannelNoise {
     /// Covariance of the residuals at two points of a window, `p`, `q` samples after its start.
     pub fn covariance(&self, p: usize, q: usize, dt: f64) -> f64 {
         let lag = p.abs_diff(q) as i32;
-        let ar = if self.a > 0.0 { self.a.powi(lag) } else if lag == 0 { 1.0 } else { 0.0 };
+        let ar = if self.a > 0.0 {
+            self.a.powi(lag)
+        } else if lag == 0 {
+            1.0
+        } else {
+            0.0
+        };
         self.sigma * self.sigma * ar + self.q * dt * p.min(q) as f64
     }
 

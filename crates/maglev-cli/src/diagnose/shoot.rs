@@ -162,11 +162,8 @@ impl<'a> Data<'a> {
             let n = *n;
             self.sigma[c.index()] = n.sigma;
             self.inv_sigma[c.index()] = 1.0 / n.sigma;
-            self.whiten[c.index()] = if n.a == 0.0 && n.q == 0.0 {
-                None
-            } else {
-                n.whitening(self.setup.points(), self.setup.stride, self.rec.dt)
-            };
+            self.whiten[c.index()] =
+                if n.a == 0.0 && n.q == 0.0 { None } else { n.whitening(self.setup.points(), self.setup.stride, self.rec.dt) };
         }
     }
 
@@ -485,7 +482,16 @@ fn prior_sigma(rig: &RigParams) -> [f64; NX] {
 /// Finite-difference sensitivities of a window's residuals `r0` (at `x`) to the free
 /// initial-state entries.
 #[allow(clippy::too_many_arguments)]
-fn sensitivity(m: &Model, d: &Data, k0: usize, setup: &Setup, x: &[f64; NX], free: &[usize], r0: &[f64], traj: &mut Traj) -> nalgebra::DMatrix<f64> {
+fn sensitivity(
+    m: &Model,
+    d: &Data,
+    k0: usize,
+    setup: &Setup,
+    x: &[f64; NX],
+    free: &[usize],
+    r0: &[f64],
+    traj: &mut Traj,
+) -> nalgebra::DMatrix<f64> {
     let n = r0.len();
     let mut sens = nalgebra::DMatrix::<f64>::zeros(n, free.len());
     let mut rs = Vec::with_capacity(n);
@@ -506,7 +512,13 @@ fn fit_window(m: &Model, d: &Data, k0: usize, setup: &Setup, track: Option<&[(f6
 }
 
 /// [`fit_window`], with the sensitivities at the refined state (for [`Frozen`]).
-fn fit_window_full(m: &Model, d: &Data, k0: usize, setup: &Setup, track: Option<&[(f64, f64)]>) -> (WindowFit, [f64; NX], Option<nalgebra::DMatrix<f64>>) {
+fn fit_window_full(
+    m: &Model,
+    d: &Data,
+    k0: usize,
+    setup: &Setup,
+    track: Option<&[(f64, f64)]>,
+) -> (WindowFit, [f64; NX], Option<nalgebra::DMatrix<f64>>) {
     let x0g = initial_guess(m, d, k0, track);
     let free = free_states(&m.rig);
     let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
@@ -654,7 +666,8 @@ pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
             WindowFit { r, prior, x0: x }
         })
         .collect();
-    let mut e = Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0 };
+    let mut e =
+        Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0 };
     for w in &fits {
         e.add_window(w, &d.channels);
     }

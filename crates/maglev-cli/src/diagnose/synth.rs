@@ -414,7 +414,12 @@ pub fn synth(opts: &Options) -> Result<Synth, DiagnoseError> {
 
 /// The effects of `effect`, one name or several joined by `+` (e.g.
 /// `flux_leakage+sensor_delay`), drawn in turn from the same stream; their changes together.
-pub fn draw_all(effect: &str, base: &PlantParams, base_name: &str, rng: &mut Rng) -> Result<(String, BTreeMap<String, f64>), DiagnoseError> {
+pub fn draw_all(
+    effect: &str,
+    base: &PlantParams,
+    base_name: &str,
+    rng: &mut Rng,
+) -> Result<(String, BTreeMap<String, f64>), DiagnoseError> {
     let mut variants = Vec::new();
     let mut changes = BTreeMap::new();
     for e in effect.split('+') {

@@ -117,8 +117,7 @@ fn plot_residual_time(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), Dia
     let (bp, up) = (&diag.base_pred, &diag.updated_pred);
     let gap_mm: Vec<f64> = rec.gap.iter().map(|v| v * 1e3).collect();
     let ref_mm: Vec<f64> = rec.gap_ref.iter().map(|v| v * 1e3).collect();
-    let centres =
-        |p: &Prediction| -> Vec<f64> { p.starts.iter().map(|k| (*k as f64 + diag.setup.len as f64 / 2.0) * dt).collect() };
+    let centres = |p: &Prediction| -> Vec<f64> { p.starts.iter().map(|k| (*k as f64 + diag.setup.len as f64 / 2.0) * dt).collect() };
     let (wt, wu) = (centres(bp), centres(up));
     let dom = diag.localization.dominant;
     let (rb, ru) = (bp.normalized(d, dom), up.normalized(d, dom));
