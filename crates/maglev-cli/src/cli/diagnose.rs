@@ -61,8 +61,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         .with_context(|| format!("writing the report into {}", a.out.display()))?;
     println!("effect: {}", diag.effect);
     println!("reason: {}", diag.reason);
-    if let Some(i) = diag.chosen {
-        for p in &diag.candidates[i].params {
+    for (k, e) in diag.effects.iter().enumerate() {
+        if diag.effects.len() > 1 {
+            println!("effect {}: {}", k + 1, e.label());
+        }
+        for p in &e.params {
             println!("  {} = {:e} {} (standard error {:.2e})", p.name, p.value, p.unit, p.se);
         }
     }
@@ -88,6 +91,21 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             c.nrmse_mean_holdout,
             c.seconds
         );
+    }
+    for (k, s) in diag.steps.iter().enumerate() {
+        println!("effect {} added to {} (held out {:.3} before):", k + 2, diag.effects[..=k].iter().map(|e| e.label()).collect::<Vec<_>>().join(" + "), s.rho_before);
+        for c in &s.ranked {
+            println!(
+                "  + {:<28} {:>9.3} {:>10.0} {:>8.3} {:>10.5} {:>10.5} {:>6.1}s",
+                c.label(),
+                c.rho_holdout,
+                c.delta_bic,
+                c.rho_fit,
+                c.nrmse_holdout,
+                c.nrmse_mean_holdout,
+                c.seconds
+            );
+        }
     }
     for f in files {
         println!("wrote {}", f.display());

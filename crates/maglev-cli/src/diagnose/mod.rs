@@ -73,6 +73,11 @@ pub struct CandidateResult {
     pub variant: &'static str,
     pub refits: &'static str,
     pub params: Vec<Value>,
+    /// With the effects chosen before (forward selection): their values refitted jointly,
+    /// in the order they were chosen.
+    pub before: Vec<Vec<Value>>,
+    /// The fitted internal coordinates (the head's, then the earlier effects').
+    pub theta: Vec<f64>,
     pub fitted: PlantParams,
     pub n_params: usize,
     pub cost_fit: f64,
@@ -118,8 +123,15 @@ pub struct Diagnosis {
     pub reason: String,
     pub base: PlantParams,
     pub updated: PlantParams,
-    /// The chosen candidate (index into `candidates`), if any.
+    /// The first round's chosen candidate (index into `candidates`), if any.
     pub chosen: Option<usize>,
+    /// Every effect named, in order of importance (the order of the forward selection), with
+    /// the values of the last joint fit; `effect` is the first's.
+    pub effects: Vec<Selected>,
+    /// The forward selection's rounds after the first.
+    pub steps: Vec<Step>,
+    /// Normalized RMS (fit, held out) of the updated model, when an effect was named.
+    pub rho_after: Option<(f64, f64)>,
     /// Ranked by held-out normalized RMS (prediction error in units of the noise).
     pub candidates: Vec<CandidateResult>,
     pub noise: Vec<(Channel, f64)>,
@@ -156,8 +168,122 @@ impl Diagnosis {
     /// Held-out residuals in noise units of the updated model (the chosen candidate's; the
     /// base model's when none was chosen).
     pub fn rho_holdout_after(&self) -> f64 {
-        self.chosen.map_or(self.base_rho_holdout, |i| self.candidates[i].rho_holdout)
+        self.rho_after.map_or(self.base_rho_holdout, |r| r.1)
     }
+    /// The effects' labels joined by ` + ` (empty when none was named).
+    pub fn effects_label(&self) -> String {
+        self.effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ")
+    }
+}
+
+/// An effect the diagnosis names, with its fitted values and standard errors.
+#[derive(Debug, Clone)]
+pub struct Selected {
+    pub effect: &'static str,
+    pub variant: &'static str,
+    pub params: Vec<Value>,
+}
+
+impl Selected {
+    fn of(effect: &'static str, variant: &'static str, params: &[Value]) -> Selected {
+        Selected { effect, variant, params: params.to_vec() }
+    }
+    pub fn label(&self) -> String {
+        label(self.effect, self.variant)
+    }
+}
+
+/// A round of the forward selection after the first: the candidates fitted with the effects
+/// chosen before (jointly), and the one added.
+#[derive(Debug, Clone)]
+pub struct Step {
+    /// Held-out normalized RMS of the model before this round.
+    pub rho_before: f64,
+    pub chosen: CandidateResult,
+    /// This round's candidates ranked by held-out normalized RMS (the chosen one among them).
+    pub ranked: Vec<CandidateResult>,
+}
+
+/// At most this many effects are named.
+pub const MAX_EFFECTS: usize = 3;
+/// A further effect must bring the held-out normalized RMS below this fraction of the model's
+/// before it (besides ΔBIC < [`DBIC_MIN`] against that model).
+pub const RHO_STEP: f64 = 0.95;
+
+/// Forward selection from the first round's pick: while the model chosen so far is not within
+/// the noise (held-out normalized RMS above [`RHO_NONE`] or residuals not white), fit every
+/// remaining effect of the library jointly with the chosen ones on windows refined with the
+/// model so far, and add the best if it is decisively better (ΔBIC < [`DBIC_MIN`] against that
+/// model) and predicts the held-out part better (by [`RHO_STEP`]); stop otherwise.
+#[allow(clippy::too_many_arguments)]
+fn select_more(
+    lib: &[Candidate],
+    first: &CandidateResult,
+    base: &PlantParams,
+    d: &Data,
+    fit_starts: &[usize],
+    n_fit: usize,
+    dom: Channel,
+    progress: bool,
+) -> Vec<Step> {
+    let find = |r: &CandidateResult| lib.iter().find(|c| c.effect == r.effect && c.variant == r.variant);
+    let Some(c0) = find(first) else { return Vec::new() };
+    // The chosen effects, latest first (the order of a chain's `before`), with their values.
+    let mut chosen: Vec<(&Candidate, Vec<f64>)> = vec![(c0, first.theta.clone())];
+    let mut current = first.clone();
+    let mut steps = Vec::new();
+    while chosen.len() < MAX_EFFECTS && !(current.rho_holdout <= RHO_NONE && current.white()) {
+        let Ok(m) = model_of(&current.fitted) else { break };
+        let setup = d.setup;
+        let fit = shoot::Frozen::new(&m, d, fit_starts, &setup);
+        let hold = shoot::Frozen::new(&m, d, &shoot::windows(n_fit, d.rec.len(), &setup, setup.len), &setup);
+        let screen = fit.subset(3);
+        let w = Windows { fit: &fit, screen: &screen, hold: &hold };
+        let e = w.eval(&fit, &m, d);
+        let cur_bic = bic(e.ss.iter().sum(), e.n_data, current.n_params + e.n_states);
+        let cur_rho = w.eval(&hold, &m, d).rho();
+        let rest: Vec<&Candidate> = lib.iter().filter(|c| chosen.iter().all(|(k, _)| k.effect != c.effect)).collect();
+        let pb = progress_bar(rest.len(), progress, &format!("effect {}", chosen.len() + 1));
+        let mut ranked: Vec<CandidateResult> = Vec::new();
+        for c in rest {
+            pb.set_message(format!("fitting {} with {}", label(c.effect, c.variant), current.label()));
+            let chain = Chain { head: c, before: chosen.iter().map(|(k, t)| (*k, t.clone())).collect() };
+            let mut r = fit_chain(&chain, base, d, &w, cur_bic);
+            r.n_params = chain.params().len();
+            ranked.push(r);
+            pb.inc(1);
+        }
+        pb.finish_and_clear();
+        ranked.sort_by(|a, b| a.rho_holdout.partial_cmp(&b.rho_holdout).unwrap_or(std::cmp::Ordering::Equal));
+        let qualified: Vec<usize> = (0..ranked.len())
+            .filter(|&i| ranked[i].error.is_none() && ranked[i].delta_bic < DBIC_MIN && ranked[i].rho_holdout < RHO_STEP * cur_rho)
+            .collect();
+        let Some(&best) = qualified.first() else { break };
+        let best_rho = ranked[best].rho_holdout;
+        let pick = qualified
+            .iter()
+            .copied()
+            .filter(|&i| ranked[i].rho_holdout <= best_rho * RHO_TIE)
+            .min_by(|&a, &b| ranked[a].bic.partial_cmp(&ranked[b].bic).unwrap())
+            .unwrap_or(best);
+        for r in ranked.iter_mut().take(LEADERS_PREDICTED) {
+            candidate_nrmse(r, d, n_fit, dom);
+        }
+        let r = ranked[pick].clone();
+        let Some(head) = find(&r) else { break };
+        // The joint fit's values: the new effect's, then the earlier ones'.
+        let mut off = head.params.len();
+        let mut next = vec![(head, r.theta[..off].to_vec())];
+        for (k, _) in &chosen {
+            let n = k.params.len();
+            next.push((*k, r.theta[off..off + n].to_vec()));
+            off += n;
+        }
+        chosen = next;
+        current = r.clone();
+        steps.push(Step { rho_before: cur_rho, chosen: r, ranked });
+    }
+    steps
 }
 
 fn bic(cost: f64, n: usize, p: usize) -> f64 {
@@ -267,15 +393,71 @@ const REFREEZE_MAX: usize = 4;
 /// Refreeze when the fit moved the cost by more than this fraction.
 const REFREEZE_CHANGE: f64 = 0.05;
 
+/// A candidate fitted together with the effects chosen before it (forward selection): its
+/// own parameters first, then each earlier effect's, all adjusted jointly.
+pub struct Chain<'c> {
+    pub head: &'c Candidate,
+    /// The effects chosen before, with their fitted values (starting values here).
+    pub before: Vec<(&'c Candidate, Vec<f64>)>,
+}
+
+impl Chain<'_> {
+    fn params(&self) -> Vec<&candidates::Param> {
+        self.head.params.iter().chain(self.before.iter().flat_map(|(c, _)| c.params.iter())).collect()
+    }
+    /// The plant with every effect of the chain at `theta`.
+    fn apply(&self, base: &PlantParams, theta: &[f64]) -> PlantParams {
+        let n = self.head.params.len();
+        let mut p = self.head.apply(base, &theta[..n]);
+        let mut off = n;
+        for (c, _) in &self.before {
+            let k = c.params.len();
+            p = c.apply(&p, &theta[off..off + k]);
+            off += k;
+        }
+        p
+    }
+    /// The model chosen so far: the base with the earlier effects at their fitted values.
+    pub fn before_applied(&self, base: &PlantParams) -> PlantParams {
+        self.before.iter().fold(base.clone(), |p, (c, t)| c.apply(&p, t))
+    }
+    /// Starting points: the head's, each followed by the earlier effects' fitted values.
+    fn starts(&self) -> Vec<Vec<f64>> {
+        let tail: Vec<f64> = self.before.iter().flat_map(|(_, t)| t.iter().copied()).collect();
+        self.head.starts.iter().map(|s| s.iter().copied().chain(tail.iter().copied()).collect()).collect()
+    }
+    /// Each effect's physical values, the head's first.
+    fn physical(&self, theta: &[f64], se: &[f64]) -> Vec<Vec<Value>> {
+        let n = self.head.params.len();
+        let mut out = vec![self.head.physical(&theta[..n], &se[..n])];
+        let mut off = n;
+        for (c, _) in &self.before {
+            let k = c.params.len();
+            out.push(c.physical(&theta[off..off + k], &se[off..off + k]));
+            off += k;
+        }
+        out
+    }
+}
+
 /// Fit one candidate on the fitting windows and evaluate it on the held-out windows.
 fn fit_candidate(c: &Candidate, base: &PlantParams, d: &Data, w: &Windows, base_bic: f64) -> CandidateResult {
+    fit_chain(&Chain { head: c, before: Vec::new() }, base, d, w, base_bic)
+}
+
+/// Fit a candidate with the effects chosen before it (jointly) on the fitting windows and
+/// evaluate it on the held-out windows; ΔBIC against `base_bic`, the model chosen so far.
+fn fit_chain(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, base_bic: f64) -> CandidateResult {
     let t0 = Instant::now();
+    let c = chain.head;
     let setup = d.setup;
-    let lo: Vec<f64> = c.params.iter().map(|p| p.lo).collect();
-    let hi: Vec<f64> = c.params.iter().map(|p| p.hi).collect();
-    let step: Vec<f64> = c.params.iter().map(|p| p.step).collect();
+    let params = chain.params();
+    let lo: Vec<f64> = params.iter().map(|p| p.lo).collect();
+    let hi: Vec<f64> = params.iter().map(|p| p.hi).collect();
+    let step: Vec<f64> = params.iter().map(|p| p.step).collect();
     let clamp = |s: &[f64]| -> Vec<f64> { s.iter().zip(lo.iter().zip(&hi)).map(|(v, (l, h))| v.clamp(*l, *h)).collect() };
-    let model = |theta: &[f64]| model_of(&c.apply(base, theta));
+    let model = |theta: &[f64]| model_of(&chain.apply(base, theta));
+    let all_starts = chain.starts();
     // Windows frozen with this candidate's own model where it refines other initial-state
     // entries than the base (a second track mode), from its first starting point.
     let own = |f: &shoot::Frozen, theta: &[f64]| -> Option<shoot::Frozen> {
@@ -284,13 +466,12 @@ fn fit_candidate(c: &Candidate, base: &PlantParams, d: &Data, w: &Windows, base_
             _ => None,
         }
     };
-    let first = clamp(&c.starts[0]);
+    let first = clamp(&all_starts[0]);
     // Many starting points are screened on every third fitting window.
-    let screen_base = if c.starts.len() > 4 { w.screen } else { w.fit };
+    let screen_base = if all_starts.len() > 4 { w.screen } else { w.fit };
     let own_screen = own(screen_base, &first);
     let screen = own_screen.as_ref().unwrap_or(screen_base);
-    let mut starts: Vec<(f64, Vec<f64>)> = c
-        .starts
+    let mut starts: Vec<(f64, Vec<f64>)> = all_starts
         .iter()
         .map(|s| {
             let s = clamp(s);
@@ -302,7 +483,7 @@ fn fit_candidate(c: &Candidate, base: &PlantParams, d: &Data, w: &Windows, base_
     // Windows frozen at the best start where it is far from the base (its cost on the
     // screening windows more than REFREEZE_CHANGE off the base's), or where it refines other
     // entries; else the base's.
-    let base_screen_cost = model_of(base).map_or(f64::INFINITY, |m| eval_on(screen_base, &m, d).cost());
+    let base_screen_cost = model_of(&chain.before_applied(base)).map_or(f64::INFINITY, |m| eval_on(screen_base, &m, d).cost());
     let far = starts[0].0.is_finite() && ((starts[0].0 - base_screen_cost) / base_screen_cost.max(1e-300)).abs() > REFREEZE_CHANGE;
     let freeze_at = |f: &shoot::Frozen, theta: &[f64]| -> Option<shoot::Frozen> {
         match model(theta) {
@@ -350,14 +531,18 @@ fn fit_candidate(c: &Candidate, base: &PlantParams, d: &Data, w: &Windows, base_
     }
     let fit = fit.expect("one round");
     let se = fit.std_errors();
-    let fitted = c.apply(base, &fit.theta);
-    let p = c.params.len();
+    let fitted = chain.apply(base, &fit.theta);
+    let p = params.len();
+    let mut physical = chain.physical(&fit.theta, &se);
+    let own_params = physical.remove(0);
     let mut b = f64::INFINITY;
     let mut out = CandidateResult {
         effect: c.effect,
         variant: c.variant,
         refits: c.refits,
-        params: c.physical(&fit.theta, &se),
+        params: own_params,
+        before: physical,
+        theta: fit.theta.clone(),
         fitted: fitted.clone(),
         n_params: p,
         cost_fit: fit.cost,
@@ -401,14 +586,16 @@ fn candidate_nrmse(c: &mut CandidateResult, d: &Data, n_fit: usize, dom: Channel
     }
 }
 
-/// The decision rule. Returns (answer, index of the chosen candidate, reason).
+/// The decision rule on the first round. Returns (answer, index of the chosen candidate,
+/// reason, index of the best qualified candidate even where it leaves the record
+/// unexplained: the forward selection starts from it).
 pub fn decide(
     base_rho_fit: f64,
     base_rho_hold: f64,
     base_white: bool,
     base_nrmse: f64,
     ranked: &[CandidateResult],
-) -> (String, Option<usize>, String) {
+) -> (String, Option<usize>, String, Option<usize>) {
     if base_rho_fit <= RHO_NONE && base_rho_hold <= RHO_NONE && base_white {
         return (
             "none".into(),
@@ -416,13 +603,14 @@ pub fn decide(
             format!(
                 "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, and the residuals are white"
             ),
+            None,
         );
     }
     let qualified: Vec<usize> = (0..ranked.len())
         .filter(|&i| ranked[i].error.is_none() && ranked[i].delta_bic < DBIC_MIN && ranked[i].rho_holdout.is_finite())
         .collect();
     let Some(&first) = qualified.first() else {
-        return ("unexplained".into(), None, format!("the base model misses the record (normalized RMS {base_rho_hold:.3} held out) and no candidate improves the fit decisively (ΔBIC < {DBIC_MIN})"));
+        return ("unexplained".into(), None, format!("the base model misses the record (normalized RMS {base_rho_hold:.3} held out) and no candidate improves the fit decisively (ΔBIC < {DBIC_MIN})"), None);
     };
     // Parsimony among equally good candidates: lowest BIC.
     let best_rho = ranked[first].rho_holdout;
@@ -442,6 +630,7 @@ pub fn decide(
                 c.label(),
                 c.rho_holdout
             ),
+            Some(chosen),
         );
     }
     (
@@ -456,6 +645,7 @@ pub fn decide(
             base_nrmse,
             c.delta_bic
         ),
+        Some(chosen),
     )
 }
 
@@ -543,13 +733,55 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     }
     seconds.push(("fit candidates", t.elapsed().as_secs_f64()));
     let base_nrmse_hold = base_hold.nrmse_channel(&d, dom, n_fit, n);
-    let (effect, chosen, reason) = decide(base_fit.rho(), base_hold_eval.rho(), base_white, base_nrmse_hold, &results);
+    let (mut effect, chosen, mut reason, pick) = decide(base_fit.rho(), base_hold_eval.rho(), base_white, base_nrmse_hold, &results);
+
+    // 3b. Forward selection: more effects while the model chosen so far misses the record.
+    let t = Instant::now();
+    let steps = match pick {
+        Some(i) => select_more(&lib, &results[i], base, &d, &fit_starts, n_fit, dom, opts.progress),
+        None => Vec::new(),
+    };
+    seconds.push(("forward selection", t.elapsed().as_secs_f64()));
+    let last = steps.last().map(|s| &s.chosen).or(pick.map(|i| &results[i]));
+    // The effects in the order they were chosen (their importance), with the values of the
+    // last joint fit: `last.before` holds the earlier ones, latest first.
+    let mut effects: Vec<Selected> = Vec::new();
+    if let (Some(last), Some(i)) = (last, pick) {
+        let order = std::iter::once((results[i].effect, results[i].variant)).chain(steps.iter().map(|s| (s.chosen.effect, s.chosen.variant)));
+        let values = last.before.iter().rev().chain(std::iter::once(&last.params));
+        effects = order.zip(values).map(|((e, v), p)| Selected::of(e, v, p)).collect();
+    }
+    let (after_fit, after_hold) = last.map_or((base_fit.rho(), base_hold_eval.rho()), |c| (c.rho_fit, c.rho_holdout));
+    if !steps.is_empty() {
+        let names = effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ");
+        if after_hold > RHO_UNEXPLAINED {
+            effect = "unexplained".into();
+            reason = format!(
+                "the best combination found, {names}, leaves held-out residuals at {after_hold:.2} times the noise (more than {RHO_UNEXPLAINED}; base {:.2}): the disagreement is real but the library does not remove it",
+                base_hold_eval.rho()
+            );
+            effects.clear();
+        } else {
+            effect = effects[0].effect.to_string();
+            reason = format!(
+                "{names} together predict the held-out part: residuals at {after_hold:.2} times the noise (base {:.2}); {}",
+                base_hold_eval.rho(),
+                steps.iter().map(|s| format!("adding {} to the model before it: ΔBIC = {:.0}, held-out {:.2} -> {:.2}", s.chosen.label(), s.chosen.delta_bic, s.rho_before, s.chosen.rho_holdout)).collect::<Vec<_>>().join("; ")
+            );
+        }
+    } else if chosen.is_none() {
+        // The first round's best leaves the record unexplained and nothing adds to it.
+        effects.clear();
+    }
+    let chosen_result = if effects.is_empty() { None } else { last };
+    let names = effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ");
 
     // 4. Update and show the gap shrink.
     let t = Instant::now();
-    let updated = chosen.map_or_else(|| base.clone(), |i| results[i].fitted.clone());
+    let updated = chosen_result.map_or_else(|| base.clone(), |c| c.fitted.clone());
     let updated_model = model_of(&updated)
-        .map_err(|error| DiagnoseError::UpdatedModel { candidate: chosen.map_or_else(|| "base".into(), |i| results[i].label()), error })?;
+        .map_err(|error| DiagnoseError::UpdatedModel { candidate: if names.is_empty() { "base".into() } else { names.clone() }, error })?;
+    let rho_after = chosen_result.map(|_| (after_fit, after_hold));
     let updated_pred = join(shoot::predict(&updated_model, &d, 0, n_fit, &setup), shoot::predict(&updated_model, &d, n_fit, n, &setup));
     let per = |p: &Prediction| d.channels.iter().map(|&c| (c, p.nrmse_channel(&d, c, n_fit, n))).collect::<Vec<_>>();
     let nrmse_before_channel = per(&base_pred);
@@ -562,7 +794,10 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
         reason,
         base: base.clone(),
         updated,
-        chosen,
+        chosen: if effects.is_empty() { None } else { pick },
+        effects,
+        steps,
+        rho_after,
         candidates: results,
         noise: d.channels.iter().map(|&c| (c, d.sigma(c))).collect(),
         noise_models: d.channels.iter().map(|&c| (c, d.noise[c as usize])).collect(),

@@ -95,18 +95,16 @@ impl Kind for Diagnose {
         let dir = self.out.join(&t.name);
         report::write_all(&diag, &d, &self.base, &dir, report::FmuSource::Build { build: false })
             .map_err(|e| format!("writing the report into {}: {e}", dir.display()))?;
+        // Every effect named, in order of importance, and all their parameters.
         let parameters = diag
-            .chosen
-            .map(|i| {
-                diag.candidates[i]
-                    .params
-                    .iter()
-                    .map(|p| Parameter { name: p.name.clone(), value: p.value, se: p.se, unit: p.unit.clone() })
-                    .collect()
-            })
-            .unwrap_or_default();
+            .effects
+            .iter()
+            .flat_map(|e| e.params.iter())
+            .map(|p| Parameter { name: p.name.clone(), value: p.value, se: p.se, unit: p.unit.clone() })
+            .collect();
+        let effect = if diag.effects.len() > 1 { diag.effects.iter().map(|e| e.effect).collect::<Vec<_>>().join(" + ") } else { diag.effect.clone() };
         Ok(Output {
-            effect: diag.effect.clone(),
+            effect,
             parameters,
             nrmse_channel: diag.nrmse_channel.name().to_string(),
             nrmse_before: diag.nrmse_before,

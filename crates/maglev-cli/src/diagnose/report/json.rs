@@ -22,8 +22,13 @@ pub struct Report<'a> {
     pub base: &'a str,
     pub effect: &'a str,
     pub reason: &'a str,
-    /// The chosen candidate's parameters (none: empty).
+    /// The first effect's parameters (none: empty).
     pub parameters: Parameters,
+    /// Every effect named, in order of importance (forward selection), with the values of
+    /// their joint fit; `effect` is the first's.
+    pub effects: Vec<EffectReport>,
+    /// The forward selection's rounds after the first.
+    pub selection: Vec<StepReport<'a>>,
     pub candidates: Vec<CandidateReport<'a>>,
     pub nrmse_before: f64,
     pub nrmse_after: f64,
@@ -82,6 +87,27 @@ pub struct ParameterValue {
 
 fn parameters(v: &[crate::diagnose::candidates::Value]) -> Parameters {
     v.iter().map(|p| (p.name.clone(), ParameterValue { value: p.value, se: p.se, unit: p.unit.clone() })).collect()
+}
+
+#[derive(Debug, Serialize)]
+pub struct EffectReport {
+    pub name: &'static str,
+    pub variant: &'static str,
+    pub label: String,
+    pub parameters: Parameters,
+}
+
+#[derive(Debug, Serialize)]
+pub struct StepReport<'a> {
+    /// The effect added in this round.
+    pub added: String,
+    /// Held-out normalized RMS of the model before it.
+    pub rho_holdout_before: f64,
+    pub rho_holdout_after: f64,
+    /// ΔBIC of the joint fit against the model before it.
+    pub delta_bic: f64,
+    /// The round's candidates, each fitted jointly with the effects chosen before.
+    pub candidates: Vec<CandidateReport<'a>>,
 }
 
 #[derive(Debug, Serialize)]
@@ -331,7 +357,23 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
         base: base_label,
         effect: &diag.effect,
         reason: &diag.reason,
-        parameters: diag.chosen.map_or_else(Parameters::new, |i| parameters(&diag.candidates[i].params)),
+        parameters: diag.effects.first().map_or_else(Parameters::new, |e| parameters(&e.params)),
+        effects: diag
+            .effects
+            .iter()
+            .map(|e| EffectReport { name: e.effect, variant: e.variant, label: e.label(), parameters: parameters(&e.params) })
+            .collect(),
+        selection: diag
+            .steps
+            .iter()
+            .map(|s| StepReport {
+                added: s.chosen.label(),
+                rho_holdout_before: s.rho_before,
+                rho_holdout_after: s.chosen.rho_holdout,
+                delta_bic: s.chosen.delta_bic,
+                candidates: s.ranked.iter().enumerate().map(|(k, c)| candidate_report(k + 1, c)).collect(),
+            })
+            .collect(),
         candidates: diag.candidates.iter().enumerate().map(|(k, c)| candidate_report(k + 1, c)).collect(),
         nrmse_before: diag.nrmse_before,
         nrmse_after: diag.nrmse_after,
@@ -342,7 +384,7 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
         nrmse_after_channel: by_channel(&diag.nrmse_after_channel),
         nrmse_definition: "per channel RMS(prediction - measurement) / std(measurement) over the held-out part (predictions by multiple shooting over 20 ms windows); nrmse_before/after is that of nrmse_channel, the channel where the base model's residuals are largest (chosen by the localization before any fit); nrmse_mean_* averages over the channels present",
         rho_before: Rho { fit: diag.base_rho_fit, holdout: diag.base_rho_holdout },
-        rho_after: diag.chosen.map(|i| Rho { fit: diag.candidates[i].rho_fit, holdout: diag.candidates[i].rho_holdout }),
+        rho_after: diag.rho_after.map(|(fit, holdout)| Rho { fit, holdout }),
         base_lag1_autocorrelation: by_channel(&diag.base_lag1),
         noise_sigma,
         noise_model: diag

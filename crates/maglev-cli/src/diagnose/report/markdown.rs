@@ -33,14 +33,16 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
     let mut s = String::new();
     s.push_str(&format!("# Diagnosis of `{}`\n\n", rec.source.display()));
     s.push_str(&format!("Base model: **{base_label}**. Answer: **`{}`**.\n\n{}.\n\n", diag.effect, diag.reason));
-    if let Some(i) = diag.chosen {
-        let c = &diag.candidates[i];
+    if !diag.effects.is_empty() {
+        let names = diag.effects.iter().map(|e| format!("**{}**", e.label())).collect::<Vec<_>>().join(" and ");
         s.push_str(&format!(
-            "The updated model is the base model with **{}** switched on:\n\n| parameter | value | standard error |\n|---|---|---|\n",
-            c.label()
+            "The updated model is the base model with {names} switched on{}:\n\n| effect | parameter | value | standard error |\n|---|---|---|---|\n",
+            if diag.effects.len() > 1 { " (in order of importance; values of their joint fit)" } else { "" }
         ));
-        for p in &c.params {
-            s.push_str(&format!("| `{}` | {} | {} |\n", p.name, fmt_val(p.value, &p.unit), fmt_se(p.se, &p.unit)));
+        for e in &diag.effects {
+            for p in &e.params {
+                s.push_str(&format!("| {} | `{}` | {} | {} |\n", e.label(), p.name, fmt_val(p.value, &p.unit), fmt_se(p.se, &p.unit)));
+            }
         }
         s.push('\n');
     }
@@ -114,11 +116,35 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             ps.join(", ")
         ));
     }
+    for (k, st) in diag.steps.iter().enumerate() {
+        s.push_str(&format!(
+            "\nForward selection, effect {}: each remaining candidate fitted jointly with {} (held-out ρ {:.3} before; ΔBIC against that model):\n\n| rank | candidate | held-out ρ | ΔBIC | fit ρ | white |\n|---|---|---|---|---|---|\n",
+            k + 2,
+            diag.effects[..=k].iter().map(|e| e.label()).collect::<Vec<_>>().join(" + "),
+            st.rho_before
+        ));
+        for (r, c) in st.ranked.iter().enumerate() {
+            s.push_str(&format!(
+                "| {} | {}{} | {:.3} | {:.0} | {:.3} | {} |\n",
+                r + 1,
+                c.label(),
+                if c.label() == st.chosen.label() { " **(added)**" } else { "" },
+                c.rho_holdout,
+                c.delta_bic,
+                c.rho_fit,
+                if c.white() { "yes" } else { "no" }
+            ));
+        }
+    }
     s.push_str(&format!(
-        "\nDecision rule: `none` when the base model's ρ is at most {} on both parts and its residuals are white; otherwise the candidate with the lowest held-out ρ among those with ΔBIC < {} (within a factor {} of the best ρ, the lowest BIC), unless it leaves ρ above {} on the held-out part: then `unexplained`.\n\n",
+        "\nDecision rule: `none` when the base model's ρ is at most {} on both parts and its residuals are white; otherwise the candidate with the lowest held-out ρ among those with ΔBIC < {} (within a factor {} of the best ρ, the lowest BIC). While the model so far leaves ρ above {} or residuals that are not white, each remaining candidate is fitted jointly with the effects chosen (forward selection, at most {} effects) and the best is added if ΔBIC < {} against the model before it and it lowers the held-out ρ below {} times that model's. `unexplained` when the final model leaves held-out ρ above {}.\n\n",
         RHO_NONE,
         DBIC_MIN,
         RHO_TIE,
+        RHO_NONE,
+        crate::diagnose::MAX_EFFECTS,
+        DBIC_MIN,
+        crate::diagnose::RHO_STEP,
         RHO_UNEXPLAINED
     ));
     s.push_str("## Files\n\n- `report.json`: everything above, machine-readable.\n- `params.toml`: the updated model's MaglevPlant parameters (`maglev diagnose --base params.toml` reads it).\n");
