@@ -28,15 +28,19 @@ fn run_case(effect: &'static str, seed: u64, controller: synth::Controller, dist
     let o = synth::Options { effect: effect.into(), seed, duration: DURATION, controller, disturbance, ..Default::default() };
     let s = synth::synth(&o).unwrap_or_else(|e| panic!("{effect} seed {seed}: {e}"));
     let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|e| panic!("{effect} seed {seed}: {e}"));
-    let fitted = dg.chosen.map(|i| dg.candidates[i].params.clone()).unwrap_or_default();
+    let fitted: Vec<_> = dg.effects.iter().flat_map(|e| e.params.iter().cloned()).collect();
     let params = s
         .effect_params
         .iter()
         .filter(|(k, _)| k.as_str() != "force_model")
         .map(|(k, v)| (k.clone(), *v, fitted.iter().find(|p| &p.name == k).map_or(f64::NAN, |p| p.value)))
         .collect();
-    let second =
-        dg.candidates.iter().find(|c| c.effect != dg.effect).map(|c| format!("{} {:.2}", c.label(), c.rho_holdout)).unwrap_or_default();
+    // The runner-up, or the further effects the forward selection added.
+    let second = if dg.effects.len() > 1 {
+        format!("also: {}", dg.effects[1..].iter().map(|e| e.label()).collect::<Vec<_>>().join(" + "))
+    } else {
+        dg.candidates.iter().find(|c| c.effect != dg.effect).map(|c| format!("{} {:.2}", c.label(), c.rho_holdout)).unwrap_or_default()
+    };
     Outcome {
         effect,
         seed,
@@ -109,6 +113,41 @@ fn generated_records_name_the_hidden_effect() {
     for o in named.iter().filter(|o| o.params.len() == 1) {
         let (k, t, f) = &o.params[0];
         assert!(((f - t) / t).abs() < 0.1, "{} seed {}: {k} fitted {f:e}, true {t:e}", o.effect, o.seed);
+    }
+}
+
+/// Two effects at once: the forward selection names both (in either order) with their
+/// parameters near the truth, and the updated model (params.toml, the re-packaged FMU) carries both.
+#[test]
+fn several_effects_are_named_with_their_parameters() {
+    let cases = [("flux_leakage+sensor_delay", 3), ("sensor_bias+coil_resistance", 3), ("magnetic_saturation+mass_offset", 1)];
+    let out: Vec<_> = cases
+        .par_iter()
+        .map(|&(e, seed)| {
+            let o = synth::Options { effect: e.into(), seed, duration: DURATION, ..Default::default() };
+            let s = synth::synth(&o).unwrap_or_else(|err| panic!("{e}: {err}"));
+            let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|err| panic!("{e}: {err}"));
+            (e, s, dg)
+        })
+        .collect();
+    for (e, s, dg) in &out {
+        let named: Vec<&str> = dg.effects.iter().map(|x| x.effect).collect();
+        println!("{e}: {} ({}); held-out rho {:.2} -> {:.2}", dg.effect, named.join(" + "), dg.base_rho_holdout, dg.rho_holdout_after());
+        let mut want: Vec<&str> = e.split('+').collect();
+        let mut got = named.clone();
+        want.sort();
+        got.sort();
+        assert_eq!(got, want, "{e}: named {named:?} ({})", dg.reason);
+        for (k, t) in s.effect_params.iter().filter(|(k, _)| k.as_str() != "force_model") {
+            let p = dg.effects.iter().flat_map(|x| x.params.iter()).find(|p| &p.name == k).unwrap_or_else(|| panic!("{e}: {k} not fitted"));
+            println!("  {k}: true {t:.5e}, fitted {:.5e} ± {:.2e}", p.value, p.se);
+            assert!((p.value - t).abs() < 5.0 * p.se + 0.02 * t.abs(), "{e}: {k} fitted {:e} ± {:e}, true {t:e}", p.value, p.se);
+        }
+        for x in &dg.effects {
+            for p in &x.params {
+                assert_eq!(dg.updated.get(&p.name), p.value, "{e}: the updated model's {} is not the fitted one", p.name);
+            }
+        }
     }
 }
 
