@@ -130,6 +130,11 @@ pub struct Diagnosis {
     pub effects: Vec<Selected>,
     /// The forward selection's rounds after the first.
     pub steps: Vec<Step>,
+    /// The round that added nothing (the selection's stop), its candidates ranked.
+    pub stopped: Vec<CandidateResult>,
+    /// Time ranges [s] left out of the comparison: windows that stand out where the record
+    /// does not log the track force (an unlogged disturbance, not an effect of the plant).
+    pub excluded: Vec<(f64, f64)>,
     /// Normalized RMS (fit, held out) of the updated model, when an effect was named.
     pub rho_after: Option<(f64, f64)>,
     /// Ranked by held-out normalized RMS (prediction error in units of the noise).
@@ -209,12 +214,15 @@ pub const MAX_EFFECTS: usize = 3;
 /// A further effect must bring the held-out normalized RMS below this fraction of the model's
 /// before it (besides ΔBIC < [`DBIC_MIN`] against that model).
 pub const RHO_STEP: f64 = 0.95;
+/// Where the model is already within the noise, a further effect (or a first one) must still
+/// lower the held-out normalized RMS by this factor.
+pub const RHO_SMALL_STEP: f64 = 1.0;
 
-/// Forward selection from the first round's pick: while the model chosen so far is not within
-/// the noise (held-out normalized RMS above [`RHO_NONE`] or residuals not white), fit every
-/// remaining effect of the library jointly with the chosen ones on windows refined with the
-/// model so far, and add the best if it is decisively better (ΔBIC < [`DBIC_MIN`] against that
-/// model) and predicts the held-out part better (by [`RHO_STEP`]); stop otherwise.
+/// Forward selection from the first round's pick: fit every remaining effect of the library
+/// jointly with the chosen ones on windows refined with the model so far, and add the best if
+/// it is decisively better (ΔBIC < [`DBIC_MIN`] against that model) and predicts the held-out
+/// part better (by [`RHO_STEP`] while the model so far is above [`RHO_NONE`], by
+/// [`RHO_SMALL_STEP`] below); stop otherwise, or at [`MAX_EFFECTS`].
 #[allow(clippy::too_many_arguments)]
 fn select_more(
     lib: &[Candidate],
@@ -225,18 +233,25 @@ fn select_more(
     n_fit: usize,
     dom: Channel,
     progress: bool,
-) -> Vec<Step> {
+) -> (Vec<Step>, Vec<CandidateResult>) {
     let find = |r: &CandidateResult| lib.iter().find(|c| c.effect == r.effect && c.variant == r.variant);
-    let Some(c0) = find(first) else { return Vec::new() };
+    let Some(c0) = find(first) else { return (Vec::new(), Vec::new()) };
     // The chosen effects, latest first (the order of a chain's `before`), with their values.
     let mut chosen: Vec<(&Candidate, Vec<f64>)> = vec![(c0, first.theta.clone())];
     let mut current = first.clone();
     let mut steps = Vec::new();
-    while chosen.len() < MAX_EFFECTS && !(current.rho_holdout <= RHO_NONE && current.white()) {
+    let mut stopped = Vec::new();
+    while chosen.len() < MAX_EFFECTS {
         let Ok(m) = model_of(&current.fitted) else { break };
         let setup = d.setup;
+        // The noise model anew from the residuals of the model so far: what the base model
+        // missed and the noise model absorbed (the random walk of the unlogged input) is
+        // then no longer counted as noise.
+        let mut dn = d.clone();
+        dn.set_noise(noise_from_residuals(d, &shoot::predict(&m, d, 0, d.rec.len(), &setup)));
+        let d = &dn;
         let fit = shoot::Frozen::new(&m, d, fit_starts, &setup);
-        let hold = shoot::Frozen::new(&m, d, &shoot::windows(n_fit, d.rec.len(), &setup, setup.len), &setup);
+        let hold = shoot::Frozen::new(&m, d, &d.windows(n_fit, d.rec.len(), setup.len), &setup);
         let screen = fit.subset(3);
         let w = Windows { fit: &fit, screen: &screen, hold: &hold };
         let e = w.eval(&fit, &m, d);
@@ -255,10 +270,14 @@ fn select_more(
         }
         pb.finish_and_clear();
         ranked.sort_by(|a, b| a.rho_holdout.partial_cmp(&b.rho_holdout).unwrap_or(std::cmp::Ordering::Equal));
+        let step = if cur_rho > RHO_NONE { RHO_STEP } else { RHO_SMALL_STEP };
         let qualified: Vec<usize> = (0..ranked.len())
-            .filter(|&i| ranked[i].error.is_none() && ranked[i].delta_bic < DBIC_MIN && ranked[i].rho_holdout < RHO_STEP * cur_rho)
+            .filter(|&i| ranked[i].error.is_none() && ranked[i].delta_bic < DBIC_MIN && ranked[i].rho_holdout < step * cur_rho)
             .collect();
-        let Some(&best) = qualified.first() else { break };
+        let Some(&best) = qualified.first() else {
+            stopped = ranked;
+            break;
+        };
         let best_rho = ranked[best].rho_holdout;
         let pick = qualified
             .iter()
@@ -283,7 +302,7 @@ fn select_more(
         current = r.clone();
         steps.push(Step { rho_before: cur_rho, chosen: r, ranked });
     }
-    steps
+    (steps, stopped)
 }
 
 fn bic(cost: f64, n: usize, p: usize) -> f64 {
@@ -596,12 +615,15 @@ pub fn decide(
     base_nrmse: f64,
     ranked: &[CandidateResult],
 ) -> (String, Option<usize>, String, Option<usize>) {
-    if base_rho_fit <= RHO_NONE && base_rho_hold <= RHO_NONE && base_white {
+    // Within the noise, and no candidate both decisively better on the fitting part and
+    // better on the held-out part (an effect the noise model would otherwise absorb).
+    let better = ranked.iter().any(|c| c.error.is_none() && c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_SMALL_STEP * base_rho_hold);
+    if base_rho_fit <= RHO_NONE && base_rho_hold <= RHO_NONE && base_white && !better {
         return (
             "none".into(),
             None,
             format!(
-                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, and the residuals are white"
+                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, the residuals are white, and no candidate is decisively better"
             ),
             None,
         );
@@ -669,7 +691,46 @@ pub fn noise_from_residuals(d: &Data, p: &Prediction) -> [noise::ChannelNoise; 6
 }
 
 /// Run the whole workflow on a record against a base model.
+///
+/// Where the record does not log the track force and the answer is `unexplained`, the windows
+/// that stand out are looked for once more in the residuals of the best candidate (an effect
+/// of the plant raises every window's residuals with the base model, and can hide the ones an
+/// unlogged disturbance spoils); if there are such windows, the diagnosis is run again without
+/// them.
 pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diagnosis, DiagnoseError> {
+    let first = diagnose_excluding(rec, base, opts, None)?;
+    if first.effect != "unexplained" || rec.f_track_applied().is_some() {
+        return Ok(first);
+    }
+    let Some(best) = first.candidates.iter().find(|c| c.error.is_none()) else { return Ok(first) };
+    let Ok(m) = model_of(&best.fitted) else { return Ok(first) };
+    let mut d = Data::new(rec);
+    let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
+    d.set_noise(noise_from_residuals(&d, &p));
+    let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
+    let mut ranges = d.exclude_unlogged(&p);
+    // Keep what the first pass excluded too.
+    let dt = rec.dt;
+    ranges.extend(first.excluded.iter().map(|&(a, b)| ((a / dt).round() as usize, (b / dt).round() as usize)));
+    ranges.sort();
+    if ranges.is_empty() || first.excluded.len() == ranges.len() {
+        return Ok(first);
+    }
+    let mut again = diagnose_excluding(rec, base, opts, Some(ranges))?;
+    for (k, v) in first.seconds {
+        if k == "total" {
+            again.seconds.push(("first pass", v));
+        }
+    }
+    Ok(again)
+}
+
+fn diagnose_excluding(
+    rec: &Record,
+    base: &PlantParams,
+    opts: &Options,
+    preset: Option<Vec<(usize, usize)>>,
+) -> Result<Diagnosis, DiagnoseError> {
     let t_all = Instant::now();
     let mut seconds = Vec::new();
     if !(opts.holdout > 0.0 && opts.holdout < 0.9) {
@@ -688,15 +749,33 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     }
     let base_model = model_of(base).map_err(DiagnoseError::BaseModel)?;
     let spacing = ((opts.fit_spacing / rec.dt).round() as usize).max(1);
-    let fit_starts = shoot::windows(0, n_fit, &setup, spacing);
 
-    // 1. Compare; first the noise model, from the base model's residuals over the record.
+    // 1. Compare; first the windows an unlogged disturbance spoils (where the record has no
+    // track force), then the noise model, from the base model's residuals over the rest.
     let t = Instant::now();
-    let first = shoot::predict(&base_model, &d, 0, n, &setup);
+    let mut first = shoot::predict(&base_model, &d, 0, n, &setup);
+    let excluded = match preset {
+        Some(r) => {
+            d.excluded = r.clone();
+            r
+        }
+        None => d.exclude_unlogged(&first),
+    };
+    if !excluded.is_empty() {
+        first = shoot::predict(&base_model, &d, 0, n, &setup);
+    }
     d.set_noise(noise_from_residuals(&d, &first));
+    let fit_starts = d.windows(0, n_fit, spacing);
+    if fit_starts.len() < 10 || d.windows(n_fit, n, setup.len).len() < 5 {
+        return Err(DiagnoseError::TooShort {
+            file: rec.source.clone(),
+            holdout: opts.holdout,
+            window_ms: setup.len as f64 * rec.dt * 1e3,
+        });
+    }
     // The fitting and held-out windows, refined once with the base model.
     let frozen_fit = shoot::Frozen::new(&base_model, &d, &fit_starts, &setup);
-    let frozen_hold = shoot::Frozen::new(&base_model, &d, &shoot::windows(n_fit, n, &setup, setup.len), &setup);
+    let frozen_hold = shoot::Frozen::new(&base_model, &d, &d.windows(n_fit, n, setup.len), &setup);
     let frozen_screen = frozen_fit.subset(3);
     let windows = Windows { fit: &frozen_fit, screen: &frozen_screen, hold: &frozen_hold };
     let base_fit = windows.eval(&frozen_fit, &base_model, &d);
@@ -737,9 +816,9 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
 
     // 3b. Forward selection: more effects while the model chosen so far misses the record.
     let t = Instant::now();
-    let steps = match pick {
+    let (steps, stopped) = match pick {
         Some(i) => select_more(&lib, &results[i], base, &d, &fit_starts, n_fit, dom, opts.progress),
-        None => Vec::new(),
+        None => (Vec::new(), Vec::new()),
     };
     seconds.push(("forward selection", t.elapsed().as_secs_f64()));
     let last = steps.last().map(|s| &s.chosen).or(pick.map(|i| &results[i]));
@@ -797,6 +876,8 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
         chosen: if effects.is_empty() { None } else { pick },
         effects,
         steps,
+        stopped,
+        excluded: excluded.iter().map(|&(a, b)| (a as f64 * rec.dt, b as f64 * rec.dt)).collect(),
         rho_after,
         candidates: results,
         noise: d.channels.iter().map(|&c| (c, d.sigma(c))).collect(),

@@ -97,6 +97,7 @@ pub fn noise_sigma(y: &[f64]) -> f64 {
 
 /// A record prepared for the comparison: channels present, their noise models, the sample
 /// period and the window layout for it.
+#[derive(Clone)]
 pub struct Data<'a> {
     pub rec: &'a Record,
     pub channels: Vec<Channel>,
@@ -112,6 +113,9 @@ pub struct Data<'a> {
     pub sigma_u: f64,
     /// The window layout for this record's sample period.
     pub setup: Setup,
+    /// Sample ranges `[from, to)` left out of every comparison (windows overlapping them are
+    /// not used): where a disturbance the record does not log acts ([`Data::exclude_unlogged`]).
+    pub excluded: Vec<(usize, usize)>,
 }
 
 impl<'a> Data<'a> {
@@ -148,9 +152,48 @@ impl<'a> Data<'a> {
             meas,
             sigma_u: noise_sigma(&rec.u),
             setup,
+            excluded: Vec::new(),
         };
         d.set_noise(noise);
         d
+    }
+
+    /// Window starts from `from` to `to` every `spacing` ([`windows`]), without those that
+    /// overlap an excluded range.
+    pub fn windows(&self, from: usize, to: usize, spacing: usize) -> Vec<usize> {
+        let mut v = windows(from, to, &self.setup, spacing);
+        v.retain(|&k| self.excluded.iter().all(|&(a, b)| k + self.setup.len <= a || k >= b));
+        v
+    }
+
+    /// Where the record does not log the track force, a weight dropped on the track (or any
+    /// force the record does not contain) shows as windows whose residuals stand out from the
+    /// rest: normalized RMS above [`OUTLIER_RHO`] and above [`OUTLIER_FACTOR`] times the
+    /// median window's. Those windows are excluded (a plant effect acts throughout the record,
+    /// so it raises the median with them); returns the ranges excluded.
+    pub fn exclude_unlogged(&mut self, p: &Prediction) -> Vec<(usize, usize)> {
+        if self.rec.f_track_applied().is_some() {
+            return Vec::new();
+        }
+        let mut rho: Vec<f64> = p.eval.window_rho.iter().copied().filter(|r| r.is_finite()).collect();
+        if rho.len() < 10 {
+            return Vec::new();
+        }
+        let mid = rho.len() / 2;
+        let median = *rho.select_nth_unstable_by(mid, |a, b| a.partial_cmp(b).unwrap()).1;
+        let limit = OUTLIER_RHO.max(OUTLIER_FACTOR * median);
+        let mut out: Vec<(usize, usize)> = Vec::new();
+        for (&k, &r) in p.starts.iter().zip(&p.eval.window_rho) {
+            if r > limit || !r.is_finite() {
+                let (a, b) = (k, k + self.setup.len);
+                match out.last_mut() {
+                    Some(last) if a <= last.1 => last.1 = b,
+                    _ => out.push((a, b)),
+                }
+            }
+        }
+        self.excluded = out.clone();
+        out
     }
 
     /// Use these noise models from now on (the whitening of every comparison).
@@ -226,6 +269,11 @@ impl Setup {
         self.len / self.stride + 1
     }
 }
+
+/// A window stands out (an unlogged disturbance) above this normalized RMS ...
+pub const OUTLIER_RHO: f64 = 4.0;
+/// ... and above this many times the median window's.
+pub const OUTLIER_FACTOR: f64 = 4.0;
 
 /// Window start indices: from `from` to `to` (exclusive end of the last window) every `spacing`.
 pub fn windows(from: usize, to: usize, setup: &Setup, spacing: usize) -> Vec<usize> {
@@ -749,7 +797,7 @@ pub struct Prediction {
 
 /// Tile `[from, to)` with windows and predict every sample.
 pub fn predict(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup) -> Prediction {
-    let starts = windows(from, to, setup, setup.len);
+    let starts = d.windows(from, to, setup.len);
     let track = if needs_track_estimate(d) { Some(track_estimate(m, d)) } else { None };
     let n = d.rec.len();
     let per: Vec<(WindowFit, Vec<[f64; 6]>)> = starts

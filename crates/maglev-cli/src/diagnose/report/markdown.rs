@@ -136,15 +136,26 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             ));
         }
     }
+    if !diag.stopped.is_empty() {
+        s.push_str(&format!(
+            "\nForward selection stopped: no remaining candidate, fitted jointly with {}, has ΔBIC < {} and a lower held-out ρ. Best three:\n\n| candidate | held-out ρ | ΔBIC | fit ρ |\n|---|---|---|---|\n",
+            diag.effects_label(),
+            DBIC_MIN
+        ));
+        for c in diag.stopped.iter().take(3) {
+            s.push_str(&format!("| {} | {:.3} | {:.0} | {:.3} |\n", c.label(), c.rho_holdout, c.delta_bic, c.rho_fit));
+        }
+    }
     s.push_str(&format!(
-        "\nDecision rule: `none` when the base model's ρ is at most {} on both parts and its residuals are white; otherwise the candidate with the lowest held-out ρ among those with ΔBIC < {} (within a factor {} of the best ρ, the lowest BIC). While the model so far leaves ρ above {} or residuals that are not white, each remaining candidate is fitted jointly with the effects chosen (forward selection, at most {} effects) and the best is added if ΔBIC < {} against the model before it and it lowers the held-out ρ below {} times that model's. `unexplained` when the final model leaves held-out ρ above {}.\n\n",
+        "\nDecision rule: `none` when the base model's ρ is at most {} on both parts and its residuals are white; otherwise the candidate with the lowest held-out ρ among those with ΔBIC < {} (within a factor {} of the best ρ, the lowest BIC). `none` needs also that no candidate has ΔBIC < the threshold and a held-out ρ below {} times the base's. Then each remaining candidate is fitted jointly with the effects chosen (forward selection, at most {} effects) and the best is added if ΔBIC < {} against the model before it and it lowers the held-out ρ below {} times that model's ({} where that model is within the noise). `unexplained` when the final model leaves held-out ρ above {}.\n\n",
         RHO_NONE,
         DBIC_MIN,
         RHO_TIE,
-        RHO_NONE,
+        crate::diagnose::RHO_SMALL_STEP,
         crate::diagnose::MAX_EFFECTS,
         DBIC_MIN,
         crate::diagnose::RHO_STEP,
+        crate::diagnose::RHO_SMALL_STEP,
         RHO_UNEXPLAINED
     ));
     s.push_str("## Files\n\n- `report.json`: everything above, machine-readable.\n- `params.toml`: the updated model's MaglevPlant parameters (`maglev diagnose --base params.toml` reads it).\n");
