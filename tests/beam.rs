@@ -17,7 +17,7 @@ use maglev_cli::{crossing, scenarios};
 use maglev_fmu::physics::track::beam_mode_frequency;
 use std::f64::consts::PI;
 
-fn beam_system(params: &[(&str, f64)]) -> Result<System, String> {
+fn beam_system(params: &[(&str, f64)]) -> Result<System, maglev_cli::master::MasterError> {
     let mut sys = System::new();
     sys.add("beam", &common::fmus().beam)?;
     for (k, v) in params {
@@ -106,10 +106,10 @@ fn bad_girder_parameters_are_refused_with_the_name() {
     for (k, v) in [("n_modes", 0.0), ("n_modes", 51.0), ("zeta", 0.99), ("F_hold", 3.0), ("L", -1.0), ("EI", 0.0)] {
         let mut sys = System::new();
         sys.add("beam", &common::fmus().beam).unwrap();
-        let e = sys.set_parameter(&format!("beam.{k}"), v).expect_err(&format!("{k} = {v} accepted"));
+        let e = sys.set_parameter(&format!("beam.{k}"), v).expect_err(&format!("{k} = {v} accepted")).to_string();
         assert!(e.contains(k), "{k} = {v}: error does not name it: {e}");
     }
-    let e = beam_system(&[("V", f64::NAN)]).err().expect("V = NaN accepted");
+    let e = beam_system(&[("V", f64::NAN)]).err().expect("V = NaN accepted").to_string();
     assert!(e.contains("V"), "{e}");
 }
 

@@ -75,8 +75,8 @@ fn bridge_chart_cells() {
             assert!(!c.contact && c.late < 0.5 * c.early, "{c:?}");
         }
     }
-    assert!(bridge_sweep::Grid::new((3.0, 30.0, 2), (0.6, 2), 10, 0.005, 3.0).unwrap_err().contains("x_min"));
-    assert!(bridge_sweep::Grid::new((3.0, 30.0, 2), (0.05, 2), 10, 0.005, 1.0).unwrap_err().contains("t_end"));
+    assert!(bridge_sweep::Grid::new((3.0, 30.0, 2), (0.6, 2), 10, 0.005, 3.0).unwrap_err().to_string().contains("x_min"));
+    assert!(bridge_sweep::Grid::new((3.0, 30.0, 2), (0.05, 2), 10, 0.005, 1.0).unwrap_err().to_string().contains("t_end"));
 }
 
 /// `maglev simulate bridge-drop`: the model-based estimate loses the magnet from about

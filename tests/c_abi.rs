@@ -1347,6 +1347,6 @@ fn every_dependency_list_of_every_fmu_is_in_ascending_order() {
     }
     list.reverse();
     let broken = format!("{}{}{}", &xml[..at], list.join(" "), &xml[end..]);
-    let e = abi::parse_model_description(&broken).unwrap_err();
+    let e = abi::parse_model_description(&broken).unwrap_err().to_string();
     assert!(e.contains("ascending"), "{e}");
 }

@@ -262,7 +262,7 @@ fn coil_current_follows_eq8_with_the_inductance_2k_over_delta() {
     }
 }
 
-fn init_error(params: &[(&str, f64)]) -> Result<(), String> {
+fn init_error(params: &[(&str, f64)]) -> Result<(), maglev_cli::master::MasterError> {
     let (p, c) = plant_and_controller();
     let s = ds::find("dem-load").unwrap();
     let mut sys = ds::build_system(s, &p, &c, 0.0, &extra(params))?;
@@ -287,7 +287,11 @@ fn bad_parameters_and_inputs_are_refused() {
     let mut sys = ds::build_system(s, &p, &c, 0.0, &[]).unwrap();
     sys.initialize(0.0, 1.0, &mut |t, sys| ds::apply(sys, (s.stimulus)(t))).unwrap();
     let n1 = sys.var("plant", "N1").unwrap();
-    assert!(sys.set_real(&n1, f64::NAN).is_err());
+    let e = sys.set_real(&n1, f64::NAN).expect_err("N1 = NaN accepted");
+    // The error says which slave and which fmi2 function refused it, and with what status.
+    let maglev_cli::master::MasterError::Call { slave, function, .. } = &e else { panic!("not a refused call: {e}") };
+    assert_eq!((slave.as_str(), *function), ("plant", "fmi2SetReal"), "{e}");
+    assert!(e.status().is_some() && e.to_string().starts_with("fmi2SetReal plant.N1 = NaN: "), "{e}");
 }
 
 /// No levitation equilibrium when a load would need a magnet to push: a clear refusal.

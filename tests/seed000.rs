@@ -182,10 +182,10 @@ fn force_fit_on_plant_fmu_static_data_recovers_k1_k2_and_ranks_eq21_first() {
     assert!(fits[1].max_rel_error > 0.08 && fits[2].max_rel_error > fits[1].max_rel_error);
     // A broken file: the error names the file, the line and the column.
     std::fs::write(&path, "gap,B,F\n0.005,0.15,72.6\n0.006,NaN,72.6\n").unwrap();
-    let e = fit_force::read_csv(&path, None).unwrap_err();
+    let e = fit_force::read_csv(&path, None).unwrap_err().to_string();
     assert!(e.starts_with(&format!("{}:3:2 (B):", path.display())), "{e}");
     std::fs::write(&path, "").unwrap();
-    let e = fit_force::read_csv(&path, None).unwrap_err();
+    let e = fit_force::read_csv(&path, None).unwrap_err().to_string();
     assert!(e.contains(&path.display().to_string()) && e.contains("empty file"), "{e}");
     std::fs::remove_file(&path).ok();
 }

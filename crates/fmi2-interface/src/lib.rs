@@ -18,12 +18,14 @@
 //! (the generated Rust), `xml` (`modelDescription.xml`), `docs` (HTML and Markdown).
 
 mod docs;
+mod error;
 mod guid;
 mod rust_code;
 mod schema;
 mod validate;
 mod xml;
 
+pub use error::InterfaceError;
 pub use schema::{
     format_real, format_start, Capabilities, Causality, DefaultExperiment, Initial, Interface, LogCategory, ModelInfo, Unit, VarType,
     Variability, Variable,
@@ -81,7 +83,7 @@ depends_on = ["x"]
         let i = Interface::from_toml(&two.replace("depends_on = [\"x\"]", "depends_on = [\"w\", \"x\"]")).unwrap();
         let xml = i.model_description_xml(&BTreeMap::new()).unwrap();
         assert!(xml.contains("<Unknown index=\"3\" dependencies=\"1 2\"/>"), "{xml}");
-        let e = Interface::from_toml(&two.replace("depends_on = [\"x\"]", "depends_on = [\"x\", \"w\", \"x\"]")).unwrap_err();
+        let e = Interface::from_toml(&two.replace("depends_on = [\"x\"]", "depends_on = [\"x\", \"w\", \"x\"]")).unwrap_err().to_string();
         assert!(e.contains("'y'") && e.contains("'x' twice"), "{e}");
         assert_eq!(dependency_list([38, 3, 2]), "2 3 38");
     }
@@ -96,13 +98,13 @@ depends_on = ["x"]
     #[test]
     fn illegal_combinations_fail_with_the_variable_named() {
         let bad = BASE.replace("causality = \"input\"", "causality = \"input\"\nvariability = \"fixed\"");
-        let e = Interface::from_toml(&bad).unwrap_err();
+        let e = Interface::from_toml(&bad).unwrap_err().to_string();
         assert!(e.contains("'x'") && e.contains("not allowed"), "{e}");
         let bad2 = BASE.replace("description = \"out\"", "description = \"out\"\nstart = 1.0");
-        let e2 = Interface::from_toml(&bad2).unwrap_err();
+        let e2 = Interface::from_toml(&bad2).unwrap_err().to_string();
         assert!(e2.contains("'y'"), "{e2}");
         let bad3 = BASE.replace("unit = \"m\"", "unit = \"V\"");
-        assert!(Interface::from_toml(&bad3).unwrap_err().contains("unit 'V'"));
+        assert!(Interface::from_toml(&bad3).unwrap_err().to_string().contains("unit 'V'"));
         let bad4 = BASE.replace("causality = \"output\"", "causality = \"parameter\"\nvariability = \"continuous\"");
         assert!(Interface::from_toml(&bad4).is_err());
     }

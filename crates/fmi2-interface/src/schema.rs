@@ -1,6 +1,7 @@
 //! The interface table: its TOML schema (the serde types), the FMI 2.0 defaults of a
 //! variable's attributes, and how start values are written.
 
+use crate::InterfaceError;
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Deserialize)]
@@ -239,23 +240,21 @@ impl Variable {
         self.causality == Causality::Input || matches!(self.initial(), Some(Initial::Exact | Initial::Approx))
     }
 
-    pub(crate) fn start_string(&self) -> Result<String, String> {
-        let v = self.start.as_ref().ok_or_else(|| format!("variable '{}' needs a start value", self.name))?;
-        format_start(self.ty, v).map_err(|e| format!("variable '{}': {e}", self.name))
+    pub(crate) fn start_string(&self) -> Result<String, InterfaceError> {
+        let v = self.start.as_ref().ok_or_else(|| InterfaceError::MissingStart(self.name.clone()))?;
+        format_start(self.ty, v).map_err(|e| InterfaceError::Start { variable: self.name.clone(), error: Box::new(e) })
     }
 }
 
 /// Render a start value as the XML attribute text of its type.
-pub fn format_start(ty: VarType, v: &toml::Value) -> Result<String, String> {
+pub fn format_start(ty: VarType, v: &toml::Value) -> Result<String, InterfaceError> {
     Ok(match (ty, v) {
         (VarType::Real, toml::Value::Float(f)) => format_real(*f),
         (VarType::Real, toml::Value::Integer(i)) => format_real(*i as f64),
-        (VarType::Integer, toml::Value::Integer(i)) => {
-            i32::try_from(*i).map_err(|_| format!("integer start {i} does not fit in 32 bits"))?.to_string()
-        }
+        (VarType::Integer, toml::Value::Integer(i)) => i32::try_from(*i).map_err(|_| InterfaceError::IntegerRange(*i))?.to_string(),
         (VarType::Boolean, toml::Value::Boolean(b)) => b.to_string(),
         (VarType::String, toml::Value::String(s)) => s.clone(),
-        (t, v) => return Err(format!("start value {v} does not match type {}", t.as_str())),
+        (t, v) => return Err(InterfaceError::StartType { value: v.clone(), ty: t.as_str() }),
     })
 }
 
@@ -265,8 +264,8 @@ pub fn format_real(f: f64) -> String {
 }
 
 impl Interface {
-    pub fn from_toml(text: &str) -> Result<Interface, String> {
-        let mut i: Interface = toml::from_str(text).map_err(|e| format!("interface table: {e}"))?;
+    pub fn from_toml(text: &str) -> Result<Interface, InterfaceError> {
+        let mut i: Interface = toml::from_str(text).map_err(InterfaceError::Toml)?;
         i.add_standard_log_categories();
         i.validate()?;
         Ok(i)

@@ -1,16 +1,16 @@
 //! The table checked against the FMI 2.0 rules (section 2.2.7, the table of causality,
 //! variability and initial combinations); every message names the variable at fault.
 
-use crate::{Causality as C, Initial as I, Interface, VarType, Variability as V, Variable};
+use crate::{Causality as C, Initial as I, Interface, InterfaceError, VarType, Variability as V, Variable};
 use std::collections::HashSet;
 
-type R = Result<(), String>;
+type R = Result<(), InterfaceError>;
 
 impl Interface {
     /// Check the table against the FMI 2.0 rules; the message names the variable at fault.
     pub fn validate(&self) -> R {
         if !is_identifier(&self.model.model_identifier) {
-            return Err(format!("modelIdentifier '{}' is not a C identifier", self.model.model_identifier));
+            return Err(InterfaceError::ModelIdentifier(self.model.model_identifier.clone()));
         }
         let mut names = HashSet::new();
         let unit_names: HashSet<&str> = self.units.iter().map(|u| u.name.as_str()).collect();
@@ -27,7 +27,7 @@ impl Interface {
             self.check_dependencies(v)?;
         }
         if !self.variables.iter().any(|v| v.causality == C::Output) {
-            return Err("an FMU needs at least one output".into());
+            return Err(InterfaceError::NoOutput);
         }
         Ok(())
     }
@@ -36,11 +36,11 @@ impl Interface {
     fn check_dependencies(&self, v: &Variable) -> R {
         for (k, d) in v.depends_on.iter().enumerate() {
             if v.depends_on[..k].contains(d) {
-                return Err(format!("variable '{}': depends_on lists '{d}' twice", v.name));
+                return fail(v, &format!("depends_on lists '{d}' twice"));
             }
             match self.variables.iter().find(|w| &w.name == d) {
                 Some(w) if w.causality == C::Input => {}
-                _ => return Err(format!("variable '{}': depends_on '{d}' is not an input", v.name)),
+                _ => return fail(v, &format!("depends_on '{d}' is not an input")),
             }
         }
         Ok(())
@@ -48,7 +48,7 @@ impl Interface {
 }
 
 fn fail(v: &Variable, m: &str) -> R {
-    Err(format!("variable '{}': {m}", v.name))
+    Err(InterfaceError::rule(&v.name, m))
 }
 
 /// Every rule on one variable by itself, in the order the messages take precedence.

@@ -1,15 +1,15 @@
 //! `modelDescription.xml` (FMI 2.0), written with quick-xml, one function per element.
 
-use crate::{format_real, format_start, Causality, Initial, Interface, VarType, Variable};
+use crate::{format_real, format_start, Causality, Initial, Interface, InterfaceError, VarType, Variable};
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use std::collections::BTreeMap;
 
 type Writer = quick_xml::Writer<Vec<u8>>;
-type R = Result<(), String>;
+type R = Result<(), InterfaceError>;
 
 /// Write one event.
 fn put(w: &mut Writer, event: Event) -> R {
-    w.write_event(event).map_err(|e| e.to_string())
+    w.write_event(event).map_err(InterfaceError::Xml)
 }
 
 fn start(w: &mut Writer, name: &str) -> R {
@@ -35,7 +35,7 @@ fn optional_list<T>(w: &mut Writer, name: &str, items: &[T], mut item: impl FnMu
 impl Interface {
     /// The FMI 2.0 `modelDescription.xml`. `start_overrides` replaces start values by name
     /// (used when a workflow re-packages the FMU with fitted parameters).
-    pub fn model_description_xml(&self, start_overrides: &BTreeMap<String, toml::Value>) -> Result<String, String> {
+    pub fn model_description_xml(&self, start_overrides: &BTreeMap<String, toml::Value>) -> Result<String, InterfaceError> {
         self.check_start_overrides(start_overrides)?;
         let mut w = Writer::new_with_indent(Vec::new(), b' ', 2);
         put(&mut w, Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))?;
@@ -47,7 +47,7 @@ impl Interface {
         self.xml_model_variables(&mut w, start_overrides)?;
         self.xml_model_structure(&mut w)?;
         end(&mut w, "fmiModelDescription")?;
-        let mut out = String::from_utf8(w.into_inner()).map_err(|e| e.to_string())?;
+        let mut out = String::from_utf8(w.into_inner()).map_err(InterfaceError::Utf8)?;
         out.push('\n');
         Ok(out)
     }
@@ -57,8 +57,8 @@ impl Interface {
         for k in start_overrides.keys() {
             match self.variables.iter().find(|v| &v.name == k) {
                 Some(v) if v.has_start() => {}
-                Some(_) => return Err(format!("variable '{k}' has no start value to override")),
-                None => return Err(format!("no variable named '{k}'")),
+                Some(_) => return Err(InterfaceError::NoStartToOverride(k.clone())),
+                None => return Err(InterfaceError::NoVariable(k.clone())),
             }
         }
         Ok(())
@@ -208,7 +208,7 @@ fn xml_scalar_variable(w: &mut Writer, vr: usize, v: &Variable, start_override: 
     }
     if v.has_start() {
         let st = match start_override {
-            Some(o) => format_start(v.ty, o).map_err(|m| format!("override of '{}': {m}", v.name))?,
+            Some(o) => format_start(v.ty, o).map_err(|e| InterfaceError::Override { variable: v.name.clone(), error: Box::new(e) })?,
             None => v.start_string()?,
         };
         te.push_attribute(("start", st.as_str()));

@@ -15,6 +15,45 @@ use std::ffi::CString;
 use std::path::{Path, PathBuf};
 use std::ptr::null_mut;
 
+/// A modelDescription.xml refused: not XML, or missing or breaking what FMI 2.0
+/// Co-Simulation requires (the message says which element).
+#[derive(Debug, thiserror::Error)]
+pub enum DescriptionError {
+    #[error("modelDescription.xml: {0}")]
+    Xml(quick_xml::Error),
+    /// An attribute that does not parse (quick-xml's message).
+    #[error("{0}")]
+    Attribute(String),
+    /// An element or attribute missing or invalid, in words.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// What can go wrong loading a packaged FMU through its C ABI or calling it.
+#[derive(Debug, thiserror::Error)]
+pub enum AbiError {
+    #[error("{}: {error}", path.display())]
+    Load { path: PathBuf, error: fmi::Error },
+    #[error("{}: {error}", path.display())]
+    Read { path: PathBuf, error: std::io::Error },
+    #[error("{}: {error}", path.display())]
+    Description { path: PathBuf, error: DescriptionError },
+    #[error("{}: cannot load binaries/linux64/{model_identifier}.so: {error}", path.display())]
+    Library { path: PathBuf, model_identifier: String, error: fmi::Error },
+    /// A name, GUID or URI with a NUL byte.
+    #[error("{0}")]
+    Nul(std::ffi::NulError),
+    /// `id`: the FMU's model identifier.
+    #[error("{0}: fmi2Instantiate returned NULL")]
+    Instantiate(String),
+    #[error("{id}: {what} returned status {status}")]
+    Status { id: String, what: String, status: b::fmi2Status },
+    #[error("{id}: no variable '{name}'")]
+    NoVariable { id: String, name: String },
+    #[error("{0} is a String")]
+    StringVariable(String),
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Ty {
     Real,
@@ -109,12 +148,12 @@ impl Description {
     }
 }
 
-fn attrs(e: &quick_xml::events::BytesStart) -> Result<Vec<(String, String)>, String> {
+fn attrs(e: &quick_xml::events::BytesStart) -> Result<Vec<(String, String)>, DescriptionError> {
     let mut out = Vec::new();
     for a in e.attributes() {
-        let a = a.map_err(|e| e.to_string())?;
+        let a = a.map_err(|e| DescriptionError::Attribute(e.to_string()))?;
         let k = String::from_utf8_lossy(a.key.as_ref()).into_owned();
-        let v = a.unescape_value().map_err(|e| e.to_string())?.into_owned();
+        let v = a.unescape_value().map_err(|e| DescriptionError::Attribute(e.to_string()))?.into_owned();
         out.push((k, v));
     }
     Ok(out)
@@ -125,14 +164,15 @@ fn get<'a>(a: &'a [(String, String)], k: &str) -> Option<&'a str> {
 }
 
 /// Parse a modelDescription.xml (FMI 2.0, Co-Simulation).
-pub fn parse_model_description(xml: &str) -> Result<Description, String> {
+pub fn parse_model_description(xml: &str) -> Result<Description, DescriptionError> {
+    let invalid = |m: &str| DescriptionError::Invalid(m.to_string());
     let mut r = quick_xml::Reader::from_str(xml);
     let mut d = Description::default();
     let mut in_log_categories = false;
     let mut current: Option<Var> = None;
     let mut section = String::new();
     loop {
-        let ev = r.read_event().map_err(|e| format!("modelDescription.xml: {e}"))?;
+        let ev = r.read_event().map_err(DescriptionError::Xml)?;
         let (e, empty) = match &ev {
             Event::Start(e) => (e, false),
             Event::Empty(e) => (e, true),
@@ -155,11 +195,11 @@ pub fn parse_model_description(xml: &str) -> Result<Description, String> {
         match e.name().as_ref() {
             b"fmiModelDescription" => {
                 d.model_name = get(&a, "modelName").unwrap_or_default().to_string();
-                d.guid = get(&a, "guid").ok_or("modelDescription.xml: no guid")?.to_string();
+                d.guid = get(&a, "guid").ok_or_else(|| invalid("modelDescription.xml: no guid"))?.to_string();
             }
             b"CoSimulation" => {
                 let flag = |k: &str| get(&a, k) == Some("true");
-                d.model_identifier = get(&a, "modelIdentifier").ok_or("CoSimulation without modelIdentifier")?.to_string();
+                d.model_identifier = get(&a, "modelIdentifier").ok_or_else(|| invalid("CoSimulation without modelIdentifier"))?.to_string();
                 d.can_get_and_set_fmu_state = flag("canGetAndSetFMUstate");
                 d.can_serialize_fmu_state = flag("canSerializeFMUstate");
                 d.provides_directional_derivative = flag("providesDirectionalDerivative");
@@ -177,14 +217,15 @@ pub fn parse_model_description(xml: &str) -> Result<Description, String> {
             b"Unknown" => {
                 let index = get(&a, "index")
                     .and_then(|s| s.parse().ok())
-                    .ok_or_else(|| format!("ModelStructure/{section}: Unknown without a valid index"))?;
+                    .ok_or_else(|| invalid(&format!("ModelStructure/{section}: Unknown without a valid index")))?;
                 let deps = match get(&a, "dependencies") {
                     None => None,
                     Some(list) => Some(
                         list.split_whitespace()
                             .map(|t| {
-                                t.parse::<usize>()
-                                    .map_err(|_| format!("ModelStructure/{section}: Unknown {index}: dependency '{t}' is not an index"))
+                                t.parse::<usize>().map_err(|_| {
+                                    invalid(&format!("ModelStructure/{section}: Unknown {index}: dependency '{t}' is not an index"))
+                                })
                             })
                             .collect::<Result<Vec<_>, _>>()?,
                     ),
@@ -213,8 +254,10 @@ pub fn parse_model_description(xml: &str) -> Result<Description, String> {
                     Some("calculated") => Some(Initial::Calculated),
                     _ => None,
                 };
-                let name = get(&a, "name").ok_or("ScalarVariable without name")?.to_string();
-                let vr = get(&a, "valueReference").and_then(|s| s.parse().ok()).ok_or_else(|| format!("{name}: bad valueReference"))?;
+                let name = get(&a, "name").ok_or_else(|| invalid("ScalarVariable without name"))?.to_string();
+                let vr = get(&a, "valueReference")
+                    .and_then(|s| s.parse().ok())
+                    .ok_or_else(|| invalid(&format!("{name}: bad valueReference")))?;
                 current = Some(Var { name, vr, ty: Ty::Real, causality, variability, initial_attr, start: None, min: None, max: None });
             }
             tag @ (b"Real" | b"Integer" | b"Boolean" | b"String" | b"Enumeration") => {
@@ -235,7 +278,7 @@ pub fn parse_model_description(xml: &str) -> Result<Description, String> {
         }
     }
     if d.model_identifier.is_empty() {
-        return Err("modelDescription.xml has no CoSimulation element".into());
+        return Err(invalid("modelDescription.xml has no CoSimulation element"));
     }
     check_model_structure(&d)?;
     Ok(d)
@@ -244,19 +287,20 @@ pub fn parse_model_description(xml: &str) -> Result<Description, String> {
 /// The schema's rules for ModelStructure (FMI 2.0 section 2.2.8): every index names a
 /// variable, and a `dependencies` list is "ordered according to size, starting with the
 /// smallest index" (strictly ascending: an index twice is not a list ordered by size either).
-fn check_model_structure(d: &Description) -> Result<(), String> {
+fn check_model_structure(d: &Description) -> Result<(), DescriptionError> {
     let n = d.variables.len();
     for (section, index, deps) in &d.unknowns {
         let at = || format!("modelDescription.xml: ModelStructure/{section}/Unknown index {index}");
         if *index == 0 || *index > n {
-            return Err(format!("{}: there are {n} variables", at()));
+            return Err(DescriptionError::Invalid(format!("{}: there are {n} variables", at())));
         }
         for (k, &j) in deps.iter().flatten().enumerate() {
             if j == 0 || j > n {
-                return Err(format!("{}: dependency {j} names no variable (there are {n})", at()));
+                return Err(DescriptionError::Invalid(format!("{}: dependency {j} names no variable (there are {n})", at())));
             }
             if k > 0 && deps.as_ref().is_some_and(|l| l[k - 1] >= j) {
-                return Err(format!("{}: dependencies {:?} are not in ascending index order", at(), deps.as_ref().unwrap()));
+                let deps = deps.as_ref().unwrap();
+                return Err(DescriptionError::Invalid(format!("{}: dependencies {deps:?} are not in ascending index order", at())));
             }
         }
     }
@@ -292,16 +336,18 @@ impl Loaded {
 
 /// Unpack `path` into a fresh temporary directory and `dlopen` its binary (a separate copy
 /// of the library for every call, since the path differs).
-pub fn load(path: &Path) -> Result<Loaded, String> {
-    let import: Fmi2Import = fmi::import::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+pub fn load(path: &Path) -> Result<Loaded, AbiError> {
+    let import: Fmi2Import = fmi::import::from_path(path).map_err(|error| AbiError::Load { path: path.to_path_buf(), error })?;
     let xml_path = import.archive_path().join("modelDescription.xml");
-    let xml = std::fs::read_to_string(&xml_path).map_err(|e| format!("{}: {e}", xml_path.display()))?;
-    let md = parse_model_description(&xml).map_err(|e| format!("{}: {e}", path.display()))?;
-    let b = import
-        .binding(&md.model_identifier)
-        .map_err(|e| format!("{}: cannot load binaries/linux64/{}.so: {e}", path.display(), md.model_identifier))?;
-    let resource_uri = CString::new(import.canonical_resource_path_string()).map_err(|e| e.to_string())?;
-    let guid = CString::new(md.guid.clone()).map_err(|e| e.to_string())?;
+    let xml = std::fs::read_to_string(&xml_path).map_err(|error| AbiError::Read { path: xml_path.clone(), error })?;
+    let md = parse_model_description(&xml).map_err(|error| AbiError::Description { path: path.to_path_buf(), error })?;
+    let b = import.binding(&md.model_identifier).map_err(|error| AbiError::Library {
+        path: path.to_path_buf(),
+        model_identifier: md.model_identifier.clone(),
+        error,
+    })?;
+    let resource_uri = CString::new(import.canonical_resource_path_string()).map_err(AbiError::Nul)?;
+    let guid = CString::new(md.guid.clone()).map_err(AbiError::Nul)?;
     Ok(Loaded { path: path.to_path_buf(), md, guid, resource_uri, b, _import: import })
 }
 
@@ -340,9 +386,9 @@ impl Drop for Slave<'_> {
 }
 
 impl<'a> Slave<'a> {
-    pub fn new(lib: &'a Loaded, name: &str, logging_on: bool) -> Result<Slave<'a>, String> {
+    pub fn new(lib: &'a Loaded, name: &str, logging_on: bool) -> Result<Slave<'a>, AbiError> {
         let cb = callbacks();
-        let cname = CString::new(name).map_err(|e| e.to_string())?;
+        let cname = CString::new(name).map_err(AbiError::Nul)?;
         let c = unsafe {
             lib.b.fmi2Instantiate(
                 cname.as_ptr(),
@@ -355,21 +401,25 @@ impl<'a> Slave<'a> {
             )
         };
         if c.is_null() {
-            return Err(format!("{}: fmi2Instantiate returned NULL", lib.id()));
+            return Err(AbiError::Instantiate(lib.id().to_string()));
         }
         Ok(Slave { lib, c, name: cname, _cb: cb })
     }
 
-    fn check(&self, s: b::fmi2Status, what: &str) -> Result<(), String> {
+    fn check(&self, s: b::fmi2Status, what: &str) -> Result<(), AbiError> {
         if s == OK {
             Ok(())
         } else {
-            Err(format!("{}: {what} returned status {s}", self.lib.id()))
+            Err(AbiError::Status { id: self.lib.id().to_string(), what: what.to_string(), status: s })
         }
     }
 
+    fn no_variable(&self, name: &str) -> AbiError {
+        AbiError::NoVariable { id: self.lib.id().to_string(), name: name.to_string() }
+    }
+
     /// setupExperiment(start, no stop), enter and exit initialization mode.
-    pub fn initialize(&self, start: f64) -> Result<(), String> {
+    pub fn initialize(&self, start: f64) -> Result<(), AbiError> {
         unsafe {
             self.check(self.lib.b.fmi2SetupExperiment(self.c, 0, 0.0, start, 0, 0.0), "fmi2SetupExperiment")?;
             self.check(self.lib.b.fmi2EnterInitializationMode(self.c), "fmi2EnterInitializationMode")?;
@@ -394,28 +444,28 @@ impl<'a> Slave<'a> {
         unsafe { self.lib.b.fmi2DoStep(self.c, t, h, 1) }
     }
 
-    pub fn real(&self, name: &str) -> Result<f64, String> {
-        let v = self.lib.md.var(name).ok_or_else(|| format!("{}: no variable '{name}'", self.lib.id()))?;
+    pub fn real(&self, name: &str) -> Result<f64, AbiError> {
+        let v = self.lib.md.var(name).ok_or_else(|| self.no_variable(name))?;
         let mut x = [0.0];
         self.check(self.get_real(&[v.vr], &mut x), &format!("fmi2GetReal({name})"))?;
         Ok(x[0])
     }
 
-    pub fn set(&self, name: &str, x: f64) -> Result<(), String> {
-        let v = self.lib.md.var(name).ok_or_else(|| format!("{}: no variable '{name}'", self.lib.id()))?;
+    pub fn set(&self, name: &str, x: f64) -> Result<(), AbiError> {
+        let v = self.lib.md.var(name).ok_or_else(|| self.no_variable(name))?;
         let s = unsafe {
             match v.ty {
                 Ty::Real => self.lib.b.fmi2SetReal(self.c, &v.vr, 1, &x),
                 Ty::Integer | Ty::Enumeration => self.lib.b.fmi2SetInteger(self.c, &v.vr, 1, &(x.round() as i32)),
                 Ty::Boolean => self.lib.b.fmi2SetBoolean(self.c, &v.vr, 1, &((x != 0.0) as i32)),
-                Ty::String => return Err(format!("{name} is a String")),
+                Ty::String => return Err(AbiError::StringVariable(name.to_string())),
             }
         };
         self.check(s, &format!("fmi2Set({name} = {x})"))
     }
 
-    pub fn integer(&self, name: &str) -> Result<i32, String> {
-        let v = self.lib.md.var(name).ok_or_else(|| format!("{}: no variable '{name}'", self.lib.id()))?;
+    pub fn integer(&self, name: &str) -> Result<i32, AbiError> {
+        let v = self.lib.md.var(name).ok_or_else(|| self.no_variable(name))?;
         let mut x = [0];
         self.check(unsafe { self.lib.b.fmi2GetInteger(self.c, &v.vr, 1, x.as_mut_ptr()) }, &format!("fmi2GetInteger({name})"))?;
         Ok(x[0])

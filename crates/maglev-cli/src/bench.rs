@@ -17,6 +17,7 @@
 //!    sweep (`maglev sweep`), when this build has those commands ("not available" otherwise).
 
 use crate::abi::{self, Causality, Loaded, Slave, Ty};
+use anyhow::Context;
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -86,7 +87,7 @@ fn min_of<T: PartialOrd + Copy>(v: &[T]) -> T {
 }
 
 /// Best of `reps` timings of `f` (the minimum is the least disturbed by other load).
-fn best(reps: usize, mut f: impl FnMut() -> Result<Duration, String>) -> Result<Duration, String> {
+fn best(reps: usize, mut f: impl FnMut() -> anyhow::Result<Duration>) -> anyhow::Result<Duration> {
     let mut t = Vec::with_capacity(reps);
     for _ in 0..reps {
         t.push(f()?);
@@ -113,22 +114,22 @@ pub struct StepCost {
 }
 
 /// ns per (SetReal inputs + DoStep + GetReal outputs) and per DoStep alone, through the C ABI.
-pub fn step_cost(lib: &Loaded, steps: usize) -> Result<StepCost, String> {
+pub fn step_cost(lib: &Loaded, steps: usize) -> anyhow::Result<StepCost> {
     let (vin, xin, vout) = io(lib);
     let mut y = vec![0.0; vout.len()];
-    let run = |with_io: bool, y: &mut [f64]| -> Result<Duration, String> {
+    let run = |with_io: bool, y: &mut [f64]| -> anyhow::Result<Duration> {
         let s = Slave::new(lib, "bench", false)?;
         s.initialize(0.0)?;
         let t0 = Instant::now();
         for k in 0..steps {
             if with_io && s.set_real(&vin, &xin) != abi::OK {
-                return Err(format!("{}: fmi2SetReal failed", lib.id()));
+                anyhow::bail!("{}: fmi2SetReal failed", lib.id());
             }
             if s.do_step(k as f64 * H, H) != abi::OK {
-                return Err(format!("{}: fmi2DoStep failed at step {k}", lib.id()));
+                anyhow::bail!("{}: fmi2DoStep failed at step {k}", lib.id());
             }
             if with_io && s.get_real(&vout, y) != abi::OK {
-                return Err(format!("{}: fmi2GetReal failed", lib.id()));
+                anyhow::bail!("{}: fmi2GetReal failed", lib.id());
             }
         }
         let d = t0.elapsed();
@@ -150,8 +151,8 @@ pub fn step_cost(lib: &Loaded, steps: usize) -> Result<StepCost, String> {
 /// alone with `u` held at the equilibrium voltage `R i(0)`. Open loop the magnet is unstable,
 /// so every 500 steps (0.05 s, rounding grows ~e^3) the instance starts again from the
 /// equilibrium; only the steps are timed, and each block must end with the magnet free.
-pub fn plant_levitating_cost(lib: &Loaded, steps: usize) -> Result<f64, String> {
-    let u_vr = lib.md.var("u").ok_or("no input u")?.vr;
+pub fn plant_levitating_cost(lib: &Loaded, steps: usize) -> anyhow::Result<f64> {
+    let u_vr = lib.md.var("u").context("no input u")?.vr;
     let block = 500;
     let blocks = (steps / block).max(1);
     let d = best(3, || {
@@ -161,17 +162,17 @@ pub fn plant_levitating_cost(lib: &Loaded, steps: usize) -> Result<f64, String> 
             s.initialize(0.0)?;
             let u = s.real("R")? * s.real("i")?;
             if s.set_real(&[u_vr], &[u]) != abi::OK {
-                return Err("fmi2SetReal(u) failed".into());
+                anyhow::bail!("fmi2SetReal(u) failed");
             }
             let t0 = Instant::now();
             for k in 0..block {
                 if s.do_step(k as f64 * H, H) != abi::OK {
-                    return Err(format!("fmi2DoStep failed at step {k}"));
+                    anyhow::bail!("fmi2DoStep failed at step {k}");
                 }
             }
             total += t0.elapsed();
             if s.integer("contact")? != 0 {
-                return Err("the magnet did not stay free over a block".into());
+                anyhow::bail!("the magnet did not stay free over a block");
             }
         }
         Ok(total)
@@ -207,13 +208,13 @@ pub fn closed_loop_pairs(libs: &[Loaded]) -> Vec<(usize, usize)> {
 }
 
 /// Closed loop through the C ABI, Jacobi at `H`: ns per communication step of the pair.
-pub fn closed_loop_abi(a: &Loaded, b: &Loaded, steps: usize) -> Result<f64, String> {
+pub fn closed_loop_abi(a: &Loaded, b: &Loaded, steps: usize) -> anyhow::Result<f64> {
     closed_loop_abi_with(a, b, steps, &[]).map(|(ns, _)| ns)
 }
 
 /// The same with parameters of `a` set before initialization; also returns the first
 /// output of `a` wired to `b` at every communication point.
-pub fn closed_loop_abi_with(a: &Loaded, b: &Loaded, steps: usize, a_params: &[(&str, f64)]) -> Result<(f64, Vec<f64>), String> {
+pub fn closed_loop_abi_with(a: &Loaded, b: &Loaded, steps: usize, a_params: &[(&str, f64)]) -> anyhow::Result<(f64, Vec<f64>)> {
     let mut traj = vec![0.0; steps];
     let d = best(3, || closed_loop_run(a, b, a_params, &mut traj))?;
     Ok((d.as_nanos() as f64 / steps as f64, traj))
@@ -235,7 +236,7 @@ pub struct ClosedLoop<'a> {
 
 impl<'a> ClosedLoop<'a> {
     /// Instantiate both, set `a_params` on `a`, initialize both at t = 0.
-    pub fn new(a: &'a Loaded, b: &'a Loaded, a_params: &[(&str, f64)]) -> Result<ClosedLoop<'a>, String> {
+    pub fn new(a: &'a Loaded, b: &'a Loaded, a_params: &[(&str, f64)]) -> anyhow::Result<ClosedLoop<'a>> {
         let (ao, bi): (Vec<u32>, Vec<u32>) = wires(a, b).into_iter().unzip();
         let (bo, ai): (Vec<u32>, Vec<u32>) = wires(b, a).into_iter().unzip();
         let sa = Slave::new(a, "loop-a", false)?;
@@ -263,12 +264,12 @@ impl<'a> ClosedLoop<'a> {
 
 /// One run of the Jacobi closed loop through the C ABI for `traj.len()` steps of `H`.
 /// Writes the first wired output of `a` into `traj`; returns the time of the loop alone.
-pub fn closed_loop_run(a: &Loaded, b: &Loaded, a_params: &[(&str, f64)], traj: &mut [f64]) -> Result<Duration, String> {
+pub fn closed_loop_run(a: &Loaded, b: &Loaded, a_params: &[(&str, f64)], traj: &mut [f64]) -> anyhow::Result<Duration> {
     let mut cl = ClosedLoop::new(a, b, a_params)?;
     let t0 = Instant::now();
     for (k, out) in traj.iter_mut().enumerate() {
         if !cl.step(k as f64 * H, H) {
-            return Err(format!("closed loop {} + {} failed at step {k}", a.id(), b.id()));
+            anyhow::bail!("closed loop {} + {} failed at step {k}", a.id(), b.id());
         }
         *out = cl.xa.first().copied().unwrap_or(0.0);
     }
@@ -277,7 +278,7 @@ pub fn closed_loop_run(a: &Loaded, b: &Loaded, a_params: &[(&str, f64)], traj: &
 
 /// The same pair in the built-in master (`System`, auto-connected, recording every output
 /// of the first): wall time per simulated second.
-pub fn closed_loop_master(a: &Loaded, b: &Loaded, seconds: f64) -> Result<f64, String> {
+pub fn closed_loop_master(a: &Loaded, b: &Loaded, seconds: f64) -> anyhow::Result<f64> {
     let d = best(2, || {
         let mut sys = crate::master::System::new();
         sys.add("a", &a.path)?;
@@ -297,13 +298,13 @@ pub fn closed_loop_master(a: &Loaded, b: &Loaded, seconds: f64) -> Result<f64, S
 /// MaglevPlant: ns per right-hand-side evaluation of the compiled kernel (what the FMU
 /// steps with) and of the reference [`maglev_fmu::physics::rig::RigParams::rhs`], and RHS
 /// evaluations per communication step.
-pub fn plant_rhs_cost() -> Result<(f64, f64, u64), String> {
+pub fn plant_rhs_cost() -> anyhow::Result<(f64, f64, u64)> {
     use maglev_fmu::models::maglev_plant::{MaglevPlant, Vars};
     use maglev_fmu::physics::rig::{Contact, RigInputs, NX};
     let v = Vars::default();
-    let p = MaglevPlant::params_from(&v)?;
+    let p = MaglevPlant::params_from(&v).map_err(anyhow::Error::msg)?;
     let k = p.compile();
-    let s = p.initial_state(v.gap0, true, &RigInputs::default())?;
+    let s = p.initial_state(v.gap0, true, &RigInputs::default()).map_err(anyhow::Error::msg)?;
     let inp = RigInputs { u: p.r_ohm * p.current(&s.x), ..Default::default() };
     let n = 20_000_000u64;
     let time = |f: &dyn Fn(&[f64; NX]) -> [f64; NX]| {
@@ -322,51 +323,51 @@ pub fn plant_rhs_cost() -> Result<(f64, f64, u64), String> {
     };
     let compiled = time(&|x| k.rhs(x, black_box(&inp), Contact::Free))?;
     let reference = time(&|x| p.rhs(x, black_box(&inp), Contact::Free))?;
-    let per_step = 4 * maglev_fmu::physics::integrate::substeps(H, v.h_max)?;
+    let per_step = 4 * maglev_fmu::physics::integrate::substeps(H, v.h_max).map_err(anyhow::Error::msg)?;
     Ok((compiled.as_nanos() as f64 / n as f64, reference.as_nanos() as f64 / n as f64, per_step))
 }
 
 /// Instructions per communication step (SetReal + DoStep + GetReal) of one FMU, counted by
 /// callgrind on `fmu_driver steps N`: the difference of two runs (N1, N2 steps) cancels
 /// loading and initialization. Independent of the machine's load, unlike the times.
-pub fn instructions_per_step(driver: &Path, fmu: &Path) -> Result<f64, String> {
+pub fn instructions_per_step(driver: &Path, fmu: &Path) -> anyhow::Result<f64> {
     instructions_per(driver, "steps", &[fmu])
 }
 
 /// Instructions per communication step of the closed loop of two FMUs through the C ABI
 /// (`fmu_driver loop N A B`: 2 × GetReal, 2 × SetReal, 2 × DoStep), counted like
 /// [`instructions_per_step`].
-pub fn instructions_per_loop_step(driver: &Path, a: &Path, b: &Path) -> Result<f64, String> {
+pub fn instructions_per_loop_step(driver: &Path, a: &Path, b: &Path) -> anyhow::Result<f64> {
     instructions_per(driver, "loop", &[a, b])
 }
 
 /// Callgrind's instruction count of `fmu_driver MODE N FMU...` per step, from runs of 2000 and
 /// 12 000 steps.
-fn instructions_per(driver: &Path, mode: &str, fmus: &[&Path]) -> Result<f64, String> {
-    let count = |n: u32| -> Result<f64, String> {
+fn instructions_per(driver: &Path, mode: &str, fmus: &[&Path]) -> anyhow::Result<f64> {
+    let count = |n: u32| -> anyhow::Result<f64> {
         let out = Command::new("valgrind")
             .args(["--tool=callgrind", "--callgrind-out-file=/dev/null"])
             .arg(driver)
             .args([mode, &n.to_string()])
             .args(fmus)
             .output()
-            .map_err(|e| format!("valgrind: {e}"))?;
+            .context("valgrind")?;
         let err = String::from_utf8_lossy(&out.stderr);
         if !out.status.success() {
-            return Err(format!("fmu_driver {mode} failed: {}", err.lines().last().unwrap_or("")));
+            anyhow::bail!("fmu_driver {mode} failed: {}", err.lines().last().unwrap_or(""));
         }
-        let line = err.lines().find(|l| l.contains("Collected :")).ok_or("no callgrind summary")?;
-        line.rsplit(':').next().and_then(|x| x.trim().replace(',', "").parse().ok()).ok_or_else(|| format!("cannot parse '{line}'"))
+        let line = err.lines().find(|l| l.contains("Collected :")).context("no callgrind summary")?;
+        line.rsplit(':').next().and_then(|x| x.trim().replace(',', "").parse().ok()).with_context(|| format!("cannot parse '{line}'"))
     };
     let (a, b) = (count(2_000)?, count(12_000)?);
     Ok((b - a) / 10_000.0)
 }
 
 /// Output of a Python alternative: `key value` lines.
-fn python(py: &Path, script: &Path, args: &[String]) -> Result<Vec<(String, f64)>, String> {
-    let out = Command::new(py).arg(script).args(args).output().map_err(|e| format!("{}: {e}", py.display()))?;
+fn python(py: &Path, script: &Path, args: &[String]) -> anyhow::Result<Vec<(String, f64)>> {
+    let out = Command::new(py).arg(script).args(args).output().with_context(|| py.display().to_string())?;
     if !out.status.success() {
-        return Err(format!("{} failed: {}", script.display(), String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or("")));
+        anyhow::bail!("{} failed: {}", script.display(), String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or(""));
     }
     Ok(String::from_utf8_lossy(&out.stdout)
         .lines()
@@ -377,8 +378,8 @@ fn python(py: &Path, script: &Path, args: &[String]) -> Result<Vec<(String, f64)
         .collect())
 }
 
-fn value(kv: &[(String, f64)], k: &str) -> Result<f64, String> {
-    kv.iter().find(|(n, _)| n == k).map(|(_, v)| *v).ok_or_else(|| format!("the script printed no '{k}'"))
+fn value(kv: &[(String, f64)], k: &str) -> anyhow::Result<f64> {
+    kv.iter().find(|(n, _)| n == k).map(|(_, v)| *v).with_context(|| format!("the script printed no '{k}'"))
 }
 
 /// Does this `maglev` have the subcommand? (`maglev <cmd> --help` succeeds, or `maglev help`
@@ -392,13 +393,13 @@ fn has_command(maglev: &Path, cmd: &str) -> bool {
         .unwrap_or(false)
 }
 
-fn time_command(maglev: &Path, args: &[String]) -> Result<Duration, String> {
+fn time_command(maglev: &Path, args: &[String]) -> anyhow::Result<Duration> {
     let t0 = Instant::now();
-    let out = Command::new(maglev).args(args).output().map_err(|e| e.to_string())?;
+    let out = Command::new(maglev).args(args).output().with_context(|| maglev.display().to_string())?;
     let d = t0.elapsed();
     if !out.status.success() {
         let err = String::from_utf8_lossy(&out.stderr);
-        return Err(format!("`maglev {}` failed: {}", args.join(" "), err.lines().next().unwrap_or("")));
+        anyhow::bail!("`maglev {}` failed: {}", args.join(" "), err.lines().next().unwrap_or(""));
     }
     Ok(d)
 }
@@ -407,7 +408,7 @@ fn time_command(maglev: &Path, args: &[String]) -> Result<Duration, String> {
 /// built-in master writes it, for `maglev diagnose`.
 /// A 12 s, 10 kHz rig record in the measured-data format with a hidden effect
 /// (`maglev synth-record`, not timed), and the `maglev diagnose` command that analyses it.
-fn diagnose_run(maglev: &Path, dir: &Path) -> Result<Duration, String> {
+fn diagnose_run(maglev: &Path, dir: &Path) -> anyhow::Result<Duration> {
     let record = dir.join("record.csv");
     let synth: Vec<String> =
         ["synth-record", "--effect", "flux_leakage", "--seed", "1", "--duration", "12", "--base", "rig-fitted", "--out"]
@@ -464,11 +465,11 @@ impl Table {
 }
 
 /// Run everything, printing the table as it goes; returns the Markdown table.
-pub fn run(o: &Options) -> Result<String, String> {
+pub fn run(o: &Options) -> anyhow::Result<String> {
     crate::master::init_logging();
     let paths = abi::packaged_fmus(&o.fmu_dir);
     if paths.is_empty() {
-        return Err(format!("no .fmu in {} (run `maglev fmu`)", o.fmu_dir.display()));
+        anyhow::bail!("no .fmu in {} (run `maglev fmu`)", o.fmu_dir.display());
     }
     let libs: Vec<Loaded> = paths.iter().map(|p| abi::load(p)).collect::<Result<_, _>>()?;
     let mut t = Table::new(o.steps);
@@ -494,7 +495,7 @@ fn step_rows(t: &mut Table, libs: &[Loaded], steps: usize) -> Vec<StepCost> {
         let c = match step_cost(lib, steps) {
             Ok(c) => c,
             Err(e) => {
-                t.ours(&format!("{}: step with start values", lib.id()), format!("failed: {e}"));
+                t.ours(&format!("{}: step with start values", lib.id()), format!("failed: {e:#}"));
                 continue;
             }
         };
@@ -523,13 +524,13 @@ fn instruction_rows(t: &mut Table, driver: &Path, libs: &[Loaded]) {
                 &format!("{}: instructions per SetReal + DoStep + GetReal (callgrind, load-independent)", lib.id()),
                 format!("{n:.0}"),
             ),
-            Err(e) => t.ours(&format!("{}: instructions per step", lib.id()), format!("failed: {e}")),
+            Err(e) => t.ours(&format!("{}: instructions per step", lib.id()), format!("failed: {e:#}")),
         }
     }
 }
 
 /// Group 3: the plant's RHS cost and its levitating DoStep.
-fn plant_rhs_rows(t: &mut Table, libs: &[Loaded], steps: usize) -> Result<(), String> {
+fn plant_rhs_rows(t: &mut Table, libs: &[Loaded], steps: usize) -> anyhow::Result<()> {
     let Some(lib) = libs.iter().find(|l| l.id() == "MaglevPlant") else { return Ok(()) };
     let (rhs, rhs_ref, n) = plant_rhs_cost()?;
     let lev = plant_levitating_cost(lib, steps)?;
@@ -556,14 +557,14 @@ struct LoopResults {
 
 /// Group 2, the closed loops: every pair through the C ABI and in the built-in master, its instruction
 /// count, and for the plant the internal step's accuracy/speed.
-fn closed_loop_rows(t: &mut Table, libs: &[Loaded], o: &Options, driver: Option<&Path>) -> Result<LoopResults, String> {
+fn closed_loop_rows(t: &mut Table, libs: &[Loaded], o: &Options, driver: Option<&Path>) -> anyhow::Result<LoopResults> {
     let mut r = LoopResults { loop_ns: None, transient: None };
     for (i, j) in closed_loop_pairs(libs) {
         let (a, b) = (&libs[i], &libs[j]);
         let ns = match closed_loop_abi(a, b, o.steps) {
             Ok(ns) => ns,
             Err(e) => {
-                t.ours(&format!("{} + {} closed loop", a.id(), b.id()), format!("failed: {e}"));
+                t.ours(&format!("{} + {} closed loop", a.id(), b.id()), format!("failed: {e:#}"));
                 continue;
             }
         };
@@ -597,21 +598,21 @@ fn master_row(t: &mut Table, a: &Loaded, b: &Loaded, seconds: f64) {
     );
     match closed_loop_master(a, b, seconds) {
         Ok(wall_per_s) => t.ours(&what, format!("{:.0}× real time", 1.0 / wall_per_s)),
-        Err(e) => t.ours(&what, format!("failed: {e}")),
+        Err(e) => t.ours(&what, format!("failed: {e:#}")),
     }
 }
 
 fn loop_instruction_row(t: &mut Table, driver: &Path, a: &Loaded, b: &Loaded) {
     match instructions_per_loop_step(driver, &a.path, &b.path) {
         Ok(n) => t.ours(&format!("{} + {} closed loop: instructions per step (callgrind)", a.id(), b.id()), format!("{n:.0}")),
-        Err(e) => t.ours(&format!("{} + {} closed loop: instructions per step", a.id(), b.id()), format!("failed: {e}")),
+        Err(e) => t.ours(&format!("{} + {} closed loop: instructions per step", a.id(), b.id()), format!("failed: {e:#}")),
     }
 }
 
 /// The plant's internal step h_max is the accuracy/speed knob: the default (one RK4 substep
 /// per 1e-4 s communication step) against ten substeps (the old default 1e-5 s) on a
 /// transient (levitating at 6 mm, controller set-point 5 mm). Returns the default's run.
-fn plant_substeps_row(t: &mut Table, a: &Loaded, b: &Loaded, steps: usize) -> Result<(f64, Vec<f64>), String> {
+fn plant_substeps_row(t: &mut Table, a: &Loaded, b: &Loaded, steps: usize) -> anyhow::Result<(f64, Vec<f64>)> {
     let coarse = closed_loop_abi_with(a, b, steps, &[("gap0", 0.006)])?;
     let fine = closed_loop_abi_with(a, b, steps, &[("gap0", 0.006), ("h_max", H / 10.0)])?;
     let name = &a.md.select(Ty::Real, Causality::Output)[0].name;
@@ -630,7 +631,7 @@ fn plant_substeps_row(t: &mut Table, a: &Loaded, b: &Loaded, steps: usize) -> Re
 }
 
 /// Group 4, the alternatives (Python venv with fmpy, pythonfmu, scipy).
-fn python_rows(t: &mut Table, libs: &[Loaded], costs: &[StepCost], loops: &LoopResults, o: &Options) -> Result<(), String> {
+fn python_rows(t: &mut Table, libs: &[Loaded], costs: &[StepCost], loops: &LoopResults, o: &Options) -> anyhow::Result<()> {
     let Some(py) = &o.python else {
         t.theirs("Python alternatives", "not available (no Python venv: set MAGLEV_PYTHON or run scripts/setup-venv.sh)".into());
         return Ok(());
@@ -638,7 +639,7 @@ fn python_rows(t: &mut Table, libs: &[Loaded], costs: &[StepCost], loops: &LoopR
     let alt = crate::package::workspace_root().join("crates/maglev-cli/benches/alternatives");
     let plant = libs.iter().find(|l| l.id() == "MaglevPlant");
     let tmp = std::env::temp_dir().join(format!("maglev-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&tmp).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
     if let (Some(plant), Some(c)) = (plant, costs.iter().find(|c| c.id == "MaglevPlant")) {
         pythonfmu_rows(t, py, &alt, &tmp, plant, c, o.python_seconds);
     }
@@ -678,13 +679,13 @@ fn pythonfmu_rows(t: &mut Table, py: &Path, alt: &Path, tmp: &Path, plant: &Load
                 format!("1/{:.1}", theirs / ours_fmpy),
             );
         }
-        Err(e) => t.theirs("pythonfmu plant in fmpy", format!("failed: {e}")),
+        Err(e) => t.theirs("pythonfmu plant in fmpy", format!("failed: {e:#}")),
     }
 }
 
 /// The closed loop 6 → 5 mm, ours through the C ABI (`ns` per step, trajectory `traj`)
 /// against scipy's solve_ivp with a Python controller.
-fn scipy_row(t: &mut Table, py: &Path, alt: &Path, ns: f64, traj: &[f64], seconds: f64) -> Result<(), String> {
+fn scipy_row(t: &mut Table, py: &Path, alt: &Path, ns: f64, traj: &[f64], seconds: f64) -> anyhow::Result<()> {
     match python(py, &alt.join("closed_loop_scipy.py"), &[seconds.to_string()]) {
         Ok(kv) => {
             let wall = value(&kv, "wall_s")?;
@@ -705,23 +706,23 @@ fn scipy_row(t: &mut Table, py: &Path, alt: &Path, ns: f64, traj: &[f64], second
                 format!("1/{:.0} (time)", ours_rtf / rtf),
             );
         }
-        Err(e) => t.theirs("scipy closed loop", format!("failed: {e}")),
+        Err(e) => t.theirs("scipy closed loop", format!("failed: {e:#}")),
     }
     Ok(())
 }
 
 /// Group 5: the wall time of diagnose and sweep.
-fn command_rows(t: &mut Table, o: &Options) -> Result<(), String> {
+fn command_rows(t: &mut Table, o: &Options) -> anyhow::Result<()> {
     match &o.maglev {
         Some(m) if has_command(m, "diagnose") => {
             let tmp = std::env::temp_dir().join(format!("maglev-bench-diag-{}", std::process::id()));
-            std::fs::create_dir_all(&tmp).map_err(|e| e.to_string())?;
+            std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
             match diagnose_run(m, &tmp) {
                 Ok(d) => t.ours(
                     "`maglev diagnose --base rig-fitted`, 12 s record at 10 kHz (synth-record, flux leakage)",
                     format!("{:.2} s", d.as_secs_f64()),
                 ),
-                Err(e) => t.ours("`maglev diagnose`, 12 s record at 10 kHz", format!("failed: {e}")),
+                Err(e) => t.ours("`maglev diagnose`, 12 s record at 10 kHz", format!("failed: {e:#}")),
             }
             let _ = std::fs::remove_dir_all(&tmp);
         }
@@ -734,7 +735,7 @@ fn command_rows(t: &mut Table, o: &Options) -> Result<(), String> {
                 ["sweep", "--no-build", "--out"].iter().map(|s| s.to_string()).chain([tmp.display().to_string()]).collect();
             match time_command(m, &args) {
                 Ok(d) => t.ours("`maglev sweep` (seed-000 stability sweep, default grid)", format!("{:.2} s", d.as_secs_f64())),
-                Err(e) => t.ours("`maglev sweep`", format!("failed: {e}")),
+                Err(e) => t.ours("`maglev sweep`", format!("failed: {e:#}")),
             }
             let _ = std::fs::remove_dir_all(&tmp);
         }

@@ -16,6 +16,7 @@
 use crate::coupled::{Component, Girder, SystemSpec};
 use crate::master::{Ordering, Table};
 use crate::scenarios::{self, weight_drop_force, Stimulus};
+use anyhow::Context;
 use maglev_fmu::physics::track::beam_mode_frequency;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -93,11 +94,11 @@ impl Case {
     /// equilibrium), the plant on the girder, the controller told the first mode at midspan
     /// and then [`Self::controller`], `Ts = h`; components in the order controller, plant,
     /// girder (the Gauss–Seidel order).
-    pub fn spec(&self) -> Result<SystemSpec, String> {
+    pub fn spec(&self) -> anyhow::Result<SystemSpec> {
         if !(self.h > 0.0 && self.t_end > self.h) {
-            return Err(format!("bridge case: need 0 < h < t_end (got {}, {})", self.h, self.t_end));
+            anyhow::bail!("bridge case: need 0 < h < t_end (got {}, {})", self.h, self.t_end);
         }
-        let s = scenarios::find("weight-drop").ok_or("no weight-drop scenario")?;
+        let s = scenarios::find("weight-drop").context("no weight-drop scenario")?;
         let mut spec = SystemSpec::from_scenario(s).with_girder(&self.girder);
         spec.name = "bridge".into();
         spec.description = format!(
@@ -108,11 +109,11 @@ impl Case {
             self.girder.zeta,
             self.girder.x0
         );
-        let plant = spec.component_mut("plant").ok_or("no plant")?;
+        let plant = spec.component_mut("plant").context("no plant")?;
         for (k, v) in &self.plant {
             plant.set(k, *v);
         }
-        let ctrl = spec.component_mut("controller").ok_or("no controller")?;
+        let ctrl = spec.component_mut("controller").context("no controller")?;
         for (k, v) in told_first_mode_at_midspan(&self.girder) {
             ctrl.set(k, v);
         }
@@ -120,7 +121,7 @@ impl Case {
         for (k, v) in &self.controller {
             ctrl.set(k, *v);
         }
-        let at = spec.components.iter().position(|c| c.name == "controller").ok_or("no controller")?;
+        let at = spec.components.iter().position(|c| c.name == "controller").context("no controller")?;
         let c: Component = spec.components.remove(at);
         spec.components.insert(0, c);
         spec.h = self.h;
@@ -129,8 +130,8 @@ impl Case {
     }
 
     /// Run with `stimulus` (Gauss–Seidel), recording `record`.
-    pub fn simulate(&self, fmu_dir: &Path, record: &[&str], stimulus: fn(f64) -> Stimulus) -> Result<Table, String> {
-        self.spec()?.simulate(fmu_dir, Ordering::GaussSeidel, record, stimulus)
+    pub fn simulate(&self, fmu_dir: &Path, record: &[&str], stimulus: fn(f64) -> Stimulus) -> anyhow::Result<Table> {
+        Ok(self.spec()?.simulate(fmu_dir, Ordering::GaussSeidel, record, stimulus)?)
     }
 }
 
@@ -189,7 +190,7 @@ pub const RECORD: &[&str] = &[
 
 /// `maglev simulate bridge-drop`: the case (10 modes, midspan, ζ = 2 %) with both
 /// track estimates; writes `bridge-drop-<model|kinematic>.csv` and `bridge-drop.png`.
-pub fn run_drop(fmu_dir: &Path, out: &Path) -> Result<(Vec<(&'static str, Summary)>, Vec<PathBuf>), String> {
+pub fn run_drop(fmu_dir: &Path, out: &Path) -> anyhow::Result<(Vec<(&'static str, Summary)>, Vec<PathBuf>)> {
     let mut runs = Vec::new();
     let mut files = Vec::new();
     for &(label, _, observer) in ESTIMATES {
@@ -209,7 +210,7 @@ pub fn run_drop(fmu_dir: &Path, out: &Path) -> Result<(Vec<(&'static str, Summar
 /// The plot's time axis ends here [s].
 const PLOT_END: f64 = 1.3;
 
-fn plot_drop(runs: &[(&str, Table)], path: &Path) -> Result<(), String> {
+fn plot_drop(runs: &[(&str, Table)], path: &Path) -> Result<(), crate::plot::PlotError> {
     use crate::plot::{stacked, Panel, Series, COLORS};
     let mm = |t: &Table, c: &str| t.col(c).iter().map(|x| x * 1e3).collect::<Vec<f64>>();
     // Up to just past the model-based run's first strike on the stop (1.17 s): after it the

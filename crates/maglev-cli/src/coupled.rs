@@ -18,7 +18,7 @@
 //! coupling error [`coupling_error`] measures. (In contact the internal model moves magnet
 //! and track together; the external girder gets the magnet's weight but not its inertia.)
 
-use crate::master::{Ordering, System, Table};
+use crate::master::{MasterError, Ordering, System, Table};
 use crate::scenarios::{self, Scenario, Stimulus};
 use maglev_fmu::models::ALL;
 use maglev_fmu::physics::track::{beam_mode_frequency, beam_mode_shape};
@@ -63,15 +63,51 @@ pub struct SystemSpec {
     pub h: f64,
 }
 
+/// What can be wrong with a coupled system: its description (models, variables,
+/// connections, steps), its FMUs, the master's calls, or the comparison of two runs.
+#[derive(Debug, thiserror::Error)]
+pub enum SystemError {
+    #[error("unknown model '{0}'")]
+    UnknownModel(String),
+    #[error(transparent)]
+    Interface(#[from] fmi2_interface::InterfaceError),
+    #[error("'{0}': expected component.variable")]
+    NotDotted(String),
+    #[error("'{dotted}': no component '{component}'")]
+    NoComponent { dotted: String, component: String },
+    #[error("'{dotted}': {model} has no variable '{var}'")]
+    NoConnector { dotted: String, model: String, var: String },
+    #[error("{component}: {model} has no variable '{var}'")]
+    NoParameter { component: String, model: String, var: String },
+    #[error("{component}.{var} is not a parameter or input")]
+    NotParameter { component: String, var: String },
+    #[error("connection {from} -> {to}: needs an output to an input")]
+    Direction { from: String, to: String },
+    #[error("connection {from} -> {to}: types differ")]
+    Types { from: String, to: String },
+    #[error("need 0 < h < t_end (got h = {h}, t_end = {t_end})")]
+    Steps { h: f64, t_end: f64 },
+    #[error("{} is missing: run `maglev fmu` first", .0.display())]
+    MissingFmu(std::path::PathBuf),
+    #[error(transparent)]
+    Master(#[from] MasterError),
+    #[error("no scenario '{0}'")]
+    NoScenario(String),
+    #[error("time grids differ ({0} and {1} rows)")]
+    TimeGrids(usize, usize),
+    #[error("the coupling error compares with the internal one-mode track: the girder needs n_modes = 1 (got {0})")]
+    NotOneMode(u32),
+}
+
 /// Does model `model` have a variable `var`? (From its interface table.)
 pub fn has_variable(model: &str, var: &str) -> bool {
     interface(model).map(|i| i.variables.iter().any(|v| v.name == var)).unwrap_or(false)
 }
 
 /// The interface table of a model this project builds.
-pub fn interface(model: &str) -> Result<fmi2_interface::Interface, String> {
-    let spec = ALL.iter().find(|s| s.model_identifier == model).ok_or_else(|| format!("unknown model '{model}'"))?;
-    fmi2_interface::Interface::from_toml(spec.interface_toml)
+pub fn interface(model: &str) -> Result<fmi2_interface::Interface, SystemError> {
+    let spec = ALL.iter().find(|s| s.model_identifier == model).ok_or_else(|| SystemError::UnknownModel(model.to_string()))?;
+    Ok(fmi2_interface::Interface::from_toml(spec.interface_toml)?)
 }
 
 /// A simply supported girder as the plant's external track (the parameters of GuidewayBeam).
@@ -208,26 +244,30 @@ impl SystemSpec {
 
     /// Check that every component's model exists and has the parameters and connected
     /// variables named, with the right causalities.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SystemError> {
         use fmi2_interface::Causality as C;
-        let find = |dotted: &str| -> Result<(String, fmi2_interface::Variable), String> {
-            let (c, v) = dotted.split_once('.').ok_or_else(|| format!("'{dotted}': expected component.variable"))?;
-            let comp = self.component(c).ok_or_else(|| format!("'{dotted}': no component '{c}'"))?;
+        let find = |dotted: &str| -> Result<(String, fmi2_interface::Variable), SystemError> {
+            let (c, v) = dotted.split_once('.').ok_or_else(|| SystemError::NotDotted(dotted.to_string()))?;
+            let comp =
+                self.component(c).ok_or_else(|| SystemError::NoComponent { dotted: dotted.to_string(), component: c.to_string() })?;
             let iface = interface(&comp.model)?;
-            let var =
-                iface.variables.iter().find(|x| x.name == v).ok_or_else(|| format!("'{dotted}': {} has no variable '{v}'", comp.model))?;
+            let var = iface.variables.iter().find(|x| x.name == v).ok_or_else(|| SystemError::NoConnector {
+                dotted: dotted.to_string(),
+                model: comp.model.clone(),
+                var: v.to_string(),
+            })?;
             Ok((comp.model.clone(), var.clone()))
         };
         for c in &self.components {
             let iface = interface(&c.model)?;
             for (k, _) in &c.params {
-                let v = iface
-                    .variables
-                    .iter()
-                    .find(|x| &x.name == k)
-                    .ok_or_else(|| format!("{}: {} has no variable '{k}'", c.name, c.model))?;
+                let v = iface.variables.iter().find(|x| &x.name == k).ok_or_else(|| SystemError::NoParameter {
+                    component: c.name.clone(),
+                    model: c.model.clone(),
+                    var: k.clone(),
+                })?;
                 if !matches!(v.causality, C::Parameter | C::Input) {
-                    return Err(format!("{}.{k} is not a parameter or input", c.name));
+                    return Err(SystemError::NotParameter { component: c.name.clone(), var: k.clone() });
                 }
             }
         }
@@ -235,26 +275,26 @@ impl SystemSpec {
             let (_, va) = find(a)?;
             let (_, vb) = find(b)?;
             if va.causality != C::Output || vb.causality != C::Input {
-                return Err(format!("connection {a} -> {b}: needs an output to an input"));
+                return Err(SystemError::Direction { from: a.clone(), to: b.clone() });
             }
             if va.ty != vb.ty {
-                return Err(format!("connection {a} -> {b}: types differ"));
+                return Err(SystemError::Types { from: a.clone(), to: b.clone() });
             }
         }
         if !(self.h > 0.0 && self.t_end > self.h) {
-            return Err(format!("need 0 < h < t_end (got h = {}, t_end = {})", self.h, self.t_end));
+            return Err(SystemError::Steps { h: self.h, t_end: self.t_end });
         }
         Ok(())
     }
 
     /// Load the packaged FMUs from `fmu_dir`, set the parameters and make the connections.
-    pub fn build(&self, fmu_dir: &Path) -> Result<System, String> {
+    pub fn build(&self, fmu_dir: &Path) -> Result<System, SystemError> {
         self.validate()?;
         let mut sys = System::new();
         for c in &self.components {
             let path = fmu_dir.join(format!("{}.fmu", c.model));
             if !path.exists() {
-                return Err(format!("{} is missing: run `maglev fmu` first", path.display()));
+                return Err(SystemError::MissingFmu(path));
             }
             sys.add(&c.name, &path)?;
         }
@@ -271,18 +311,24 @@ impl SystemSpec {
 
     /// Run in the built-in master with `ordering`, the stimulus applied at every
     /// communication point (see [`scenarios::apply`]), recording `record`.
-    pub fn simulate(&self, fmu_dir: &Path, ordering: Ordering, record: &[&str], stimulus: fn(f64) -> Stimulus) -> Result<Table, String> {
+    pub fn simulate(
+        &self,
+        fmu_dir: &Path,
+        ordering: Ordering,
+        record: &[&str],
+        stimulus: fn(f64) -> Stimulus,
+    ) -> Result<Table, SystemError> {
         let mut sys = self.build(fmu_dir)?;
         sys.set_ordering(ordering);
         let beam = self.component("beam").is_some();
-        sys.simulate(0.0, self.t_end, self.h, record, &mut |t, sys| apply(sys, stimulus(t), beam))
+        Ok(sys.simulate(0.0, self.t_end, self.h, record, &mut |t, sys| apply(sys, stimulus(t), beam))?)
     }
 }
 
 /// Apply a stimulus: as [`scenarios::apply`] does and, with an external girder, its
 /// `F_track` (a force on the track at the magnet) to the girder's `F_ext` as well (the plant
 /// with `track_model = 2` has no track to put it on).
-pub fn apply(sys: &mut System, st: Stimulus, beam: bool) -> Result<(), String> {
+pub fn apply(sys: &mut System, st: Stimulus, beam: bool) -> Result<(), MasterError> {
     scenarios::apply(sys, st)?;
     if beam {
         let f = sys.var("beam", "F_ext")?;
@@ -292,10 +338,10 @@ pub fn apply(sys: &mut System, st: Stimulus, beam: bool) -> Result<(), String> {
 }
 
 /// Largest |gap difference| [m] between two tables with the same time grid.
-pub fn max_gap_difference(a: &Table, b: &Table) -> Result<f64, String> {
+pub fn max_gap_difference(a: &Table, b: &Table) -> Result<f64, SystemError> {
     let (ta, tb) = (a.col("time"), b.col("time"));
     if ta.len() != tb.len() || ta.iter().zip(&tb).any(|(x, y)| (x - y).abs() > 1e-9) {
-        return Err(format!("time grids differ ({} and {} rows)", ta.len(), tb.len()));
+        return Err(SystemError::TimeGrids(ta.len(), tb.len()));
     }
     let (ga, gb) = (a.col("plant.gap"), b.col("plant.gap"));
     Ok(ga.iter().zip(&gb).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max))
@@ -320,12 +366,9 @@ pub fn internal_reference(s: &Scenario, girder: &Girder, h: f64) -> SystemSpec {
 /// The coupling error of one scenario: the largest gap difference [m] between the plant with
 /// its internal one-mode track and the plant with the external one-mode `girder`, both with
 /// the communication step `h` and `ordering` (so that only the plant–girder coupling differs).
-pub fn coupling_error(s: &Scenario, girder: &Girder, h: f64, ordering: Ordering, fmu_dir: &Path) -> Result<f64, String> {
+pub fn coupling_error(s: &Scenario, girder: &Girder, h: f64, ordering: Ordering, fmu_dir: &Path) -> Result<f64, SystemError> {
     if girder.n_modes != 1 {
-        return Err(format!(
-            "the coupling error compares with the internal one-mode track: the girder needs n_modes = 1 (got {})",
-            girder.n_modes
-        ));
+        return Err(SystemError::NotOneMode(girder.n_modes));
     }
     let internal = internal_reference(s, girder, h);
     let external = internal.clone().with_girder(girder);
@@ -385,13 +428,13 @@ fn touched_a_stop(t: &Table) -> bool {
 }
 
 /// The coupling-error table for the one-mode rig girder at L/4 (a_load connected).
-pub fn coupling_table(fmu_dir: &Path, steps: &[f64]) -> Result<Vec<TableRow>, String> {
+pub fn coupling_table(fmu_dir: &Path, steps: &[f64]) -> Result<Vec<TableRow>, SystemError> {
     let mut rows = Vec::new();
     let rec = ["plant.gap", "plant.contact"];
     for &h in steps {
         let mut cells = Vec::new();
         for name in TABLE_SCENARIOS {
-            let s = scenarios::find(name).ok_or_else(|| format!("no scenario '{name}'"))?;
+            let s = scenarios::find(name).ok_or_else(|| SystemError::NoScenario(name.to_string()))?;
             let mut per = Vec::new();
             let mut reference: Vec<(Ordering, Table)> = Vec::new();
             for &(ordering, hold) in TABLE_CONFIGS {

@@ -24,6 +24,7 @@
 use crate::coupled::{Girder, SystemSpec};
 use crate::master::{Ordering, Table};
 use crate::scenarios::{self, Stimulus};
+use anyhow::Context;
 use std::path::{Path, PathBuf};
 
 /// Crossing speeds [m/s].
@@ -111,12 +112,12 @@ pub fn girder(v: f64) -> Girder {
 }
 
 /// The crossing system at speed `v` with controller `law`.
-pub fn spec(v: f64, law: Law) -> Result<SystemSpec, String> {
+pub fn spec(v: f64, law: Law) -> anyhow::Result<SystemSpec> {
     if !(v > 0.0 && v.is_finite()) {
-        return Err(format!("crossing speed {v} m/s must be > 0"));
+        anyhow::bail!("crossing speed {v} m/s must be > 0");
     }
     let g = girder(v);
-    let base = scenarios::find("lift-elastic").ok_or("no lift-elastic scenario")?;
+    let base = scenarios::find("lift-elastic").context("no lift-elastic scenario")?;
     let mut s = SystemSpec::from_scenario(base).with_girder(&g);
     s.name = format!("crossing-{}-{}ms", law.short(), v);
     s.description = format!(
@@ -126,8 +127,8 @@ pub fn spec(v: f64, law: Law) -> Result<SystemSpec, String> {
         g.n_modes,
         g.omega1() / (2.0 * std::f64::consts::PI)
     );
-    s.component_mut("beam").ok_or("no girder")?.set("n_spans", N_SPANS as f64);
-    let ctrl = s.component_mut("controller").ok_or("no controller")?;
+    s.component_mut("beam").context("no girder")?.set("n_spans", N_SPANS as f64);
+    let ctrl = s.component_mut("controller").context("no controller")?;
     ctrl.set("mode", law.code());
     ctrl.set("t_on", T_ON);
     match law {
@@ -152,8 +153,8 @@ fn constant_5mm(_t: f64) -> Stimulus {
 }
 
 /// Run one crossing in the built-in master (Jacobi).
-pub fn simulate(v: f64, law: Law, fmu_dir: &Path) -> Result<Table, String> {
-    spec(v, law)?.simulate(fmu_dir, Ordering::Jacobi, RECORD, constant_5mm)
+pub fn simulate(v: f64, law: Law, fmu_dir: &Path) -> anyhow::Result<Table> {
+    Ok(spec(v, law)?.simulate(fmu_dir, Ordering::Jacobi, RECORD, constant_5mm)?)
 }
 
 /// What a crossing did.
@@ -201,7 +202,7 @@ pub fn summarize(t: &Table, v: f64, law: Law) -> Summary {
 }
 
 /// Plot gap and midspan deflection against the load position, one line per speed.
-pub fn plot(runs: &[(f64, Table)], law: Law, path: &Path) -> Result<(), String> {
+pub fn plot(runs: &[(f64, Table)], law: Law, path: &Path) -> Result<(), crate::plot::PlotError> {
     use crate::plot::{stacked, Panel, Series, COLORS};
     let span = girder(1.0).span;
     let (lo, hi) = (-0.25 * span, (N_SPANS as f64 + 1.0) * span);
@@ -236,7 +237,7 @@ pub fn plot(runs: &[(f64, Table)], law: Law, path: &Path) -> Result<(), String> 
 
 /// Run every speed with both controllers; write `crossing-<law>-<V>ms.csv` and
 /// `crossing-<law>.png` into `out`. Returns the summaries and the written files.
-pub fn run_all(fmu_dir: &Path, out: &Path) -> Result<(Vec<Summary>, Vec<PathBuf>), String> {
+pub fn run_all(fmu_dir: &Path, out: &Path) -> anyhow::Result<(Vec<Summary>, Vec<PathBuf>)> {
     let mut summaries = Vec::new();
     let mut files = Vec::new();
     for law in Law::ALL {

@@ -13,7 +13,8 @@
 //! `<name>-decoupling.csv`, `<name>-pid.csv` and `<name>.png` and returns each point's peak
 //! deviation from the 5 mm steady gap after the disturbance starts.
 
-use crate::master::{System, Table};
+use crate::master::{MasterError, System, Table};
+use anyhow::Context;
 use std::path::{Path, PathBuf};
 
 /// Communication step (the controller is evaluated at every communication point).
@@ -155,7 +156,7 @@ pub fn build_system(
     controller_fmu: &Path,
     mode: f64,
     extra: &[(String, f64)],
-) -> Result<System, String> {
+) -> Result<System, MasterError> {
     let mut sys = System::new();
     sys.add("plant", plant_fmu)?;
     sys.add("controller", controller_fmu)?;
@@ -181,7 +182,7 @@ pub fn build_system(
 }
 
 /// Apply a stimulus: set-points (controller), loads (plant, and measured on the controller).
-pub fn apply(sys: &mut System, st: DemStimulus) -> Result<(), String> {
+pub fn apply(sys: &mut System, st: DemStimulus) -> Result<(), MasterError> {
     for (slave, var, x) in [
         ("controller", "d1_ref", st.d1_ref),
         ("controller", "d2_ref", st.d2_ref),
@@ -208,13 +209,19 @@ pub fn simulate_with(
     t_end: f64,
     h: f64,
     stimulus: &dyn Fn(f64) -> DemStimulus,
-) -> Result<Table, String> {
+) -> Result<Table, MasterError> {
     let mut sys = build_system(s, plant_fmu, controller_fmu, mode, extra)?;
     sys.simulate(0.0, t_end, h, RECORD, &mut |t, sys| apply(sys, stimulus(t)))
 }
 
 /// Run one controller (`mode`) through a scenario.
-pub fn simulate(s: &DemScenario, plant_fmu: &Path, controller_fmu: &Path, mode: f64, extra: &[(String, f64)]) -> Result<Table, String> {
+pub fn simulate(
+    s: &DemScenario,
+    plant_fmu: &Path,
+    controller_fmu: &Path,
+    mode: f64,
+    extra: &[(String, f64)],
+) -> Result<Table, MasterError> {
     let stim = s.stimulus;
     simulate_with(s, plant_fmu, controller_fmu, mode, extra, s.t_end, H, &stim)
 }
@@ -248,7 +255,7 @@ impl DemSummary {
 
 /// Gaps of A and B (decoupling solid, PID dashed, set-point green) and coil currents, from
 /// `plot_from` on.
-pub fn plot(s: &DemScenario, runs: &[Table; 2], path: &Path) -> Result<(), String> {
+pub fn plot(s: &DemScenario, runs: &[Table; 2], path: &Path) -> Result<(), crate::plot::PlotError> {
     use crate::plot::{stacked, Panel, Series, COLORS};
     let all_time = runs[0].col("time");
     let k0 = all_time.iter().position(|t| *t >= s.plot_from).unwrap_or(0);
@@ -291,9 +298,9 @@ pub fn run(
     out: &Path,
     extra: &[(String, f64)],
     ideal_current: bool,
-) -> Result<(DemSummary, Vec<PathBuf>), String> {
+) -> anyhow::Result<(DemSummary, Vec<PathBuf>)> {
     if extra.iter().any(|(k, _)| k == "controller.mode") {
-        return Err("controller.mode is set by the comparison itself (0 decoupling, 1 PID; 2, 3 with --ideal-current)".into());
+        anyhow::bail!("controller.mode is set by the comparison itself (0 decoupling, 1 PID; 2, 3 with --ideal-current)");
     }
     let mut extra = extra.to_vec();
     let stem = if ideal_current {
@@ -306,7 +313,7 @@ pub fn run(
     let mut files = Vec::new();
     for (label, mode) in CONTROLLERS {
         let mode = if ideal_current { mode + 2.0 } else { mode };
-        let t = simulate(s, plant_fmu, controller_fmu, mode, &extra).map_err(|e| format!("{} ({label}): {e}", s.name))?;
+        let t = simulate(s, plant_fmu, controller_fmu, mode, &extra).with_context(|| format!("{} ({label})", s.name))?;
         let csv = out.join(format!("{stem}-{label}.csv"));
         t.write_csv(&csv)?;
         files.push(csv);

@@ -6,6 +6,27 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// What can go wrong building and packaging an FMU.
+#[derive(Debug, thiserror::Error)]
+pub enum PackageError {
+    #[error("cannot run cargo: {0}")]
+    Cargo(std::io::Error),
+    #[error("cargo build of the FMU crates failed ({0})")]
+    Build(std::process::ExitStatus),
+    /// The FMU's interface table, or the start values it is re-packaged with.
+    #[error(transparent)]
+    Interface(#[from] fmi2_interface::InterfaceError),
+    #[error("{}: {error} (build the FMU crates first: maglev fmu)", path.display())]
+    Binary { path: PathBuf, error: std::io::Error },
+    /// A start override names no variable of the FMU.
+    #[error("no variable '{0}'")]
+    NoVariable(String),
+    #[error("{}: {error}", path.display())]
+    Io { path: PathBuf, error: std::io::Error },
+    #[error("{}: {error}", path.display())]
+    Zip { path: PathBuf, error: zip::result::ZipError },
+}
+
 /// Workspace root (two levels above this crate, crates/maglev-cli).
 pub fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -30,16 +51,16 @@ pub fn fmu_path(model_identifier: &str) -> PathBuf {
 }
 
 /// Build the cdylib crates in release mode.
-pub fn build_cdylibs(specs: &[&FmuSpec]) -> Result<(), String> {
+pub fn build_cdylibs(specs: &[&FmuSpec]) -> Result<(), PackageError> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = std::process::Command::new(cargo);
     cmd.current_dir(workspace_root()).args(["build", "--release", "--quiet"]);
     for s in specs {
         cmd.args(["-p", s.crate_name]);
     }
-    let status = cmd.status().map_err(|e| format!("cannot run cargo: {e}"))?;
+    let status = cmd.status().map_err(PackageError::Cargo)?;
     if !status.success() {
-        return Err(format!("cargo build of the FMU crates failed ({status})"));
+        return Err(PackageError::Build(status));
     }
     Ok(())
 }
@@ -52,21 +73,21 @@ pub fn write_fmu(
     so: &Path,
     out: &Path,
     start_overrides: &BTreeMap<String, fmi2_interface::toml::Value>,
-) -> Result<(), String> {
+) -> Result<(), PackageError> {
     let iface = fmi2_interface::Interface::from_toml(spec.interface_toml)?;
     let xml =
         if start_overrides.is_empty() { spec.model_description_xml.to_string() } else { iface.model_description_xml(start_overrides)? };
-    let binary = std::fs::read(so).map_err(|e| format!("{}: {e} (build the FMU crates first: maglev fmu)", so.display()))?;
+    let binary = std::fs::read(so).map_err(|error| PackageError::Binary { path: so.to_path_buf(), error })?;
     if let Some(dir) = out.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|error| PackageError::Io { path: dir.to_path_buf(), error })?;
     }
     // Write to a temporary file and rename, so a failed write never leaves half an FMU.
     let tmp = out.with_extension(format!("fmu.{}.{:?}.part", std::process::id(), std::thread::current().id()).replace(['(', ')'], ""));
-    let file = std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    let file = std::fs::File::create(&tmp).map_err(|error| PackageError::Io { path: tmp.clone(), error })?;
     let mut zip = zip::ZipWriter::new(file);
     let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
-    let z = |e: zip::result::ZipError| e.to_string();
-    let io = |e: std::io::Error| e.to_string();
+    let z = |error: zip::result::ZipError| PackageError::Zip { path: tmp.clone(), error };
+    let io = |error: std::io::Error| PackageError::Io { path: tmp.clone(), error };
     zip.start_file("modelDescription.xml", opts).map_err(z)?;
     zip.write_all(xml.as_bytes()).map_err(io)?;
     zip.start_file(format!("binaries/linux64/{}.so", spec.model_identifier), opts.unix_permissions(0o755)).map_err(z)?;
@@ -76,14 +97,14 @@ pub fn write_fmu(
     if !start_overrides.is_empty() {
         let mut txt = String::from("# Start values this FMU was re-packaged with (read by fmi2Instantiate).\n");
         for (k, v) in start_overrides {
-            let var = iface.variables.iter().find(|x| &x.name == k).ok_or_else(|| format!("no variable '{k}'"))?;
+            let var = iface.variables.iter().find(|x| &x.name == k).ok_or_else(|| PackageError::NoVariable(k.clone()))?;
             txt.push_str(&format!("{k} = {}\n", fmi2_interface::format_start(var.ty, v)?));
         }
         zip.start_file("resources/start_values.txt", opts).map_err(z)?;
         zip.write_all(txt.as_bytes()).map_err(io)?;
     }
     zip.finish().map_err(z)?;
-    std::fs::rename(&tmp, out).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::rename(&tmp, out).map_err(|error| PackageError::Io { path: out.to_path_buf(), error })?;
     Ok(())
 }
 
@@ -93,7 +114,7 @@ pub fn cdylib_path(spec: &FmuSpec) -> PathBuf {
 }
 
 /// Build and package every FMU; returns the written paths.
-pub fn package_all() -> Result<Vec<PathBuf>, String> {
+pub fn package_all() -> Result<Vec<PathBuf>, PackageError> {
     let specs: Vec<&FmuSpec> = ALL.iter().collect();
     build_cdylibs(&specs)?;
     let mut out = Vec::new();

@@ -1,7 +1,35 @@
 //! Stacked time-series plots (PNG) with plotters.
 
 use plotters::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// What can go wrong drawing a plot.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    #[error(transparent)]
+    Font(#[from] FontError),
+    #[error("{}: {error}", dir.display())]
+    Dir { dir: PathBuf, error: std::io::Error },
+    /// plotters refused to draw (`detail`: its error, as plotters shows it).
+    #[error("plot {}: {detail}", path.display())]
+    Draw { path: PathBuf, detail: String },
+}
+
+impl PlotError {
+    /// A plotters error on the plot `path`.
+    pub fn draw(path: &Path, error: &dyn std::fmt::Debug) -> PlotError {
+        PlotError::Draw { path: path.to_path_buf(), detail: format!("{error:?}") }
+    }
+}
+
+/// No font for the plots' text (found once per process, so the error is kept and cloned).
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum FontError {
+    #[error("{0}: not a usable TrueType font")]
+    Unusable(&'static str),
+    #[error("no TrueType font found for plots (looked in {}); install fonts-dejavu-core", FONT_PATHS.join(", "))]
+    Missing,
+}
 
 /// One line in a panel.
 pub struct Series<'a> {
@@ -37,17 +65,16 @@ const FONT_PATHS: &[&str] = &[
 ];
 
 /// Register a system TrueType font for plot text (once per process).
-pub fn ensure_font() -> Result<(), String> {
-    static FONT: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+pub fn ensure_font() -> Result<(), FontError> {
+    static FONT: std::sync::OnceLock<Result<(), FontError>> = std::sync::OnceLock::new();
     FONT.get_or_init(|| {
         for p in FONT_PATHS {
             if let Ok(bytes) = std::fs::read(p) {
                 let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                return plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-                    .map_err(|_| format!("{p}: not a usable TrueType font"));
+                return plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).map_err(|_| FontError::Unusable(p));
             }
         }
-        Err(format!("no TrueType font found for plots (looked in {}); install fonts-dejavu-core", FONT_PATHS.join(", ")))
+        Err(FontError::Missing)
     })
     .clone()
 }
@@ -84,14 +111,14 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// Draw panels stacked vertically sharing the x axis; `xlabel` below the last.
-pub fn stacked(path: &Path, title: &str, xlabel: &str, panels: &[Panel]) -> Result<(), String> {
+pub fn stacked(path: &Path, title: &str, xlabel: &str, panels: &[Panel]) -> Result<(), PlotError> {
     ensure_font()?;
     if let Some(d) = path.parent() {
-        std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
+        std::fs::create_dir_all(d).map_err(|error| PlotError::Dir { dir: d.to_path_buf(), error })?;
     }
     let h = 60 + 260 * panels.len() as u32;
     let root = BitMapBackend::new(path, (1000, h)).into_drawing_area();
-    let e = |x: &dyn std::fmt::Debug| format!("plot {}: {x:?}", path.display());
+    let e = |x: &dyn std::fmt::Debug| PlotError::draw(path, x);
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let root = root.titled(title, ("sans-serif", 22)).map_err(|x| e(&x))?;
     let areas = root.split_evenly((panels.len(), 1));

@@ -5,7 +5,7 @@
 //! figure it reproduces; `run` writes `<name>.csv` (or one per variant) and `<name>.png` and
 //! returns the figures the paper quotes, each with the criterion it is held to.
 
-use crate::master::{System, Table};
+use crate::master::{MasterError, System, Table};
 use maglev_fmu::physics::G;
 use std::path::{Path, PathBuf};
 
@@ -221,7 +221,7 @@ pub fn build_with(
     plant_fmu: &Path,
     controller_fmu: &Path,
     extra: &[(String, f64)],
-) -> Result<System, String> {
+) -> Result<System, MasterError> {
     let mut sys = System::new();
     sys.add("plant", plant_fmu)?;
     sys.add("controller", controller_fmu)?;
@@ -246,12 +246,12 @@ pub fn build_with(
 }
 
 /// Build the plant + controller system for a scenario (parameters set, connections made).
-pub fn build_system(s: &Scenario, plant_fmu: &Path, controller_fmu: &Path, extra: &[(String, f64)]) -> Result<System, String> {
+pub fn build_system(s: &Scenario, plant_fmu: &Path, controller_fmu: &Path, extra: &[(String, f64)]) -> Result<System, MasterError> {
     build_with(s.shared, s.plant, s.controller, plant_fmu, controller_fmu, extra)
 }
 
 /// Apply a stimulus to the system's inputs.
-pub fn apply(sys: &mut System, st: Stimulus) -> Result<(), String> {
+pub fn apply(sys: &mut System, st: Stimulus) -> Result<(), MasterError> {
     let r = sys.var("controller", "gap_ref")?;
     sys.set_real(&r, st.gap_ref)?;
     let f = sys.var("plant", "F_track")?;
@@ -263,14 +263,14 @@ pub fn apply(sys: &mut System, st: Stimulus) -> Result<(), String> {
 
 /// Run a scenario (its first variant, if it has variants, then `extra`) through the built-in
 /// master; returns the recorded table.
-pub fn simulate(s: &Scenario, plant_fmu: &Path, controller_fmu: &Path, extra: &[(String, f64)]) -> Result<Table, String> {
+pub fn simulate(s: &Scenario, plant_fmu: &Path, controller_fmu: &Path, extra: &[(String, f64)]) -> Result<Table, MasterError> {
     let mut all: Vec<(String, f64)> =
         s.variants.first().map(|v| v.params.iter().map(|(k, x)| (k.to_string(), *x)).collect()).unwrap_or_default();
     all.extend_from_slice(extra);
     simulate_with(s, plant_fmu, controller_fmu, &all)
 }
 
-fn simulate_with(s: &Scenario, plant_fmu: &Path, controller_fmu: &Path, extra: &[(String, f64)]) -> Result<Table, String> {
+fn simulate_with(s: &Scenario, plant_fmu: &Path, controller_fmu: &Path, extra: &[(String, f64)]) -> Result<Table, MasterError> {
     let mut sys = build_system(s, plant_fmu, controller_fmu, extra)?;
     let stim = s.stimulus;
     sys.simulate(0.0, s.t_end, H, RECORD, &mut |t, sys| apply(sys, stim(t)))
@@ -282,7 +282,7 @@ pub fn simulate_all(
     plant_fmu: &Path,
     controller_fmu: &Path,
     extra: &[(String, f64)],
-) -> Result<Vec<(String, Table)>, String> {
+) -> Result<Vec<(String, Table)>, MasterError> {
     if s.variants.is_empty() {
         return Ok(vec![(String::new(), simulate_with(s, plant_fmu, controller_fmu, extra)?)]);
     }
@@ -429,7 +429,7 @@ pub fn format_figures(name: &str, m: &[Metric]) -> String {
 }
 
 /// Plot a scenario's runs like the paper's figure.
-pub fn plot(s: &Scenario, runs: &[(String, Table)], path: &Path) -> Result<(), String> {
+pub fn plot(s: &Scenario, runs: &[(String, Table)], path: &Path) -> Result<(), crate::plot::PlotError> {
     use crate::plot::{stacked, Panel, Series, COLORS};
     let mm = |t: &Table, c: &str| t.col(c).iter().map(|x| x * 1e3).collect::<Vec<f64>>();
     let cols: Vec<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)> = runs
@@ -504,7 +504,7 @@ pub fn run(
     controller_fmu: &Path,
     out: &Path,
     extra: &[(String, f64)],
-) -> Result<(Vec<Metric>, Vec<PathBuf>), String> {
+) -> anyhow::Result<(Vec<Metric>, Vec<PathBuf>)> {
     let runs = simulate_all(s, plant_fmu, controller_fmu, extra)?;
     let mut csvs = Vec::new();
     for (label, t) in &runs {

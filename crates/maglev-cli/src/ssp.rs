@@ -19,13 +19,50 @@
 //! `libcosimpy.CosimExecution.from_ssp_file` (applies the first parameter set of every
 //! component).
 
-use crate::coupled::{interface, SystemSpec};
+use crate::coupled::{interface, SystemError, SystemSpec};
 use fmi2_interface::VarType;
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
 use std::collections::BTreeSet;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// What can go wrong writing an SSP archive: the system refused, a parameter or unit that
+/// SSP cannot carry, the packaged FMUs missing, or the files not written.
+#[derive(Debug, thiserror::Error)]
+pub enum SspError {
+    /// The system description (models, variables, connections) is refused.
+    #[error(transparent)]
+    System(#[from] SystemError),
+    #[error("connection '{0}'")]
+    Connection(String),
+    #[error("unit '{0}' is not declared by any component")]
+    UndeclaredUnit(String),
+    #[error("no component '{0}'")]
+    NoComponent(String),
+    #[error("{component}: {model} has no variable '{var}'")]
+    NoVariable { component: String, model: String, var: String },
+    #[error("{component}.{var} = {value}: an Integer parameter needs a whole number")]
+    NotWhole { component: String, var: String, value: f64 },
+    #[error("{component}.{var}: String parameters are not supported")]
+    StringParameter { component: String, var: String },
+    /// A part of the system `maglev ssp` writes that this build does not have.
+    #[error("no {0}")]
+    Missing(&'static str),
+    #[error("{}: {error} (package the FMUs first: maglev fmu)", path.display())]
+    Fmu { path: PathBuf, error: std::io::Error },
+    /// Writing the XML.
+    #[error("{0}")]
+    Xml(std::io::Error),
+    #[error("{0}")]
+    Utf8(std::string::FromUtf8Error),
+    #[error("{}: {error}", path.display())]
+    Io { path: PathBuf, error: std::io::Error },
+    #[error("{}: {error}", path.display())]
+    Zip { path: PathBuf, error: zip::result::ZipError },
+}
+
+type Result<T, E = SspError> = std::result::Result<T, E>;
 
 const NS_SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
 const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
@@ -57,11 +94,11 @@ fn type_name(t: VarType) -> &'static str {
 
 type Xml = Writer<Vec<u8>>;
 
-fn x<T>(r: Result<T, std::io::Error>) -> Result<T, String> {
-    r.map_err(|e| e.to_string())
+fn x<T>(r: Result<T, std::io::Error>) -> Result<T> {
+    r.map_err(SspError::Xml)
 }
 
-fn start(w: &mut Xml, name: &str, attrs: &[(&str, &str)]) -> Result<(), String> {
+fn start(w: &mut Xml, name: &str, attrs: &[(&str, &str)]) -> Result<()> {
     let mut e = BytesStart::new(name);
     for a in attrs {
         e.push_attribute(*a);
@@ -69,7 +106,7 @@ fn start(w: &mut Xml, name: &str, attrs: &[(&str, &str)]) -> Result<(), String> 
     x(w.write_event(Event::Start(e)))
 }
 
-fn empty(w: &mut Xml, name: &str, attrs: &[(&str, &str)]) -> Result<(), String> {
+fn empty(w: &mut Xml, name: &str, attrs: &[(&str, &str)]) -> Result<()> {
     let mut e = BytesStart::new(name);
     for a in attrs {
         e.push_attribute(*a);
@@ -77,24 +114,24 @@ fn empty(w: &mut Xml, name: &str, attrs: &[(&str, &str)]) -> Result<(), String> 
     x(w.write_event(Event::Empty(e)))
 }
 
-fn end(w: &mut Xml, name: &str) -> Result<(), String> {
+fn end(w: &mut Xml, name: &str) -> Result<()> {
     x(w.write_event(Event::End(BytesEnd::new(name))))
 }
 
-fn new_writer() -> Result<Xml, String> {
+fn new_writer() -> Result<Xml> {
     let mut w = Writer::new_with_indent(Vec::new(), b' ', 2);
     x(w.write_event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None))))?;
     Ok(w)
 }
 
-fn finish(w: Xml) -> Result<String, String> {
-    let mut s = String::from_utf8(w.into_inner()).map_err(|e| e.to_string())?;
+fn finish(w: Xml) -> Result<String> {
+    let mut s = String::from_utf8(w.into_inner()).map_err(SspError::Utf8)?;
     s.push('\n');
     Ok(s)
 }
 
 /// `SystemStructure.ssd` of a system.
-pub fn ssd(spec: &SystemSpec) -> Result<String, String> {
+pub fn ssd(spec: &SystemSpec) -> Result<String> {
     spec.validate()?;
     let mut w = new_writer()?;
     let generation = format!("maglev-fmu {}", env!("CARGO_PKG_VERSION"));
@@ -160,8 +197,8 @@ pub fn ssd(spec: &SystemSpec) -> Result<String, String> {
     end(&mut w, "ssd:Elements")?;
     start(&mut w, "ssd:Connections", &[])?;
     for (a, b) in &spec.connections {
-        let (ae, ac) = a.split_once('.').ok_or_else(|| format!("connection '{a}'"))?;
-        let (be, bc) = b.split_once('.').ok_or_else(|| format!("connection '{b}'"))?;
+        let (ae, ac) = a.split_once('.').ok_or_else(|| SspError::Connection(a.clone()))?;
+        let (be, bc) = b.split_once('.').ok_or_else(|| SspError::Connection(b.clone()))?;
         empty(&mut w, "ssd:Connection", &[("startElement", ae), ("startConnector", ac), ("endElement", be), ("endConnector", bc)])?;
     }
     end(&mut w, "ssd:Connections")?;
@@ -175,7 +212,7 @@ pub fn ssd(spec: &SystemSpec) -> Result<String, String> {
                 .iter()
                 .filter_map(|c| interface(&c.model).ok())
                 .find_map(|i| i.units.iter().find(|x| &x.name == u).cloned())
-                .ok_or_else(|| format!("unit '{u}' is not declared by any component"))?;
+                .ok_or_else(|| SspError::UndeclaredUnit(u.to_string()))?;
             start(&mut w, "ssc:Unit", &[("name", u)])?;
             let exps = [
                 ("kg", def.kg),
@@ -208,24 +245,28 @@ pub fn ssd(spec: &SystemSpec) -> Result<String, String> {
 }
 
 /// `resources/<component>.ssv`: the component's parameters, typed by its interface table.
-pub fn ssv(spec: &SystemSpec, component: &str) -> Result<String, String> {
-    let c = spec.component(component).ok_or_else(|| format!("no component '{component}'"))?;
+pub fn ssv(spec: &SystemSpec, component: &str) -> Result<String> {
+    let c = spec.component(component).ok_or_else(|| SspError::NoComponent(component.to_string()))?;
     let iface = interface(&c.model)?;
     let mut w = new_writer()?;
     start(&mut w, "ssv:ParameterSet", &[("xmlns:ssv", NS_SSV), ("xmlns:ssc", NS_SSC), ("version", "1.0"), ("name", &spec.name)])?;
     start(&mut w, "ssv:Parameters", &[])?;
     for (k, val) in &c.params {
-        let v = iface.variables.iter().find(|x| &x.name == k).ok_or_else(|| format!("{}: {} has no variable '{k}'", c.name, c.model))?;
+        let v = iface.variables.iter().find(|x| &x.name == k).ok_or_else(|| SspError::NoVariable {
+            component: c.name.clone(),
+            model: c.model.clone(),
+            var: k.clone(),
+        })?;
         let text = match v.ty {
             VarType::Real => real_text(*val),
             VarType::Integer => {
                 if val.fract() != 0.0 {
-                    return Err(format!("{}.{k} = {val}: an Integer parameter needs a whole number", c.name));
+                    return Err(SspError::NotWhole { component: c.name.clone(), var: k.clone(), value: *val });
                 }
                 format!("{}", *val as i64)
             }
             VarType::Boolean => (if *val != 0.0 { "true" } else { "false" }).to_string(),
-            VarType::String => return Err(format!("{}.{k}: String parameters are not supported", c.name)),
+            VarType::String => return Err(SspError::StringParameter { component: c.name.clone(), var: k.clone() }),
         };
         start(&mut w, "ssv:Parameter", &[("name", k)])?;
         empty(&mut w, &format!("ssv:{}", type_name(v.ty)), &[("value", &text)])?;
@@ -237,7 +278,7 @@ pub fn ssv(spec: &SystemSpec, component: &str) -> Result<String, String> {
 }
 
 /// Write the archive `out` for `spec`, taking the FMUs from `fmu_dir`.
-pub fn write(spec: &SystemSpec, fmu_dir: &Path, out: &Path) -> Result<(), String> {
+pub fn write(spec: &SystemSpec, fmu_dir: &Path, out: &Path) -> Result<()> {
     let ssd_text = ssd(spec)?;
     let mut models: Vec<&str> = spec.components.iter().map(|c| c.model.as_str()).collect();
     models.sort();
@@ -245,20 +286,20 @@ pub fn write(spec: &SystemSpec, fmu_dir: &Path, out: &Path) -> Result<(), String
     let mut fmus = Vec::new();
     for m in models {
         let p = fmu_dir.join(format!("{m}.fmu"));
-        let bytes = std::fs::read(&p).map_err(|e| format!("{}: {e} (package the FMUs first: maglev fmu)", p.display()))?;
+        let bytes = std::fs::read(&p).map_err(|error| SspError::Fmu { path: p.clone(), error })?;
         fmus.push((m, bytes));
     }
     if let Some(d) = out.parent() {
         if !d.as_os_str().is_empty() {
-            std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
+            std::fs::create_dir_all(d).map_err(|error| SspError::Io { path: d.to_path_buf(), error })?;
         }
     }
     let tmp = out.with_extension(format!("ssp.{}.part", std::process::id()));
-    let file = std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    let file = std::fs::File::create(&tmp).map_err(|error| SspError::Io { path: tmp.clone(), error })?;
     let mut zip = zip::ZipWriter::new(file);
     let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated).unix_permissions(0o644);
-    let z = |e: zip::result::ZipError| e.to_string();
-    let io = |e: std::io::Error| e.to_string();
+    let z = |error: zip::result::ZipError| SspError::Zip { path: tmp.clone(), error };
+    let io = |error: std::io::Error| SspError::Io { path: tmp.clone(), error };
     zip.start_file("SystemStructure.ssd", opts).map_err(z)?;
     zip.write_all(ssd_text.as_bytes()).map_err(io)?;
     for (m, bytes) in &fmus {
@@ -273,17 +314,17 @@ pub fn write(spec: &SystemSpec, fmu_dir: &Path, out: &Path) -> Result<(), String
         }
     }
     zip.finish().map_err(z)?;
-    std::fs::rename(&tmp, out).map_err(|e| format!("{}: {e}", out.display()))
+    std::fs::rename(&tmp, out).map_err(|error| SspError::Io { path: out.to_path_buf(), error })
 }
 
 /// The plant + controller system `maglev ssp` writes: the spring-rig lift from the skids
 /// (scenario `lift-elastic`) with levitation switched on at `t_on` = 10 ms, so that a master
 /// sending zeros on its first step (fmpy) sees the true values.
-pub fn plant_controller_system() -> Result<SystemSpec, String> {
-    let base = crate::scenarios::find("lift-elastic").ok_or("no lift-elastic scenario")?;
+pub fn plant_controller_system() -> Result<SystemSpec> {
+    let base = crate::scenarios::find("lift-elastic").ok_or(SspError::Missing("lift-elastic scenario"))?;
     let mut s = SystemSpec::from_scenario(base);
     s.name = "maglev-lift".into();
     s.description = "Seed-000 spring rig (k_t = 20000 N/m): the magnet lifts off its skids at 8 mm to 5 mm, levitation switched on at t = 10 ms (feedback linearization)".into();
-    s.component_mut("controller").ok_or("no controller")?.set("t_on", crate::crossing::T_ON);
+    s.component_mut("controller").ok_or(SspError::Missing("controller"))?.set("t_on", crate::crossing::T_ON);
     Ok(s)
 }

@@ -143,7 +143,7 @@ pub fn standard_configs() -> Vec<Config> {
 }
 
 /// Identify one configuration from the FMUs in `fmu_dir`.
-pub fn identify(cfg: &Config, fmu_dir: &Path) -> Result<Identified, String> {
+pub fn identify(cfg: &Config, fmu_dir: &Path) -> anyhow::Result<Identified> {
     let h = cfg.case.h;
     let mut case = cfg.case.clone();
     case.t_end = 10.0;
@@ -167,7 +167,7 @@ pub fn identify(cfg: &Config, fmu_dir: &Path) -> Result<Identified, String> {
     let snap = sys.snapshot()?;
     let per = (DELTA / h).round() as u64;
     if per < 1 || ((per as f64) * h - DELTA).abs() > 1e-9 * DELTA {
-        return Err(format!("{}: the identification step {DELTA} s is not a multiple of h = {h} s", cfg.label));
+        anyhow::bail!("{}: the identification step {DELTA} s is not a multiple of h = {h} s", cfg.label);
     }
     let n_steps = per * (N_MARKOV as u64 + 1);
     let (p, m) = (outputs.len(), inputs.len());

@@ -46,22 +46,22 @@ impl Grid {
     /// `nf` frequencies log-spaced over [f_lo, f_hi] Hz (`f = (f_lo, f_hi, nf)`) and `nx`
     /// positions evenly over [x_lo, 0.5] of the span (`x = (x_lo, nx)`; the span is symmetric
     /// about its middle).
-    pub fn new(f: (f64, f64, usize), x: (f64, usize), n_modes: u32, zeta: f64, t_end: f64) -> Result<Grid, String> {
+    pub fn new(f: (f64, f64, usize), x: (f64, usize), n_modes: u32, zeta: f64, t_end: f64) -> anyhow::Result<Grid> {
         let ((f_lo, f_hi, nf), (x_lo, nx)) = (f, x);
         if !(f_lo > 0.0 && f_hi > f_lo && nf >= 2) {
-            return Err(format!("bridge chart: need 0 < f_min < f_max and at least 2 frequencies (got {f_lo}, {f_hi}, {nf})"));
+            anyhow::bail!("bridge chart: need 0 < f_min < f_max and at least 2 frequencies (got {f_lo}, {f_hi}, {nf})");
         }
         if !(x_lo > 0.0 && x_lo < 0.5 && nx >= 2) {
-            return Err(format!("bridge chart: need 0 < x_min < 0.5 of the span and at least 2 positions (got {x_lo}, {nx})"));
+            anyhow::bail!("bridge chart: need 0 < x_min < 0.5 of the span and at least 2 positions (got {x_lo}, {nx})");
         }
         if !(1..=50).contains(&n_modes) {
-            return Err(format!("bridge chart: n_modes = {n_modes} must be 1 to 50"));
+            anyhow::bail!("bridge chart: n_modes = {n_modes} must be 1 to 50");
         }
         if !(0.0..1.0).contains(&zeta) {
-            return Err(format!("bridge chart: zeta = {zeta} must be in [0, 1)"));
+            anyhow::bail!("bridge chart: zeta = {zeta} must be in [0, 1)");
         }
         if !(t_end >= TAP_TIME + 2.1) {
-            return Err(format!("bridge chart: t_end = {t_end} s must be at least {} s (2 s after the tap)", TAP_TIME + 2.1));
+            anyhow::bail!("bridge chart: t_end = {t_end} s must be at least {} s (2 s after the tap)", TAP_TIME + 2.1);
         }
         let f1 = (0..nf).map(|i| f_lo * (f_hi / f_lo).powf(i as f64 / (nf - 1) as f64)).collect();
         let x = (0..nx).map(|i| x_lo + (0.5 - x_lo) * i as f64 / (nx - 1) as f64).collect();
@@ -105,7 +105,7 @@ pub fn case(ci: usize, f1: f64, x: f64, n_modes: u32, zeta: f64, t_end: f64) -> 
 
 /// One cell.
 pub fn run_cell(ci: usize, f1: f64, x: f64, grid: &Grid, fmu_dir: &Path) -> Cell {
-    let r = (|| -> Result<(f64, f64, f64, bool), String> {
+    let r = (|| -> anyhow::Result<(f64, f64, f64, bool)> {
         let c = case(ci, f1, x, grid.n_modes, grid.zeta, grid.t_end);
         let t = c.simulate(fmu_dir, &["plant.gap", "plant.contact"], tap)?;
         let (time, gap, contact) = (t.col("time"), t.col("plant.gap"), t.col("plant.contact"));
@@ -120,7 +120,16 @@ pub fn run_cell(ci: usize, f1: f64, x: f64, grid: &Grid, fmu_dir: &Path) -> Cell
     })();
     match r {
         Ok((early, middle, late, contact)) => Cell { controller: ci, f1, x, early, middle, late, contact, error: None },
-        Err(e) => Cell { controller: ci, f1, x, early: f64::NAN, middle: f64::NAN, late: f64::INFINITY, contact: false, error: Some(e) },
+        Err(e) => Cell {
+            controller: ci,
+            f1,
+            x,
+            early: f64::NAN,
+            middle: f64::NAN,
+            late: f64::INFINITY,
+            contact: false,
+            error: Some(format!("{e:#}")),
+        },
     }
 }
 
@@ -187,11 +196,11 @@ pub fn stable_positions(cells: &[Cell], grid: &Grid, ci: usize) -> Vec<(f64, Vec
 
 /// Heat map per controller: log10 of the late gap deviation over the early one, with the
 /// stability boundary; unstable cells crossed.
-pub fn plot(cells: &[Cell], grid: &Grid, path: &Path) -> Result<(), String> {
+pub fn plot(cells: &[Cell], grid: &Grid, path: &Path) -> Result<(), crate::plot::PlotError> {
     use plotters::prelude::*;
     crate::plot::ensure_font()?;
     let (lo, hi) = (-6.0f64, 1.0f64);
-    let e = |x: &dyn std::fmt::Debug| format!("plot {}: {x:?}", path.display());
+    let e = |x: &dyn std::fmt::Debug| crate::plot::PlotError::draw(path, x);
     let w = 620 * CONTROLLERS.len() as u32 + 140;
     let root = BitMapBackend::new(path, (w, 620)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;

@@ -9,6 +9,7 @@
 //! values above `rel_tol · σ1`. For noise-free data (a deterministic simulation) the
 //! realization is exact up to the truncated modes.
 
+use anyhow::Context;
 use nalgebra::{Complex, DMatrix};
 
 /// A discrete-time realization `x⁺ = A x + B u`, `y = C x` with sample period `dt`.
@@ -24,9 +25,9 @@ pub struct Realization {
 
 /// ERA with `rows` × `cols` blocks; `markov[k]` is `Y_(k+1)`, so `markov.len()` must be at
 /// least `rows + cols`. Returns an error if the data are too short or all zero.
-pub fn era(markov: &[DMatrix<f64>], rows: usize, cols: usize, rel_tol: f64, dt: f64) -> Result<Realization, String> {
+pub fn era(markov: &[DMatrix<f64>], rows: usize, cols: usize, rel_tol: f64, dt: f64) -> anyhow::Result<Realization> {
     if markov.len() < rows + cols {
-        return Err(format!("ERA needs {} Markov parameters for {rows} x {cols} blocks, got {}", rows + cols, markov.len()));
+        anyhow::bail!("ERA needs {} Markov parameters for {rows} x {cols} blocks, got {}", rows + cols, markov.len());
     }
     let (p, m) = markov[0].shape();
     let mut h0 = DMatrix::zeros(rows * p, cols * m);
@@ -38,12 +39,12 @@ pub fn era(markov: &[DMatrix<f64>], rows: usize, cols: usize, rel_tol: f64, dt: 
         }
     }
     let svd = h0.svd(true, true);
-    let (u, vt) = (svd.u.ok_or("ERA: SVD failed")?, svd.v_t.ok_or("ERA: SVD failed")?);
+    let (u, vt) = (svd.u.context("ERA: SVD failed")?, svd.v_t.context("ERA: SVD failed")?);
     let mut idx: Vec<usize> = (0..svd.singular_values.len()).collect();
     idx.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
     let sv: Vec<f64> = idx.iter().map(|&i| svd.singular_values[i]).collect();
     if !(sv[0] > 0.0) {
-        return Err("ERA: the pulse responses are all zero".into());
+        anyhow::bail!("ERA: the pulse responses are all zero");
     }
     let n = sv.iter().filter(|s| **s > rel_tol * sv[0]).count();
     let un = DMatrix::from_fn(rows * p, n, |r, c| u[(r, idx[c])]);
@@ -79,19 +80,19 @@ impl Realization {
     }
 
     /// Transfer function from input `j` to output `i` at `z`: `C (zI − A)⁻¹ B`.
-    pub fn transfer(&self, i: usize, j: usize, z: Complex<f64>) -> Result<Complex<f64>, String> {
+    pub fn transfer(&self, i: usize, j: usize, z: Complex<f64>) -> anyhow::Result<Complex<f64>> {
         let n = self.order();
         let m = DMatrix::from_fn(n, n, |r, c| {
             let d = if r == c { z } else { Complex::new(0.0, 0.0) };
             d - Complex::new(self.a[(r, c)], 0.0)
         });
         let bj = DMatrix::from_fn(n, 1, |r, _| Complex::new(self.b[(r, j)], 0.0));
-        let x = m.lu().solve(&bj).ok_or("transfer: zI - A is singular (a pole on the unit circle at this z)")?;
+        let x = m.lu().solve(&bj).context("transfer: zI - A is singular (a pole on the unit circle at this z)")?;
         Ok((0..n).map(|k| Complex::new(self.c[(i, k)], 0.0) * x[(k, 0)]).sum())
     }
 
     /// Frequency response at ω [rad/s] (z = e^(jωdt)).
-    pub fn freq_response(&self, i: usize, j: usize, omega: f64) -> Result<Complex<f64>, String> {
+    pub fn freq_response(&self, i: usize, j: usize, omega: f64) -> anyhow::Result<Complex<f64>> {
         self.transfer(i, j, Complex::new(0.0, omega * self.dt).exp())
     }
 }

@@ -12,6 +12,7 @@
 //! `max_i |F̂(B_i, δ_i) − F_i| / F_i` (the paper's 58.76 %, 9.67 %, 1.59 %), and ranked.
 //! Eq (2) `F = S B²/μ0` has no fitted parameter and is reported for reference.
 
+use anyhow::Context;
 use maglev_fmu::physics::force::{fitted_from_theta, ForceLaw};
 use nalgebra::{DMatrix, DVector};
 use std::path::Path;
@@ -37,47 +38,47 @@ impl StaticData {
 /// (any order, other columns ignored; `#` starts a comment line, blank lines are skipped).
 /// Without an `F` column, `weight` [N] (e.g. m1 g) is the force of every row.
 /// Every error names the file, the line and (for a bad value) the column.
-pub fn read_csv(path: &Path, weight: Option<f64>) -> Result<StaticData, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+pub fn read_csv(path: &Path, weight: Option<f64>) -> anyhow::Result<StaticData> {
+    let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     parse_csv(&text, &path.display().to_string(), weight)
 }
 
 /// [`read_csv`] on text; `name` is used in error messages.
-pub fn parse_csv(text: &str, name: &str, weight: Option<f64>) -> Result<StaticData, String> {
+pub fn parse_csv(text: &str, name: &str, weight: Option<f64>) -> anyhow::Result<StaticData> {
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
     let (hline, header) = lines
         .next()
-        .ok_or_else(|| format!("{name}: empty file: expected a header line naming the columns gap, B and F (or give --mass)"))?;
+        .with_context(|| format!("{name}: empty file: expected a header line naming the columns gap, B and F (or give --mass)"))?;
     let cols: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
     let find = |want: &[&str]| cols.iter().position(|c| want.iter().any(|w| c.eq_ignore_ascii_case(w)));
     let ig = find(&["gap", "delta"])
-        .ok_or_else(|| format!("{name}:{}: missing column 'gap' [m] (header has: {})", hline + 1, cols.join(", ")))?;
+        .with_context(|| format!("{name}:{}: missing column 'gap' [m] (header has: {})", hline + 1, cols.join(", ")))?;
     let ib =
-        find(&["B", "flux"]).ok_or_else(|| format!("{name}:{}: missing column 'B' [T] (header has: {})", hline + 1, cols.join(", ")))?;
+        find(&["B", "flux"]).with_context(|| format!("{name}:{}: missing column 'B' [T] (header has: {})", hline + 1, cols.join(", ")))?;
     let iff = find(&["F", "force"]);
     if iff.is_none() && weight.is_none() {
-        return Err(format!(
+        anyhow::bail!(
             "{name}:{}: missing column 'F' [N] (header has: {}); for levitation data with F = m1 g give the mass (--mass)",
             hline + 1,
             cols.join(", ")
-        ));
+        );
     }
     if let Some(w) = weight {
         if !(w.is_finite() && w > 0.0) {
-            return Err(format!("{name}: the weight m1 g = {w} N must be finite and > 0"));
+            anyhow::bail!("{name}: the weight m1 g = {w} N must be finite and > 0");
         }
     }
     let mut d = StaticData::default();
     for (ln, line) in lines {
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         if fields.len() != cols.len() {
-            return Err(format!("{name}:{}: row has {} fields, the header has {} ({})", ln + 1, fields.len(), cols.len(), cols.join(", ")));
+            anyhow::bail!("{name}:{}: row has {} fields, the header has {} ({})", ln + 1, fields.len(), cols.len(), cols.join(", "));
         }
-        let num = |i: usize| -> Result<f64, String> {
+        let num = |i: usize| -> anyhow::Result<f64> {
             let s = fields[i];
-            let v: f64 = s.parse().map_err(|_| format!("{name}:{}:{} ({}): '{s}' is not a number", ln + 1, i + 1, cols[i]))?;
+            let v: f64 = s.parse().map_err(|_| anyhow::anyhow!("{name}:{}:{} ({}): '{s}' is not a number", ln + 1, i + 1, cols[i]))?;
             if !v.is_finite() {
-                return Err(format!("{name}:{}:{} ({}): '{s}' is not a finite number", ln + 1, i + 1, cols[i]));
+                anyhow::bail!("{name}:{}:{} ({}): '{s}' is not a finite number", ln + 1, i + 1, cols[i]);
             }
             Ok(v)
         };
@@ -87,21 +88,21 @@ pub fn parse_csv(text: &str, name: &str, weight: Option<f64>) -> Result<StaticDa
             None => weight.unwrap(),
         };
         if g <= 0.0 {
-            return Err(format!("{name}:{}:{} ({}): gap {g} m must be > 0", ln + 1, ig + 1, cols[ig]));
+            anyhow::bail!("{name}:{}:{} ({}): gap {g} m must be > 0", ln + 1, ig + 1, cols[ig]);
         }
         if b == 0.0 {
-            return Err(format!("{name}:{}:{} ({}): flux density 0 T carries no force", ln + 1, ib + 1, cols[ib]));
+            anyhow::bail!("{name}:{}:{} ({}): flux density 0 T carries no force", ln + 1, ib + 1, cols[ib]);
         }
         if f <= 0.0 {
             let col = iff.map(|i| format!(":{} ({})", i + 1, cols[i])).unwrap_or_default();
-            return Err(format!("{name}:{}{col}: force {f} N must be > 0", ln + 1));
+            anyhow::bail!("{name}:{}{col}: force {f} N must be > 0", ln + 1);
         }
         d.gap.push(g);
         d.b.push(b);
         d.force.push(f);
     }
     if d.len() < 2 {
-        return Err(format!("{name}: {} data row(s); the fits need at least 2", d.len()));
+        anyhow::bail!("{name}: {} data row(s); the fits need at least 2", d.len());
     }
     Ok(d)
 }
@@ -136,8 +137,8 @@ impl Fit {
 }
 
 /// Linear least squares `min |Φ θ − Y|` by SVD.
-fn lstsq(phi: &DMatrix<f64>, y: &DVector<f64>) -> Result<DVector<f64>, String> {
-    phi.clone().svd(true, true).solve(y, 1e-14).map_err(|e| format!("least squares: {e}"))
+fn lstsq(phi: &DMatrix<f64>, y: &DVector<f64>) -> anyhow::Result<DVector<f64>> {
+    phi.clone().svd(true, true).solve(y, 1e-14).map_err(|e| anyhow::anyhow!("least squares: {e}"))
 }
 
 fn score(equation: &'static str, law: ForceLaw, theta: Vec<f64>, fitted: bool, d: &StaticData) -> Fit {
@@ -156,7 +157,7 @@ fn score(equation: &'static str, law: ForceLaw, theta: Vec<f64>, fitted: bool, d
 }
 
 /// Eq (18) for a one-parameter model `F = k B² φ(δ)`: `k = mean(F / (B² φ(δ)))`.
-fn fit_one(d: &StaticData, phi_of_gap: impl Fn(f64) -> f64) -> Result<f64, String> {
+fn fit_one(d: &StaticData, phi_of_gap: impl Fn(f64) -> f64) -> anyhow::Result<f64> {
     let n = d.len();
     let phi = DMatrix::from_element(n, 1, 1.0);
     let y = DVector::from_fn(n, |i, _| d.force[i] / (d.b[i] * d.b[i] * phi_of_gap(d.gap[i])));
@@ -165,7 +166,7 @@ fn fit_one(d: &StaticData, phi_of_gap: impl Fn(f64) -> f64) -> Result<f64, Strin
 
 /// Fit eq (16), (19), (21), score them and eq (2) with pole area `s_pole`; fitted models
 /// ranked best first (smallest maximum relative force error), eq (2) last.
-pub fn fit_all(d: &StaticData, s_pole: f64) -> Result<Vec<Fit>, String> {
+pub fn fit_all(d: &StaticData, s_pole: f64) -> anyhow::Result<Vec<Fit>> {
     let k16 = fit_one(d, |g| 1.0 / (g * g))?;
     let k19 = fit_one(d, |g| 1.0 / g)?;
     let n = d.len();
@@ -173,10 +174,7 @@ pub fn fit_all(d: &StaticData, s_pole: f64) -> Result<Vec<Fit>, String> {
     let y = DVector::from_fn(n, |i, _| d.b[i] * d.b[i] / d.force[i]);
     let th = lstsq(&phi, &y)?;
     if !(th[0] > 0.0) {
-        return Err(format!(
-            "eq (21): theta = [{}, {}] gives k1 = 1/theta0 <= 0: the data do not follow B^2/F = (gap + k2)/k1",
-            th[0], th[1]
-        ));
+        anyhow::bail!("eq (21): theta = [{}, {}] gives k1 = 1/theta0 <= 0: the data do not follow B^2/F = (gap + k2)/k1", th[0], th[1]);
     }
     let (k1, k2) = fitted_from_theta(th[0], th[1]);
     let mut fits = vec![
@@ -192,7 +190,7 @@ pub fn fit_all(d: &StaticData, s_pole: f64) -> Result<Vec<Fit>, String> {
 /// Plot the data against every model: force vs gap (the models' force at the measured B,
 /// seed 000 Fig. 4, 6, 8) and flux vs gap (the flux each model needs for the measured force,
 /// Fig. 5, 7, 9).
-pub fn plot(d: &StaticData, fits: &[Fit], path: &Path) -> Result<(), String> {
+pub fn plot(d: &StaticData, fits: &[Fit], path: &Path) -> Result<(), crate::plot::PlotError> {
     use crate::plot::{stacked, Panel, Series, COLORS};
     let mut order: Vec<usize> = (0..d.len()).collect();
     order.sort_by(|&a, &b| d.gap[a].total_cmp(&d.gap[b]));
@@ -270,7 +268,7 @@ pub fn static_data_from_plant(
     noise: f64,
     force_model: i32,
     seed: u64,
-) -> Result<StaticData, String> {
+) -> anyhow::Result<StaticData> {
     use crate::master::System;
     let mut rng = Noise::new(seed);
     let mut d = StaticData::default();
@@ -341,19 +339,19 @@ mod tests {
 
     #[test]
     fn bad_csv_errors_name_file_line_and_column() {
-        let e = parse_csv("", "d.csv", None).unwrap_err();
+        let e = parse_csv("", "d.csv", None).unwrap_err().to_string();
         assert!(e.starts_with("d.csv: empty file"), "{e}");
-        let e = parse_csv("gap,F\n0.005,72\n", "d.csv", None).unwrap_err();
+        let e = parse_csv("gap,F\n0.005,72\n", "d.csv", None).unwrap_err().to_string();
         assert!(e.starts_with("d.csv:1: missing column 'B'"), "{e}");
-        let e = parse_csv("gap,B\n0.005,0.15\n", "d.csv", None).unwrap_err();
+        let e = parse_csv("gap,B\n0.005,0.15\n", "d.csv", None).unwrap_err().to_string();
         assert!(e.starts_with("d.csv:1: missing column 'F'"), "{e}");
-        let e = parse_csv("gap,B,F\n0.005,0.15,72\n0.006,nan,72\n", "d.csv", None).unwrap_err();
+        let e = parse_csv("gap,B,F\n0.005,0.15,72\n0.006,nan,72\n", "d.csv", None).unwrap_err().to_string();
         assert!(e.starts_with("d.csv:3:2 (B): 'nan' is not a finite number"), "{e}");
-        let e = parse_csv("# c\ngap,B,F\n0.005,0.15,72\n0.006,0.16\n", "d.csv", None).unwrap_err();
+        let e = parse_csv("# c\ngap,B,F\n0.005,0.15,72\n0.006,0.16\n", "d.csv", None).unwrap_err().to_string();
         assert!(e.starts_with("d.csv:4: row has 2 fields, the header has 3"), "{e}");
-        let e = parse_csv("gap,B,F\n0.005,x,72\n0.006,0.16,72\n", "d.csv", None).unwrap_err();
+        let e = parse_csv("gap,B,F\n0.005,x,72\n0.006,0.16,72\n", "d.csv", None).unwrap_err().to_string();
         assert!(e.starts_with("d.csv:2:2 (B): 'x' is not a number"), "{e}");
-        let e = parse_csv("gap,B,F\n-0.005,0.15,72\n0.006,0.16,72\n", "d.csv", None).unwrap_err();
+        let e = parse_csv("gap,B,F\n-0.005,0.15,72\n0.006,0.16,72\n", "d.csv", None).unwrap_err().to_string();
         assert!(e.starts_with("d.csv:2:1 (gap): gap -0.005 m must be > 0"), "{e}");
         // With the weight given, no F column is needed.
         let d = parse_csv("gap,B\n0.005,0.15\n0.006,0.16\n", "d.csv", Some(72.6)).unwrap();

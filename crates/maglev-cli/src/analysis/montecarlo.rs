@@ -112,14 +112,14 @@ pub struct Outcome {
 }
 
 /// Run one sample through the packaged FMUs.
-pub fn run(s: &Sample, plant_fmu: &Path, controller_fmu: &Path) -> Result<Outcome, String> {
+pub fn run(s: &Sample, plant_fmu: &Path, controller_fmu: &Path) -> anyhow::Result<Outcome> {
     for (name, x, lo) in [("m1", s.m1, 0.0), ("R", s.r, 0.0), ("roughness_rms", s.roughness_rms, 0.0)] {
         if !(x > lo && x.is_finite()) {
-            return Err(format!("{name} = {x} is impossible (must be > {lo})"));
+            anyhow::bail!("{name} = {x} is impossible (must be > {lo})");
         }
     }
     if !(s.t_delay >= 0.0 && s.t_delay.is_finite()) {
-        return Err(format!("T_delay = {} s is impossible (must be >= 0)", s.t_delay));
+        anyhow::bail!("T_delay = {} s is impossible (must be >= 0)", s.t_delay);
     }
     let w = waves(s);
     let extra = vec![("plant.m1".to_string(), s.m1), ("plant.R".to_string(), s.r), ("controller.T_delay".to_string(), s.t_delay)];

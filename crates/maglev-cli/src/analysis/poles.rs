@@ -129,7 +129,7 @@ impl LoopPoles {
     /// G(jω) = T(jω)/a1 at each ω [rad/s], T from the identified Δ-sampled model with the
     /// pulse's zero-order hold taken out (a factor `e^(−jωΔ/2) sin(ωΔ/2)/(ωΔ/2)` that the
     /// sampled pulse response carries and the continuous loop does not).
-    pub fn bode(&self, omegas: &[f64]) -> Result<Vec<Complex<f64>>, String> {
+    pub fn bode(&self, omegas: &[f64]) -> anyhow::Result<Vec<Complex<f64>>> {
         omegas
             .iter()
             .map(|w| {
@@ -148,7 +148,7 @@ pub const N_MARKOV: usize = 60;
 pub const ERA_TOL: f64 = 1e-7;
 
 /// Identify one loop from the FMUs.
-pub fn identify(cfg: &LoopConfig, plant_fmu: &Path, controller_fmu: &Path) -> Result<LoopPoles, String> {
+pub fn identify(cfg: &LoopConfig, plant_fmu: &Path, controller_fmu: &Path) -> anyhow::Result<LoopPoles> {
     let mut plant = cfg.plant.clone();
     plant.extend([("gap0", 0.005), ("start_in_equilibrium", 1.0)]);
     let mut sys = scenarios::build_with(&cfg.shared, &plant, &cfg.controller, plant_fmu, controller_fmu, &[])?;
@@ -170,7 +170,7 @@ pub fn identify(cfg: &LoopConfig, plant_fmu: &Path, controller_fmu: &Path) -> Re
     let snap = sys.snapshot()?;
     let per = (DELTA / cfg.h).round() as u64;
     if per < 1 || ((per as f64) * cfg.h - DELTA).abs() > 1e-9 * DELTA {
-        return Err(format!("{}: the identification step {DELTA} s is not a multiple of h = {} s", cfg.label, cfg.h));
+        anyhow::bail!("{}: the identification step {DELTA} s is not a multiple of h = {} s", cfg.label, cfg.h);
     }
     let n_steps = per * (N_MARKOV as u64 + 1);
     let (p, m) = (outputs.len(), inputs.len());
@@ -181,7 +181,7 @@ pub fn identify(cfg: &LoopConfig, plant_fmu: &Path, controller_fmu: &Path) -> Re
             sys.restore(&snap)?;
             let t0 = sys.time;
             let (h, slave, var) = (cfg.h, slave.to_string(), var.to_string());
-            let mut stim = |t: f64, s: &mut crate::master::System| -> Result<(), String> {
+            let mut stim = |t: f64, s: &mut crate::master::System| -> Result<(), crate::master::MasterError> {
                 let mut st = base;
                 if t < t0 + DELTA - 0.5 * h {
                     match (slave.as_str(), var.as_str()) {
@@ -268,7 +268,7 @@ fn fmt_c(z: Complex<f64>) -> String {
 }
 
 /// Bode plot of G = z1/v: each identified loop against eq (44) with the paper's gains.
-pub fn plot_bode(results: &[LoopPoles], path: &Path) -> Result<(), String> {
+pub fn plot_bode(results: &[LoopPoles], path: &Path) -> anyhow::Result<()> {
     use crate::plot::{stacked, Panel, Series, COLORS};
     let w_max = 0.8 * std::f64::consts::PI / DELTA;
     let n = 300;
@@ -306,7 +306,7 @@ pub fn plot_bode(results: &[LoopPoles], path: &Path) -> Result<(), String> {
             let g = r.bode(&omegas)?;
             Ok((format!("FMUs, {}", r.label), db(&g), ph(&g)))
         })
-        .collect::<Result<_, String>>()?;
+        .collect::<anyhow::Result<_>>()?;
     let (pm, pp) = (db(&paper), ph(&paper));
     let mut mag = vec![Series { label: "eq (44), paper's gains".into(), x: &lw, y: &pm, color: COLORS[1], dashed: true, points: false }];
     let mut phase = vec![Series { label: "eq (44), paper's gains".into(), x: &lw, y: &pp, color: COLORS[1], dashed: true, points: false }];
@@ -316,5 +316,5 @@ pub fn plot_bode(results: &[LoopPoles], path: &Path) -> Result<(), String> {
         phase.push(Series { label: label.clone(), x: &lw, y: p, color: c, dashed: false, points: false });
     }
     let panels = vec![Panel { ylabel: "|G| [dB]".into(), series: mag }, Panel { ylabel: "phase [deg]".into(), series: phase }];
-    stacked(path, "Bode of G = z1/v identified from the FMUs (seed 000 Fig. 14)", "log10 frequency [rad/s]", &panels)
+    Ok(stacked(path, "Bode of G = z1/v identified from the FMUs (seed 000 Fig. 14)", "log10 frequency [rad/s]", &panels)?)
 }

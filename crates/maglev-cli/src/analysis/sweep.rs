@@ -44,9 +44,9 @@ pub struct Grid {
 
 impl Grid {
     /// `nk` stiffnesses log-spaced over [k_lo, k_hi] and `nd` delays evenly over [0, d_hi].
-    pub fn new(k_lo: f64, k_hi: f64, nk: usize, d_hi: f64, nd: usize, t_end: f64) -> Result<Grid, String> {
+    pub fn new(k_lo: f64, k_hi: f64, nk: usize, d_hi: f64, nd: usize, t_end: f64) -> anyhow::Result<Grid> {
         if !(k_lo > 0.0 && k_hi > k_lo && nk >= 2 && nd >= 2 && d_hi > 0.0 && t_end > TAP_TIME + 2.0) {
-            return Err(format!("sweep grid: need 0 < k_lo < k_hi, nk, nd >= 2, d_hi > 0, t_end > {} s", TAP_TIME + 2.0));
+            anyhow::bail!("sweep grid: need 0 < k_lo < k_hi, nk, nd >= 2, d_hi > 0, t_end > {} s", TAP_TIME + 2.0);
         }
         let k_t = (0..nk).map(|i| k_lo * (k_hi / k_lo).powf(i as f64 / (nk - 1) as f64)).collect();
         let delay = (0..nd).map(|i| d_hi * i as f64 / (nd - 1) as f64).collect();
@@ -82,7 +82,7 @@ fn tap(t: f64) -> Stimulus {
 
 /// One cell.
 pub fn run_cell(ctrl: &Controller, ci: usize, k_t: f64, delay: f64, t_end: f64, plant_fmu: &Path, controller_fmu: &Path) -> Cell {
-    let r = (|| -> Result<(f64, f64, bool), String> {
+    let r = (|| -> anyhow::Result<(f64, f64, bool)> {
         let mut extra = ctrl.params.clone();
         extra.push(("controller.T_delay".into(), delay));
         let mut sys = scenarios::build_with(&[("track_model", 1.0), ("k_t", k_t)], &[], &[], plant_fmu, controller_fmu, &extra)?;
@@ -96,7 +96,15 @@ pub fn run_cell(ctrl: &Controller, ci: usize, k_t: f64, delay: f64, t_end: f64, 
     })();
     match r {
         Ok((late, growth, contact)) => Cell { controller: ci, k_t, delay, late_amplitude: late, growth, contact, error: None },
-        Err(e) => Cell { controller: ci, k_t, delay, late_amplitude: f64::INFINITY, growth: f64::INFINITY, contact: false, error: Some(e) },
+        Err(e) => Cell {
+            controller: ci,
+            k_t,
+            delay,
+            late_amplitude: f64::INFINITY,
+            growth: f64::INFINITY,
+            contact: false,
+            error: Some(format!("{e:#}")),
+        },
     }
 }
 
@@ -170,11 +178,11 @@ pub fn color(x: f64) -> plotters::style::RGBColor {
 }
 
 /// Heat map of log10(late amplitude [mm/s]) per controller, with the stable/unstable boundary.
-pub fn plot(cells: &[Cell], grid: &Grid, ctrls: &[Controller], path: &Path) -> Result<(), String> {
+pub fn plot(cells: &[Cell], grid: &Grid, ctrls: &[Controller], path: &Path) -> Result<(), crate::plot::PlotError> {
     use plotters::prelude::*;
     crate::plot::ensure_font()?;
     let (lo, hi) = (-4.0f64, 3.0f64);
-    let e = |x: &dyn std::fmt::Debug| format!("plot {}: {x:?}", path.display());
+    let e = |x: &dyn std::fmt::Debug| crate::plot::PlotError::draw(path, x);
     let w = 620 * ctrls.len() as u32 + 140;
     let root = BitMapBackend::new(path, (w, 620)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;

@@ -13,21 +13,22 @@
 //! Without FMU paths: every `.fmu` in `target/fmu`. Exit status 1 on any unexpected status.
 //! `scripts/memcheck.sh` runs `cycle` under `valgrind --leak-check=full --error-exitcode=1`.
 
+use anyhow::Context;
 use maglev_cli::abi::{self, Causality, Loaded, Slave, Ty};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::ptr::null_mut;
 
-fn expect(s: u32, want: u32, what: &str, id: &str) -> Result<(), String> {
+fn expect(s: u32, want: u32, what: &str, id: &str) -> anyhow::Result<()> {
     if s == want {
         Ok(())
     } else {
-        Err(format!("{id}: {what} returned {s}, expected {want}"))
+        Err(anyhow::anyhow!("{id}: {what} returned {s}, expected {want}"))
     }
 }
 
 /// One full life of an instance, with every kind of call a master makes (and some it must not).
-fn cycle(lib: &Loaded, round: usize) -> Result<(), String> {
+fn cycle(lib: &Loaded, round: usize) -> anyhow::Result<()> {
     let id = lib.id().to_string();
     let s = Slave::new(lib, &format!("{id}-{round}"), round.is_multiple_of(2))?;
     let b = &lib.b;
@@ -106,7 +107,7 @@ fn cycle(lib: &Loaded, round: usize) -> Result<(), String> {
     Ok(())
 }
 
-fn steps(lib: &Loaded, n: usize) -> Result<(), String> {
+fn steps(lib: &Loaded, n: usize) -> anyhow::Result<()> {
     let s = Slave::new(lib, "steps", false)?;
     let ins: Vec<u32> = lib.md.select(Ty::Real, Causality::Input).iter().map(|v| v.vr).collect();
     let xin: Vec<f64> = lib.md.select(Ty::Real, Causality::Input).iter().map(|v| v.start_f64().unwrap_or(0.0)).collect();
@@ -121,12 +122,12 @@ fn steps(lib: &Loaded, n: usize) -> Result<(), String> {
     Ok(())
 }
 
-fn run(args: &[String]) -> Result<(), String> {
+fn run(args: &[String]) -> anyhow::Result<()> {
     let mode = args.first().map(String::as_str).unwrap_or("cycle");
     if mode == "loop" {
-        let n: usize = args.get(1).and_then(|s| s.parse().ok()).ok_or("usage: fmu_driver loop N A.fmu B.fmu")?;
+        let n: usize = args.get(1).and_then(|s| s.parse().ok()).context("usage: fmu_driver loop N A.fmu B.fmu")?;
         let (Some(a), Some(b)) = (args.get(2), args.get(3)) else {
-            return Err("usage: fmu_driver loop N A.fmu B.fmu".into());
+            anyhow::bail!("usage: fmu_driver loop N A.fmu B.fmu");
         };
         let (a, b) = (abi::load(std::path::Path::new(a))?, abi::load(std::path::Path::new(b))?);
         let mut traj = vec![0.0; n];
@@ -140,7 +141,7 @@ fn run(args: &[String]) -> Result<(), String> {
         paths = abi::packaged_fmus(&maglev_cli::package::fmu_dir());
     }
     if paths.is_empty() {
-        return Err("no .fmu found (run `maglev fmu`)".into());
+        anyhow::bail!("no .fmu found (run `maglev fmu`)");
     }
     // No `log` backend: the FMUs' messages (bad calls on purpose) are dropped.
     for p in &paths {
@@ -156,7 +157,7 @@ fn run(args: &[String]) -> Result<(), String> {
                 steps(&lib, n)?;
                 println!("{}: {n} steps ok", lib.id());
             }
-            m => return Err(format!("unknown mode '{m}' (cycle, steps or loop)")),
+            m => anyhow::bail!("unknown mode '{m}' (cycle, steps or loop)"),
         }
     }
     // Load the same FMU twice more (a fresh dlopen each) and free everything again.
@@ -176,7 +177,7 @@ fn main() -> ExitCode {
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("fmu_driver: {e}");
+            eprintln!("fmu_driver: {e:#}");
             ExitCode::FAILURE
         }
     }

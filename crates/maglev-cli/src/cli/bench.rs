@@ -42,6 +42,6 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         o.python = None;
     }
     a.build.package()?;
-    bench::run(&o).map_err(anyhow::Error::msg).context("bench")?;
+    bench::run(&o).context("bench")?;
     Ok(())
 }

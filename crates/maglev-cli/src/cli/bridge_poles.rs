@@ -18,7 +18,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let dir = crate::package::fmu_dir();
     let mut res = Vec::new();
     for cfg in bridge_poles::standard_configs() {
-        res.push(bridge_poles::identify(&cfg, &dir).map_err(anyhow::Error::msg).with_context(|| format!("identifying {}", cfg.label))?);
+        res.push(bridge_poles::identify(&cfg, &dir).with_context(|| format!("identifying {}", cfg.label))?);
     }
     let text = bridge_poles::report(&res);
     print!("{text}");

@@ -38,12 +38,12 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let grid = bridge_sweep::Grid::new((a.f_min, a.f_max, a.nf), (a.x_min, a.nx), a.modes, a.zeta, a.t_end).map_err(anyhow::Error::msg)?;
+    let grid = bridge_sweep::Grid::new((a.f_min, a.f_max, a.nf), (a.x_min, a.nx), a.modes, a.zeta, a.t_end)?;
     fmus(&a.build, ["MaglevPlant", "LevitationController", "GuidewayBeam"])?;
     let cells = bridge_sweep::run(&grid, &crate::package::fmu_dir(), true);
     let (csv, png) = (a.out.out.join("bridge-sweep.csv"), a.out.out.join("bridge-sweep.png"));
     write(&csv, &bridge_sweep::to_csv(&cells, &grid))?;
-    bridge_sweep::plot(&cells, &grid, &png).map_err(anyhow::Error::msg).with_context(|| format!("plotting {}", png.display()))?;
+    bridge_sweep::plot(&cells, &grid, &png).with_context(|| format!("plotting {}", png.display()))?;
     for (ci, c) in bridge_sweep::CONTROLLERS.iter().enumerate() {
         println!("{c}: magnet positions x0/L where it holds");
         for (f, xs) in bridge_sweep::stable_positions(&cells, &grid, ci) {

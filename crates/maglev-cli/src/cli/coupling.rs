@@ -25,7 +25,7 @@ fn step(s: &str) -> Result<f64, String> {
 pub fn run(a: Args) -> anyhow::Result<()> {
     let steps = if a.steps.is_empty() { coupled::TABLE_STEPS.to_vec() } else { a.steps };
     a.build.package()?;
-    let rows = coupled::coupling_table(&crate::package::fmu_dir(), &steps).map_err(anyhow::Error::msg).context("coupling table")?;
+    let rows = coupled::coupling_table(&crate::package::fmu_dir(), &steps).context("coupling table")?;
     print!("{}", coupled::coupling_table_markdown(&rows));
     Ok(())
 }

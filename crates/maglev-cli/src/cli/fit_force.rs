@@ -22,8 +22,8 @@ pub struct Args {
 
 pub fn run(a: Args) -> anyhow::Result<()> {
     let weight = a.mass.map(|m| m * maglev_fmu::physics::G);
-    let d = fit_force::read_csv(&a.data, weight).map_err(anyhow::Error::msg).context("reading the static data")?;
-    let fits = fit_force::fit_all(&d, a.pole_area).map_err(anyhow::Error::msg).with_context(|| format!("fitting {}", a.data.display()))?;
+    let d = fit_force::read_csv(&a.data, weight).context("reading the static data")?;
+    let fits = fit_force::fit_all(&d, a.pole_area).with_context(|| format!("fitting {}", a.data.display()))?;
     println!(
         "{} rows from {}, gaps {:.3}-{:.3} mm",
         d.len(),
@@ -45,7 +45,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         );
     }
     let png = a.out.out.join("fit-force.png");
-    fit_force::plot(&d, &fits, &png).map_err(anyhow::Error::msg).with_context(|| format!("plotting {}", png.display()))?;
+    fit_force::plot(&d, &fits, &png).with_context(|| format!("plotting {}", png.display()))?;
     println!("wrote {}", png.display());
     Ok(())
 }

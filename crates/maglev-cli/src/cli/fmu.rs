@@ -6,7 +6,7 @@ use anyhow::Context;
 pub struct Args {}
 
 pub fn run(_: Args) -> anyhow::Result<()> {
-    for p in crate::package::package_all().map_err(anyhow::Error::msg).context("packaging the FMUs")? {
+    for p in crate::package::package_all().context("packaging the FMUs")? {
         println!("wrote {}", p.display());
     }
     Ok(())

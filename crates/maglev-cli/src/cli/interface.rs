@@ -17,9 +17,7 @@ fn models() -> Vec<&'static str> {
 pub fn run(a: Args) -> anyhow::Result<()> {
     let spec =
         maglev_fmu::models::ALL.iter().find(|s| s.model_identifier == a.model).with_context(|| format!("unknown model '{}'", a.model))?;
-    let iface = fmi2_interface::Interface::from_toml(spec.interface_toml)
-        .map_err(anyhow::Error::msg)
-        .with_context(|| format!("interface table of {}", a.model))?;
+    let iface = fmi2_interface::Interface::from_toml(spec.interface_toml).with_context(|| format!("interface table of {}", a.model))?;
     print!("{}", iface.markdown_table());
     Ok(())
 }

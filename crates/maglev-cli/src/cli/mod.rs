@@ -91,7 +91,7 @@ impl Build {
     /// Build and package every FMU unless `--no-build`.
     pub fn package(&self) -> anyhow::Result<()> {
         if self.build {
-            crate::package::package_all().map_err(anyhow::Error::msg).context("packaging the FMUs")?;
+            crate::package::package_all().context("packaging the FMUs")?;
         }
         Ok(())
     }

@@ -16,13 +16,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let (plant, ctrl) = plant_and_controller(&a.build)?;
     let mut res = Vec::new();
     for cfg in poles::standard_configs() {
-        res.push(poles::identify(&cfg, &plant, &ctrl).map_err(anyhow::Error::msg).context("identifying the closed loop")?);
+        res.push(poles::identify(&cfg, &plant, &ctrl).context("identifying the closed loop")?);
     }
     let text = poles::report(&res);
     print!("{text}");
     let (txt, png) = (a.out.out.join("poles.txt"), a.out.out.join("bode.png"));
     write(&txt, &text)?;
-    poles::plot_bode(&res, &png).map_err(anyhow::Error::msg).with_context(|| format!("plotting {}", png.display()))?;
+    poles::plot_bode(&res, &png).with_context(|| format!("plotting {}", png.display()))?;
     println!("wrote {} and {}", txt.display(), png.display());
     Ok(())
 }

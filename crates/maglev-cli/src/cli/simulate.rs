@@ -50,8 +50,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let out = &a.out.out;
     let (plant, ctrl) = plant_and_controller(&a.build)?;
     for sc in list {
-        let (figs, csvs) =
-            scenarios::run(sc, &plant, &ctrl, out, &a.set).map_err(anyhow::Error::msg).with_context(|| format!("scenario {}", sc.name))?;
+        let (figs, csvs) = scenarios::run(sc, &plant, &ctrl, out, &a.set).with_context(|| format!("scenario {}", sc.name))?;
         print!("{}", scenarios::format_figures(&format!("{}: {}", sc.name, sc.description), &figs));
         for c in csvs {
             println!("  wrote {}", c.display());
@@ -69,9 +68,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         }
         println!("{:<10} {:<11} {:>12} {:>12}   undisturbed point: PID / decoupling", "scenario", "controller", "point A", "point B");
         for sc in dem_list {
-            let (s, files) = dem_scenarios::run(sc, &plant, &ctrl, out, &a.set, a.ideal_current)
-                .map_err(anyhow::Error::msg)
-                .with_context(|| format!("scenario {}", sc.name))?;
+            let (s, files) =
+                dem_scenarios::run(sc, &plant, &ctrl, out, &a.set, a.ideal_current).with_context(|| format!("scenario {}", sc.name))?;
             for (c, (label, _)) in dem_scenarios::CONTROLLERS.iter().enumerate() {
                 let point = ["A", "B"][1 - s.disturbed];
                 let ratio = match (c, s.coupling_ratio()) {
@@ -100,7 +98,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 /// The issue-14 case with both track estimates: CSV, PNG and a summary.
 fn run_bridge_drop(out: &Path) -> anyhow::Result<()> {
     use crate::bridge;
-    let (summaries, files) = bridge::run_drop(&package::fmu_dir(), out).map_err(anyhow::Error::msg)?;
+    let (summaries, files) = bridge::run_drop(&package::fmu_dir(), out)?;
     println!("bridge-drop: 1 m girder (13.8 Hz, 10 modes, zeta = 2 %), magnet at midspan, controller told the first mode there");
     println!("  {:<62} {:>26} {:>22} {:>20}", "track estimate", "max |gap - set-point| [mm]", "last 0.2 s [mm]", "first contact [s]");
     for (label, s) in &summaries {
@@ -116,7 +114,7 @@ fn run_bridge_drop(out: &Path) -> anyhow::Result<()> {
 
 /// The crossing: every speed, both controllers; CSV, PNG and a summary.
 fn run_crossing(out: &Path) -> anyhow::Result<()> {
-    let (summaries, files) = crate::crossing::run_all(&package::fmu_dir(), out).map_err(anyhow::Error::msg)?;
+    let (summaries, files) = crate::crossing::run_all(&package::fmu_dir(), out)?;
     print_crossing(&summaries, &files);
     Ok(())
 }

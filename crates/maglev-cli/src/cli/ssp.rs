@@ -37,12 +37,11 @@ fn speed(s: &str) -> Result<f64, String> {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let spec = if a.beam { crossing::spec(a.speed, a.controller) } else { ssp::plant_controller_system() }
-        .map_err(anyhow::Error::msg)
+    let spec = if a.beam { crossing::spec(a.speed, a.controller) } else { Ok(ssp::plant_controller_system()?) }
         .context("describing the system")?;
     let out = a.out.unwrap_or_else(|| package::target_dir().join("ssp").join(format!("{}.ssp", spec.name)));
     a.build.package()?;
-    ssp::write(&spec, &package::fmu_dir(), &out).map_err(anyhow::Error::msg).with_context(|| format!("writing {}", out.display()))?;
+    ssp::write(&spec, &package::fmu_dir(), &out).with_context(|| format!("writing {}", out.display()))?;
     println!("wrote {}", out.display());
     if let Some(csv) = a.csv {
         let record: Vec<&str> = if a.beam {
@@ -55,9 +54,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 gap_ref: 0.005,
                 ..Default::default()
             })
-            .map_err(anyhow::Error::msg)
             .with_context(|| format!("running {}", out.display()))?;
-        t.write_csv(&csv).map_err(anyhow::Error::msg).with_context(|| format!("writing {}", csv.display()))?;
+        t.write_csv(&csv).with_context(|| format!("writing {}", csv.display()))?;
         println!("wrote {}", csv.display());
     }
     Ok(())

@@ -33,7 +33,6 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let (plant, _) = plant_and_controller(&a.build)?;
     let gaps: Vec<f64> = (0..=25).map(|k| 3e-3 + 2e-4 * k as f64).collect();
     let d = fit_force::static_data_from_plant(&plant, &gaps, a.samples, a.noise, a.force_model, a.seed)
-        .map_err(anyhow::Error::msg)
         .with_context(|| format!("static data from {}", plant.display()))?;
     let path = a.file.unwrap_or_else(|| a.out.out.join("static-data.csv"));
     write(&path, &fit_force::to_csv(&d))?;

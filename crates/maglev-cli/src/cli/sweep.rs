@@ -34,7 +34,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    sweep::Grid::new(a.k_min, a.k_max, a.nk, a.d_max, a.nd, a.t_end).map_err(anyhow::Error::msg)?;
+    sweep::Grid::new(a.k_min, a.k_max, a.nk, a.d_max, a.nd, a.t_end)?;
     let (plant, ctrl) = plant_and_controller(&a.build)?;
     let kind = Sweep {
         plant_fmu: plant,
@@ -48,6 +48,6 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         t_end: a.t_end,
         controllers: sweep::pd_and_fl().iter().map(|c| c.label.to_string()).collect(),
     };
-    let tasks = kind.tasks().map_err(anyhow::Error::msg)?;
+    let tasks = kind.tasks()?;
     batch::execute(kind, tasks, &a.engine, true)
 }

@@ -58,7 +58,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     };
     let out = a.out;
     let s = synth::synth(&o).map_err(anyhow::Error::msg).context("synth-record")?;
-    s.record.write_csv(&out).map_err(anyhow::Error::msg).with_context(|| format!("writing {}", out.display()))?;
+    s.record.write_csv(&out).with_context(|| format!("writing {}", out.display()))?;
     let file = out.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
     let mut truth = format!(
         "# Hidden in {file}: effect = {} {}\n# diagnose against base = {}\n[hidden]\neffect = \"{}\"\nvariant = \"{}\"\nbase = \"{}\"\nseed = {}\ncontroller = \"{}\"\nduration = {:?}\n[hidden.parameters]\n",

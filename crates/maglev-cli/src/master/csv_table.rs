@@ -1,5 +1,6 @@
 //! A column table of f64 with CSV output (first column `time`, as fmpy writes results).
 
+use super::MasterError;
 use std::io::Write;
 use std::path::Path;
 
@@ -44,21 +45,23 @@ impl Table {
         self.data.iter().skip(j).step_by(self.names.len()).copied().collect()
     }
 
-    pub fn write_csv(&self, path: &Path) -> Result<(), String> {
+    pub fn write_csv(&self, path: &Path) -> Result<(), MasterError> {
         if let Some(d) = path.parent() {
-            std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
+            std::fs::create_dir_all(d).map_err(MasterError::io(d))?;
         }
         let tmp = path.with_extension(format!("csv.{}.part", std::process::id()));
-        let f = std::fs::File::create(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+        let f = std::fs::File::create(&tmp).map_err(MasterError::io(&tmp))?;
         let mut w = std::io::BufWriter::new(f);
-        let io = |e: std::io::Error| e.to_string();
-        writeln!(w, "{}", self.names.join(",")).map_err(io)?;
-        for r in self.data.chunks(self.names.len()) {
-            let line: Vec<String> = r.iter().map(|x| format!("{x:e}")).collect();
-            writeln!(w, "{}", line.join(",")).map_err(io)?;
-        }
-        w.flush().map_err(io)?;
+        let mut write = || -> std::io::Result<()> {
+            writeln!(w, "{}", self.names.join(","))?;
+            for r in self.data.chunks(self.names.len()) {
+                let line: Vec<String> = r.iter().map(|x| format!("{x:e}")).collect();
+                writeln!(w, "{}", line.join(","))?;
+            }
+            w.flush()
+        };
+        write().map_err(MasterError::io(&tmp))?;
         drop(w);
-        std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+        std::fs::rename(&tmp, path).map_err(MasterError::io(path))
     }
 }

@@ -25,6 +25,7 @@
 //! is the order they were added.
 
 pub mod csv_table;
+mod error;
 
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::{CoSimulation, Common, InstanceCS};
@@ -34,6 +35,11 @@ use std::collections::HashMap;
 use std::path::Path;
 
 pub use csv_table::Table;
+pub use error::MasterError;
+/// The error status of a failed fmi2 call (`Discard`, `Error`, `Fatal`, …).
+pub use fmi::fmi2::Fmi2Error as Status;
+
+type Result<T, E = MasterError> = std::result::Result<T, E>;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
@@ -136,8 +142,10 @@ pub fn init_logging() {
     let _ = log::set_logger(&LOGGER).map(|_| log::set_max_level(log::LevelFilter::Warn));
 }
 
-fn status<T, E: std::fmt::Debug>(r: Result<T, E>, what: impl FnOnce() -> String) -> Result<T, String> {
-    r.map_err(|e| format!("{}: {e:?}", what()))
+/// An fmi2 call's result: an error status becomes [`MasterError::Call`] with the slave, the
+/// function, the master's time and `what` (the message's words, formatted only on failure).
+fn status<T>(r: Result<T, Status>, slave: &str, function: &'static str, time: f64, what: impl FnOnce() -> String) -> Result<T> {
+    r.map_err(|status| MasterError::Call { slave: slave.to_string(), function, time, what: what(), status })
 }
 
 impl Default for System {
@@ -169,11 +177,11 @@ impl System {
     }
 
     /// Load an FMU and instantiate it as a Co-Simulation slave called `name`.
-    pub fn add(&mut self, name: &str, path: &Path) -> Result<usize, String> {
+    pub fn add(&mut self, name: &str, path: &Path) -> Result<usize> {
         if self.slaves.iter().any(|s| s.name == name) {
-            return Err(format!("a slave named '{name}' exists already"));
+            return Err(MasterError::DuplicateSlave(name.to_string()));
         }
-        let import: Fmi2Import = fmi::import::from_path(path).map_err(|e| format!("{}: cannot load FMU: {e}", path.display()))?;
+        let import: Fmi2Import = fmi::import::from_path(path).map_err(|error| MasterError::Load { path: path.to_path_buf(), error })?;
         let md = import.model_description();
         let mut vars = HashMap::new();
         for v in &md.model_variables.variables {
@@ -193,32 +201,37 @@ impl System {
         // loggingOn = false: errors and warnings still reach the log (the FMUs always report
         // them), but debug categories such as logFmi2Call would format a message on every
         // call and dominate the run time.
-        let inst = import.instantiate_cs(name, false, false).map_err(|e| format!("{}: fmi2Instantiate failed: {e}", path.display()))?;
+        let inst = import.instantiate_cs(name, false, false).map_err(|error| MasterError::Instantiate {
+            path: path.to_path_buf(),
+            name: name.to_string(),
+            error,
+        })?;
         self.slaves.push(Slave { name: name.to_string(), _import: import, inst, vars });
         Ok(self.slaves.len() - 1)
     }
 
-    pub fn slave_index(&self, name: &str) -> Result<usize, String> {
-        self.slaves.iter().position(|s| s.name == name).ok_or_else(|| format!("no slave named '{name}'"))
+    pub fn slave_index(&self, name: &str) -> Result<usize> {
+        self.slaves.iter().position(|s| s.name == name).ok_or_else(|| MasterError::NoSlave(name.to_string()))
     }
 
     /// Resolve "slave.variable" or (slave, variable).
-    pub fn var(&self, slave: &str, var: &str) -> Result<VarRef, String> {
+    pub fn var(&self, slave: &str, var: &str) -> Result<VarRef> {
         let i = self.slave_index(slave)?;
-        let (vr, kind, _) = *self.slaves[i].vars.get(var).ok_or_else(|| format!("slave '{slave}' has no variable '{var}'"))?;
+        let (vr, kind, _) =
+            *self.slaves[i].vars.get(var).ok_or_else(|| MasterError::NoVariable { slave: slave.to_string(), var: var.to_string() })?;
         Ok(VarRef { slave: i, vr, kind, name: format!("{slave}.{var}") })
     }
 
-    pub fn parse_var(&self, dotted: &str) -> Result<VarRef, String> {
-        let (s, v) = dotted.split_once('.').ok_or_else(|| format!("'{dotted}': expected slave.variable"))?;
+    pub fn parse_var(&self, dotted: &str) -> Result<VarRef> {
+        let (s, v) = dotted.split_once('.').ok_or_else(|| MasterError::NotDotted(dotted.to_string()))?;
         self.var(s, v)
     }
 
-    pub fn connect(&mut self, from: &str, to: &str) -> Result<(), String> {
+    pub fn connect(&mut self, from: &str, to: &str) -> Result<()> {
         let a = self.parse_var(from)?;
         let b = self.parse_var(to)?;
         if a.kind != b.kind {
-            return Err(format!("cannot connect {from} ({:?}) to {to} ({:?})", a.kind, b.kind));
+            return Err(MasterError::KindMismatch { from: from.to_string(), from_kind: a.kind, to: to.to_string(), to_kind: b.kind });
         }
         self.connections.push(Connection { from: (a.slave, a.vr, a.kind), to: (b.slave, b.vr, b.kind) });
         self.rebuild_batches();
@@ -244,7 +257,7 @@ impl System {
     /// Connect every output to every same-named input of another slave: source slaves in
     /// order, then target slaves in order, then variables sorted by name, so the order is
     /// deterministic and the connections between two slaves are consecutive.
-    pub fn auto_connect(&mut self) -> Result<usize, String> {
+    pub fn auto_connect(&mut self) -> Result<usize> {
         let mut n = 0;
         for (i, s) in self.slaves.iter().enumerate() {
             let mut outs: Vec<(&String, &(u32, Kind, Role))> = s.vars.iter().filter(|(_, v)| v.2 == Role::Output).collect();
@@ -271,23 +284,27 @@ impl System {
         &self.connections
     }
 
-    pub fn set_real(&mut self, v: &VarRef, x: f64) -> Result<(), String> {
+    pub fn set_real(&mut self, v: &VarRef, x: f64) -> Result<()> {
         let s = &mut self.slaves[v.slave];
-        status(s.inst.set_real(&[v.vr], &[x]), || format!("fmi2SetReal {} = {x}", v.name)).map(|_| ())
+        status(s.inst.set_real(&[v.vr], &[x]), &s.name, "fmi2SetReal", self.time, || format!("fmi2SetReal {} = {x}", v.name)).map(|_| ())
     }
 
-    pub fn set_integer(&mut self, v: &VarRef, x: i32) -> Result<(), String> {
+    pub fn set_integer(&mut self, v: &VarRef, x: i32) -> Result<()> {
         let s = &mut self.slaves[v.slave];
-        status(s.inst.set_integer(&[v.vr], &[x]), || format!("fmi2SetInteger {} = {x}", v.name)).map(|_| ())
+        status(s.inst.set_integer(&[v.vr], &[x]), &s.name, "fmi2SetInteger", self.time, || format!("fmi2SetInteger {} = {x}", v.name))
+            .map(|_| ())
     }
 
-    pub fn set_boolean(&mut self, v: &VarRef, x: bool) -> Result<(), String> {
+    pub fn set_boolean(&mut self, v: &VarRef, x: bool) -> Result<()> {
         let s = &mut self.slaves[v.slave];
-        status(s.inst.set_boolean(&[v.vr], &[x as i32]), || format!("fmi2SetBoolean {} = {x}", v.name)).map(|_| ())
+        status(s.inst.set_boolean(&[v.vr], &[x as i32]), &s.name, "fmi2SetBoolean", self.time, || {
+            format!("fmi2SetBoolean {} = {x}", v.name)
+        })
+        .map(|_| ())
     }
 
     /// Set a parameter or input from text or number by the variable's type.
-    pub fn set(&mut self, v: &VarRef, x: f64) -> Result<(), String> {
+    pub fn set(&mut self, v: &VarRef, x: f64) -> Result<()> {
         match v.kind {
             Kind::Real => self.set_real(v, x),
             Kind::Integer => self.set_integer(v, x.round() as i32),
@@ -296,65 +313,66 @@ impl System {
     }
 
     /// Read any variable as f64 (Integer and Boolean converted).
-    pub fn get(&mut self, v: &VarRef) -> Result<f64, String> {
+    pub fn get(&mut self, v: &VarRef) -> Result<f64> {
         let s = &mut self.slaves[v.slave];
+        let time = self.time;
         match v.kind {
             Kind::Real => {
                 let mut out = [0.0];
-                status(s.inst.get_real(&[v.vr], &mut out), || format!("fmi2GetReal {}", v.name))?;
+                status(s.inst.get_real(&[v.vr], &mut out), &s.name, "fmi2GetReal", time, || format!("fmi2GetReal {}", v.name))?;
                 Ok(out[0])
             }
             Kind::Integer => {
                 let mut out = [0];
-                status(s.inst.get_integer(&[v.vr], &mut out), || format!("fmi2GetInteger {}", v.name))?;
+                status(s.inst.get_integer(&[v.vr], &mut out), &s.name, "fmi2GetInteger", time, || format!("fmi2GetInteger {}", v.name))?;
                 Ok(out[0] as f64)
             }
             Kind::Boolean => {
                 let mut out = [0];
-                status(s.inst.get_boolean(&[v.vr], &mut out), || format!("fmi2GetBoolean {}", v.name))?;
+                status(s.inst.get_boolean(&[v.vr], &mut out), &s.name, "fmi2GetBoolean", time, || format!("fmi2GetBoolean {}", v.name))?;
                 Ok(out[0] as f64)
             }
         }
     }
 
     /// Read a connected output as f64 (no allocation unless it fails).
-    fn get_raw(&mut self, (slave, vr, kind): (usize, u32, Kind)) -> Result<f64, String> {
+    fn get_raw(&mut self, (slave, vr, kind): (usize, u32, Kind)) -> Result<f64> {
         let s = &mut self.slaves[slave];
-        let ok = match kind {
+        let (ok, function) = match kind {
             Kind::Real => {
                 let mut out = [0.0];
-                s.inst.get_real(&[vr], &mut out).map(|_| out[0]).map_err(|e| format!("{e:?}"))
+                (s.inst.get_real(&[vr], &mut out).map(|_| out[0]), "fmi2GetReal")
             }
             Kind::Integer => {
                 let mut out = [0];
-                s.inst.get_integer(&[vr], &mut out).map(|_| out[0] as f64).map_err(|e| format!("{e:?}"))
+                (s.inst.get_integer(&[vr], &mut out).map(|_| out[0] as f64), "fmi2GetInteger")
             }
             Kind::Boolean => {
                 let mut out = [0];
-                s.inst.get_boolean(&[vr], &mut out).map(|_| out[0] as f64).map_err(|e| format!("{e:?}"))
+                (s.inst.get_boolean(&[vr], &mut out).map(|_| out[0] as f64), "fmi2GetBoolean")
             }
         };
-        ok.map_err(|e| format!("get {}#{vr}: {e}", s.name))
+        status(ok, &s.name, function, self.time, || format!("get {}#{vr}", s.name))
     }
 
-    fn set_raw(&mut self, (slave, vr, kind): (usize, u32, Kind), x: f64) -> Result<(), String> {
+    fn set_raw(&mut self, (slave, vr, kind): (usize, u32, Kind), x: f64) -> Result<()> {
         let s = &mut self.slaves[slave];
-        let r = match kind {
-            Kind::Real => s.inst.set_real(&[vr], &[x]).map(|_| ()),
-            Kind::Integer => s.inst.set_integer(&[vr], &[x.round() as i32]).map(|_| ()),
-            Kind::Boolean => s.inst.set_boolean(&[vr], &[(x != 0.0) as i32]).map(|_| ()),
+        let (r, function) = match kind {
+            Kind::Real => (s.inst.set_real(&[vr], &[x]).map(|_| ()), "fmi2SetReal"),
+            Kind::Integer => (s.inst.set_integer(&[vr], &[x.round() as i32]).map(|_| ()), "fmi2SetInteger"),
+            Kind::Boolean => (s.inst.set_boolean(&[vr], &[(x != 0.0) as i32]).map(|_| ()), "fmi2SetBoolean"),
         };
-        r.map_err(|e| format!("set {}#{vr} = {x}: {e:?}", s.name))
+        status(r, &s.name, function, self.time, || format!("set {}#{vr} = {x}", s.name))
     }
 
     /// Every connection once, in order: on the step path, so no names are formatted (and
     /// nothing is allocated) unless a call fails.
-    fn exchange(&mut self) -> Result<(), String> {
+    fn exchange(&mut self) -> Result<()> {
         self.exchange_into(None)
     }
 
     /// Exchange every connection (`None`) or those into one slave, in connection order.
-    fn exchange_into(&mut self, target: Option<usize>) -> Result<(), String> {
+    fn exchange_into(&mut self, target: Option<usize>) -> Result<()> {
         for k in 0..self.batches.len() {
             let (from, to, kind) = (self.batches[k].from, self.batches[k].to, self.batches[k].kind);
             if target.is_some_and(|t| t != to) {
@@ -368,10 +386,15 @@ impl System {
             }
             // Disjoint fields: the batch's buffers and the slaves (`from == to` works too).
             let b = &mut self.batches[k];
+            let time = self.time;
             let src = &mut self.slaves[from];
-            status(src.inst.get_real(&b.from_vrs, &mut b.buf), || format!("get {}#{:?}", src.name, b.from_vrs))?;
+            status(src.inst.get_real(&b.from_vrs, &mut b.buf), &src.name, "fmi2GetReal", time, || {
+                format!("get {}#{:?}", src.name, b.from_vrs)
+            })?;
             let dst = &mut self.slaves[to];
-            status(dst.inst.set_real(&b.to_vrs, &b.buf), || format!("set {}#{:?} = {:?}", dst.name, b.to_vrs, b.buf))?;
+            status(dst.inst.set_real(&b.to_vrs, &b.buf), &dst.name, "fmi2SetReal", time, || {
+                format!("set {}#{:?} = {:?}", dst.name, b.to_vrs, b.buf)
+            })?;
         }
         Ok(())
     }
@@ -398,12 +421,12 @@ impl System {
     }
 
     /// One recorded row: time, then the variables of `rec` (grouped by [`Self::recording_plan`]).
-    fn record_row(&mut self, t: f64, rec: &[VarRef], plan: &RecordingPlan, buf: &mut Vec<f64>, row: &mut [f64]) -> Result<(), String> {
+    fn record_row(&mut self, t: f64, rec: &[VarRef], plan: &RecordingPlan, buf: &mut Vec<f64>, row: &mut [f64]) -> Result<()> {
         row[0] = t;
         for (slave, vrs, cols) in &plan.0 {
             buf.resize(vrs.len(), 0.0);
             let s = &mut self.slaves[*slave];
-            status(s.inst.get_real(vrs, buf), || format!("fmi2GetReal {}#{vrs:?}", s.name))?;
+            status(s.inst.get_real(vrs, buf), &s.name, "fmi2GetReal", t, || format!("fmi2GetReal {}#{vrs:?}", s.name))?;
             for (c, x) in cols.iter().zip(buf.iter()) {
                 row[c + 1] = *x;
             }
@@ -415,22 +438,23 @@ impl System {
     }
 
     /// Steps 1–2 of the algorithm: setup, parameters (already set), initialization.
-    pub fn initialize(
-        &mut self,
-        t0: f64,
-        t_end: f64,
-        stimulus: &mut dyn FnMut(f64, &mut System) -> Result<(), String>,
-    ) -> Result<(), String> {
+    pub fn initialize(&mut self, t0: f64, t_end: f64, stimulus: &mut dyn FnMut(f64, &mut System) -> Result<()>) -> Result<()> {
         for s in &mut self.slaves {
-            status(s.inst.setup_experiment(None, t0, Some(t_end)), || format!("{}: fmi2SetupExperiment", s.name))?;
+            status(s.inst.setup_experiment(None, t0, Some(t_end)), &s.name, "fmi2SetupExperiment", t0, || {
+                format!("{}: fmi2SetupExperiment", s.name)
+            })?;
         }
         for s in &mut self.slaves {
-            status(s.inst.enter_initialization_mode(), || format!("{}: fmi2EnterInitializationMode", s.name))?;
+            status(s.inst.enter_initialization_mode(), &s.name, "fmi2EnterInitializationMode", t0, || {
+                format!("{}: fmi2EnterInitializationMode", s.name)
+            })?;
         }
         stimulus(t0, self)?;
         self.exchange()?;
         for s in &mut self.slaves {
-            status(s.inst.exit_initialization_mode(), || format!("{}: fmi2ExitInitializationMode", s.name))?;
+            status(s.inst.exit_initialization_mode(), &s.name, "fmi2ExitInitializationMode", t0, || {
+                format!("{}: fmi2ExitInitializationMode", s.name)
+            })?;
         }
         self.time = t0;
         self.initialized = true;
@@ -438,12 +462,12 @@ impl System {
     }
 
     /// Parameters must be set before `initialize` (in the instantiated state).
-    pub fn set_parameter(&mut self, dotted: &str, x: f64) -> Result<(), String> {
+    pub fn set_parameter(&mut self, dotted: &str, x: f64) -> Result<()> {
         let v = self.parse_var(dotted)?;
         self.set(&v, x)
     }
 
-    fn do_step_all(&mut self, t: f64, h: f64) -> Result<(), String> {
+    fn do_step_all(&mut self, t: f64, h: f64) -> Result<()> {
         for i in 0..self.slaves.len() {
             if self.ordering == Ordering::GaussSeidel && i > 0 {
                 self.exchange_into(Some(i))?;
@@ -451,7 +475,7 @@ impl System {
             let s = &mut self.slaves[i];
             match s.inst.do_step(t, h, true) {
                 Ok(_) => {}
-                Err(e) => return Err(format!("{}: fmi2DoStep(t = {t}, h = {h}) returned {e:?} (see the FMU's log above)", s.name)),
+                Err(status) => return Err(MasterError::DoStep { slave: s.name.clone(), t, h, status }),
             }
         }
         Ok(())
@@ -464,13 +488,13 @@ impl System {
         t_end: f64,
         h: f64,
         record: &[&str],
-        stimulus: &mut dyn FnMut(f64, &mut System) -> Result<(), String>,
-    ) -> Result<Table, String> {
+        stimulus: &mut dyn FnMut(f64, &mut System) -> Result<()>,
+    ) -> Result<Table> {
         if !(h > 0.0 && h.is_finite()) {
-            return Err(format!("communication step {h} must be > 0"));
+            return Err(MasterError::Step(h));
         }
         if !(t_end > t0) {
-            return Err(format!("t_end = {t_end} must be > t0 = {t0}"));
+            return Err(MasterError::Interval { t0, t_end });
         }
         let rec: Vec<VarRef> = record.iter().map(|r| self.parse_var(r)).collect::<Result<_, _>>()?;
         self.initialize(t0, t_end, stimulus)?;
@@ -509,13 +533,13 @@ impl System {
         n: u64,
         h: f64,
         record: &[VarRef],
-        stimulus: &mut dyn FnMut(f64, &mut System) -> Result<(), String>,
-    ) -> Result<Table, String> {
+        stimulus: &mut dyn FnMut(f64, &mut System) -> Result<()>,
+    ) -> Result<Table> {
         if !self.initialized {
-            return Err("advance: call initialize first".into());
+            return Err(MasterError::NotInitialized);
         }
         if !(h > 0.0 && h.is_finite()) {
-            return Err(format!("communication step {h} must be > 0"));
+            return Err(MasterError::Step(h));
         }
         let t0 = self.time;
         let mut table = Table::new(std::iter::once("time".to_string()).chain(record.iter().map(|r| r.name.clone())).collect());
@@ -538,22 +562,22 @@ impl System {
     }
 
     /// Save the state of every slave (fmi2GetFMUstate) and the master's time.
-    pub fn snapshot(&mut self) -> Result<Snapshot, String> {
+    pub fn snapshot(&mut self) -> Result<Snapshot> {
         let mut states = Vec::with_capacity(self.slaves.len());
         for s in &mut self.slaves {
-            states.push(status(s.inst.get_fmu_state(), || format!("{}: fmi2GetFMUstate", s.name))?);
+            states.push(status(s.inst.get_fmu_state(), &s.name, "fmi2GetFMUstate", self.time, || format!("{}: fmi2GetFMUstate", s.name))?);
         }
         Ok(Snapshot { states, time: self.time })
     }
 
     /// Rewind every slave to a snapshot taken from this system (fmi2SetFMUstate).
-    pub fn restore(&mut self, snap: &Snapshot) -> Result<(), String> {
+    pub fn restore(&mut self, snap: &Snapshot) -> Result<()> {
         if snap.states.len() != self.slaves.len() {
-            return Err("restore: the snapshot belongs to another system".into());
+            return Err(MasterError::ForeignSnapshot);
         }
         for (s, st) in self.slaves.iter_mut().zip(&snap.states) {
-            let r: Result<fmi::fmi2::Fmi2Res, fmi::fmi2::Fmi2Error> = s.inst.set_fmu_state(st).into();
-            status(r, || format!("{}: fmi2SetFMUstate", s.name))?;
+            let r: Result<fmi::fmi2::Fmi2Res, Status> = s.inst.set_fmu_state(st).into();
+            status(r, &s.name, "fmi2SetFMUstate", snap.time, || format!("{}: fmi2SetFMUstate", s.name))?;
         }
         self.time = snap.time;
         Ok(())

@@ -95,9 +95,9 @@ impl Kind for Crossing {
 
     fn run(&self, t: &Task) -> Result<Output, String> {
         let law = Law::parse(&t.controller)?;
-        let table = crossing::simulate(t.speed, law, &self.fmu_dir)?;
+        let table = crossing::simulate(t.speed, law, &self.fmu_dir).map_err(|e| format!("{e:#}"))?;
         let csv = self.csv(law, t.speed);
-        table.write_csv(&csv)?;
+        table.write_csv(&csv).map_err(|e| e.to_string())?;
         let s = crossing::summarize(&table, t.speed, law);
         Ok(Output {
             csv,
@@ -139,7 +139,7 @@ impl Kind for Crossing {
                 continue;
             }
             let png = self.out.join(format!("crossing-{}.png", law.short()));
-            crossing::plot(&runs, law, &png).map_err(anyhow::Error::msg).with_context(|| format!("plotting {}", png.display()))?;
+            crossing::plot(&runs, law, &png).with_context(|| format!("plotting {}", png.display()))?;
             files.push(png);
         }
         crate::cli::simulate::print_crossing(&summaries, &files);

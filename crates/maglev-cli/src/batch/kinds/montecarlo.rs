@@ -65,7 +65,7 @@ impl Kind for MonteCarlo {
     }
 
     fn run(&self, t: &Task) -> Result<Output, String> {
-        let o = mc::run(&t.params, &self.plant_fmu, &self.controller_fmu)?;
+        let o = mc::run(&t.params, &self.plant_fmu, &self.controller_fmu).map_err(|e| format!("{e:#}"))?;
         Ok(Output { max_gap_error: o.max_gap_error, rms_gap_error: o.rms_gap_error, touched: o.touched })
     }
 

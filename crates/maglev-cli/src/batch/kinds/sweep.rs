@@ -47,12 +47,12 @@ pub struct Output {
 }
 
 impl Sweep {
-    pub fn grid(&self) -> Result<Grid, String> {
+    pub fn grid(&self) -> anyhow::Result<Grid> {
         Grid::new(self.k_min, self.k_max, self.nk, self.d_max, self.nd, self.t_end)
     }
 
     /// The cells in the order of `analysis::sweep::run`: controller, then k_t, then delay.
-    pub fn tasks(&self) -> Result<Vec<Task>, String> {
+    pub fn tasks(&self) -> anyhow::Result<Vec<Task>> {
         let grid = self.grid()?;
         let ctrls = sweep::pd_and_fl();
         let mut v = Vec::new();
@@ -101,7 +101,7 @@ impl Kind for Sweep {
 
     fn gather(&self, outcomes: &[(Task, Outcome<Output>)]) -> anyhow::Result<Vec<PathBuf>> {
         use anyhow::Context;
-        let grid = self.grid().map_err(anyhow::Error::msg)?;
+        let grid = self.grid()?;
         let ctrls = sweep::pd_and_fl();
         let cell = |t: &Task, o: &Output| Cell {
             controller: t.controller,
@@ -143,7 +143,7 @@ impl Kind for Sweep {
         }
         let (csv, png) = (self.out.join("sweep.csv"), self.out.join("sweep.png"));
         crate::cli::write(&csv, &sweep::to_csv(&rows, &ctrls))?;
-        sweep::plot(&present, &grid, &ctrls, &png).map_err(anyhow::Error::msg).with_context(|| format!("plotting {}", png.display()))?;
+        sweep::plot(&present, &grid, &ctrls, &png).with_context(|| format!("plotting {}", png.display()))?;
         for (ci, c) in ctrls.iter().enumerate() {
             println!("{}: lightest stable track per loop delay", c.label);
             for (d, k) in sweep::lightest_stable(&present, &grid, ci) {

@@ -70,10 +70,10 @@ pub fn write_all(diag: &Diagnosis, d: &Data, base_label: &str, out: &Path, fmu: 
                 let spec = maglev_fmu::models::ALL.iter().find(|s| s.model_identifier == "MaglevPlant").expect("MaglevPlant spec");
                 let so = crate::package::cdylib_path(spec);
                 if build || !so.exists() {
-                    crate::package::build_cdylibs(&[spec]).map_err(DiagnoseError::Package)?;
+                    crate::package::build_cdylibs(&[spec]).map_err(|e| DiagnoseError::Package(e.to_string()))?;
                 }
                 crate::package::write_fmu(spec, &so, &tmp.join("MaglevPlant.fmu"), &diag.updated.start_overrides())
-                    .map_err(DiagnoseError::Package)?;
+                    .map_err(|e| DiagnoseError::Package(e.to_string()))?;
                 true
             }
         };

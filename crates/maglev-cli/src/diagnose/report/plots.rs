@@ -24,7 +24,7 @@ pub fn plots(diag: &Diagnosis, d: &Data, dir: &Path) -> Result<(), DiagnoseError
 }
 
 fn draw(path: &Path, title: &str, xlabel: &str, panels: &[Panel]) -> Result<(), DiagnoseError> {
-    stacked(path, title, xlabel, panels).map_err(DiagnoseError::Plot)
+    stacked(path, title, xlabel, panels).map_err(|e| DiagnoseError::Plot(e.to_string()))
 }
 
 /// Display scale and axis label of a channel.
