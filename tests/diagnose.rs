@@ -151,6 +151,45 @@ fn several_effects_are_named_with_their_parameters() {
     }
 }
 
+/// Records without the channels a real rig does not log. Without `F_track` the weight dropped
+/// on the track near the end is a disturbance the record does not contain: it must not be
+/// named as an effect of the plant (the effect-free record is `none`, the sensor bias is named
+/// at its size, and the report lists the windows left out around the drop). Without the track
+/// states the track model stands in for them and a track-stiffness change is still found.
+#[test]
+fn records_without_the_channels_a_rig_does_not_log() {
+    let cases: [(&str, u64, &[&str]); 3] =
+        [("none", 2, &["F_track"]), ("sensor_bias", 2, &["F_track"]), ("track_flexibility", 2, &["z_track", "v_track"])];
+    let out: Vec<_> = cases
+        .par_iter()
+        .map(|&(e, seed, drop)| {
+            let logger = synth::DataLogger { drop: drop.iter().map(|c| c.to_string()).collect(), ..Default::default() };
+            let o = synth::Options { effect: e.into(), seed, duration: DURATION, logger, ..Default::default() };
+            let s = synth::synth(&o).unwrap_or_else(|err| panic!("{e}: {err}"));
+            let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|err| panic!("{e}: {err}"));
+            (e, drop, s, dg)
+        })
+        .collect();
+    for (e, drop, s, dg) in &out {
+        println!("{e} without {drop:?}: {} ({}); excluded {:?}", dg.effect, dg.reason, dg.excluded);
+        assert!(drop.iter().all(|c| s.record.columns().iter().all(|n| n != c)), "{e}: {drop:?} still in the record");
+        assert_eq!(&dg.effect, e, "{e} without {drop:?}: {}", dg.reason);
+        if drop.contains(&"F_track") {
+            // The weight lands at 11.2/12 of the record: the windows left out are there.
+            let t_drop = DURATION * 11.2 / 12.0;
+            assert!(!dg.excluded.is_empty(), "{e}: no window left out around the drop at {t_drop:.2} s");
+            for &(a, b) in &dg.excluded {
+                assert!(b > t_drop - 0.05 && a < DURATION, "{e}: left out {a:.3}-{b:.3} s, the weight lands at {t_drop:.2} s");
+            }
+        }
+        if *e == "sensor_bias" {
+            let t = s.effect_params.iter().find(|(k, _)| k.as_str() == "gap_sensor_bias").unwrap().1;
+            let f = dg.effects[0].params.iter().find(|p| p.name == "gap_sensor_bias").unwrap().value;
+            assert!(((f - t) / t).abs() < 0.02, "sensor_bias without F_track: fitted {f:e}, true {t:e}");
+        }
+    }
+}
+
 /// An unmodelled disturbance force on the magnet (not in the library, not logged).
 #[test]
 fn an_effect_outside_the_library_is_unexplained() {
