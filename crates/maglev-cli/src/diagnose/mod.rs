@@ -175,6 +175,23 @@ impl Diagnosis {
     pub fn rho_holdout_after(&self) -> f64 {
         self.rho_after.map_or(self.base_rho_holdout, |r| r.1)
     }
+    /// The channels that carried the decision: those whose held-out NRMSE the updated model
+    /// lowers by more than 10 %, with the factor (before / after), largest first; empty when
+    /// nothing was named.
+    pub fn decided_by(&self) -> Vec<(Channel, f64)> {
+        if self.effects.is_empty() {
+            return Vec::new();
+        }
+        let mut v: Vec<(Channel, f64)> = self
+            .nrmse_before_channel
+            .iter()
+            .zip(&self.nrmse_after_channel)
+            .map(|(&(c, b), &(_, a))| (c, b / a))
+            .filter(|(_, r)| *r > 1.1)
+            .collect();
+        v.sort_by(|a, b| b.1.partial_cmp(&a.1).unwrap_or(std::cmp::Ordering::Equal));
+        v
+    }
     /// The effects' labels joined by ` + ` (empty when none was named).
     pub fn effects_label(&self) -> String {
         self.effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ")
@@ -713,7 +730,16 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     let dt = rec.dt;
     ranges.extend(first.excluded.iter().map(|&(a, b)| ((a / dt).round() as usize, (b / dt).round() as usize)));
     ranges.sort();
-    if ranges.is_empty() || first.excluded.len() == ranges.len() {
+    let mut merged: Vec<(usize, usize)> = Vec::new();
+    for (a, b) in ranges {
+        match merged.last_mut() {
+            Some(last) if a <= last.1 => last.1 = last.1.max(b),
+            _ => merged.push((a, b)),
+        }
+    }
+    let ranges = merged;
+    let before: Vec<(usize, usize)> = first.excluded.iter().map(|&(a, b)| ((a / dt).round() as usize, (b / dt).round() as usize)).collect();
+    if ranges.is_empty() || ranges == before {
         return Ok(first);
     }
     let mut again = diagnose_excluding(rec, base, opts, Some(ranges))?;

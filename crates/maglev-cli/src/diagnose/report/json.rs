@@ -29,6 +29,14 @@ pub struct Report<'a> {
     pub effects: Vec<EffectReport>,
     /// The forward selection's rounds after the first.
     pub selection: Vec<StepReport<'a>>,
+    /// The channels that carried the decision: held-out NRMSE before / after, for those the
+    /// updated model improves by more than 10 %.
+    pub decided_by_channels: ByChannel,
+    /// The optional channels the record lacks.
+    pub channels_missing: Vec<&'static str>,
+    /// Time ranges [s] left out: windows that stand out where the record has no track force
+    /// (a disturbance the record does not contain, not an effect of the plant).
+    pub excluded_s: &'a [(f64, f64)],
     /// The round that added nothing: its candidates, fitted jointly with the effects named.
     pub selection_stopped: Vec<CandidateReport<'a>>,
     pub candidates: Vec<CandidateReport<'a>>,
@@ -386,6 +394,9 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
         nrmse_after_channel: by_channel(&diag.nrmse_after_channel),
         nrmse_definition: "per channel RMS(prediction - measurement) / std(measurement) over the held-out part (predictions by multiple shooting over 20 ms windows); nrmse_before/after is that of nrmse_channel, the channel where the base model's residuals are largest (chosen by the localization before any fit); nrmse_mean_* averages over the channels present",
         rho_before: Rho { fit: diag.base_rho_fit, holdout: diag.base_rho_holdout },
+        decided_by_channels: by_channel(&diag.decided_by()),
+        channels_missing: crate::diagnose::record::OPTIONAL.iter().copied().filter(|c| !rec.columns().contains(c)).collect(),
+        excluded_s: &diag.excluded,
         selection_stopped: diag.stopped.iter().enumerate().map(|(k, c)| candidate_report(k + 1, c)).collect(),
         rho_after: diag.rho_after.map(|(fit, holdout)| Rho { fit, holdout }),
         base_lag1_autocorrelation: by_channel(&diag.base_lag1),

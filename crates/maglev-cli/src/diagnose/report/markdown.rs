@@ -58,6 +58,27 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         diag.base_rho_holdout,
         diag.rho_holdout_after()
     ));
+    let by = diag.decided_by();
+    if !by.is_empty() {
+        s.push_str(&format!(
+            "The channels that carried the decision (held-out NRMSE before / after): {}.\n\n",
+            by.iter().map(|(c, r)| format!("`{}` {r:.1}", c.name())).collect::<Vec<_>>().join(", ")
+        ));
+    }
+    let missing: Vec<&str> = crate::diagnose::record::OPTIONAL.iter().copied().filter(|c| !rec.columns().contains(c)).collect();
+    if !missing.is_empty() {
+        s.push_str(&format!(
+            "The record has no {}{}.\n\n",
+            missing.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", "),
+            if missing.contains(&"z_track") { ": the track states come from the track model driven by the measured force" } else { "" }
+        ));
+    }
+    if !diag.excluded.is_empty() {
+        s.push_str(&format!(
+            "Left out of the comparison (windows that stand out where the record logs no track force: a disturbance the record does not contain, not an effect of the plant): {}.\n\n",
+            diag.excluded.iter().map(|(a, b)| format!("{a:.3}-{b:.3} s")).collect::<Vec<_>>().join(", ")
+        ));
+    }
     s.push_str("| channel | noise σ | NRMSE before | NRMSE after |\n|---|---|---|---|\n");
     for (k, (c, sg)) in diag.noise.iter().enumerate() {
         s.push_str(&format!(
