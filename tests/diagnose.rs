@@ -248,8 +248,7 @@ fn shared_sensor_bias_example_gives_0_2_mm() {
 fn one_rk4_step_per_sample_is_accurate_enough() {
     let s = synth::synth(&synth::Options { effect: "none".into(), seed: 3, duration: 4.0, ..Default::default() }).unwrap();
     let d = shoot::Data::new(&s.record);
-    let (rig, sensor) = s.truth.physics().unwrap();
-    let m = shoot::Model { rig, sensor };
+    let m = s.truth.model().unwrap();
     let one = shoot::predict(&m, &d, 0, s.record.len(), &shoot::Setup::default());
     let ten = shoot::predict(&m, &d, 0, s.record.len(), &shoot::Setup { substeps: 10, ..Default::default() });
     for &c in &d.channels {

@@ -8,7 +8,7 @@ use maglev_fmu::physics::force::ForceLaw;
 use maglev_fmu::physics::{G, MU0};
 
 /// The effects the workflow can name, in the order the report lists them.
-pub const EFFECTS: [&str; 9] = [
+pub const EFFECTS: [&str; 15] = [
     "flux_leakage",
     "core_reluctance",
     "magnetic_saturation",
@@ -18,6 +18,12 @@ pub const EFFECTS: [&str; 9] = [
     "coil_resistance",
     "mass_offset",
     "track_flexibility",
+    "accel_bias",
+    "accel_gain",
+    "hall_gain",
+    "hall_offset",
+    "gap_sensor_gain",
+    "amplifier_lag",
 ];
 
 /// A fitted parameter (internal coordinates; see `Candidate::physical`).
@@ -53,6 +59,12 @@ pub enum Kind {
     Mass,
     TrackStiffness,
     TrackMode2,
+    AccelBias,
+    AccelGain,
+    HallGain,
+    HallOffset,
+    GapGain,
+    AmpLag,
 }
 
 #[derive(Debug, Clone)]
@@ -98,6 +110,12 @@ impl Candidate {
                 set("k_t", theta[0]);
                 set("zeta_t", theta[1]);
             }
+            Kind::AccelBias => set("accel_bias", theta[0]),
+            Kind::AccelGain => set("accel_gain", theta[0]),
+            Kind::HallGain => set("hall_gain", theta[0]),
+            Kind::HallOffset => set("hall_offset", theta[0]),
+            Kind::GapGain => set("gap_sensor_gain", theta[0]),
+            Kind::AmpLag => set("amp_tau", theta[0]),
             Kind::TrackMode2 => {
                 set("f_mode2", theta[0]);
                 set("m_mode2", theta[1]);
@@ -140,6 +158,12 @@ impl Candidate {
             Kind::Resistance => vec![v("R", theta[0], se[0], "Ohm")],
             Kind::Mass => vec![v("m_payload", theta[0], se[0], "kg")],
             Kind::TrackStiffness => vec![v("k_t", theta[0], se[0], "N/m"), v("zeta_t", theta[1], se[1], "1")],
+            Kind::AccelBias => vec![v("accel_bias", theta[0], se[0], "m/s2")],
+            Kind::AccelGain => vec![v("accel_gain", theta[0], se[0], "1")],
+            Kind::HallGain => vec![v("hall_gain", theta[0], se[0], "1")],
+            Kind::HallOffset => vec![v("hall_offset", theta[0], se[0], "T")],
+            Kind::GapGain => vec![v("gap_sensor_gain", theta[0], se[0], "1")],
+            Kind::AmpLag => vec![v("amp_tau", theta[0], se[0], "s")],
             Kind::TrackMode2 => {
                 let mut out =
                     vec![v("f_mode2", theta[0], se[0], "Hz"), v("m_mode2", theta[1], se[1], "kg"), v("zeta_mode2", theta[2], se[2], "1")];
@@ -170,6 +194,87 @@ struct Guesses {
     eq21: (f64, f64),
     k19: f64,
     k16: f64,
+    accel_bias: f64,
+    accel_gain: f64,
+    hall_gain: f64,
+    hall_offset: f64,
+    gap_gain: f64,
+    amp_tau: f64,
+}
+
+/// Equation-error estimates of the sensor and amplifier effects, each against the base
+/// model's own sensors (the values are the effect's absolute parameters).
+struct SensorGuesses {
+    accel_bias: f64,
+    accel_gain: f64,
+    hall_gain: f64,
+    hall_offset: f64,
+    gap_gain: f64,
+    amp_tau: f64,
+}
+
+fn sensor_guesses(base: &PlantParams, rec: &Record, ks: &[usize]) -> Option<SensorGuesses> {
+    let m = base.model().ok()?;
+    let rig = &m.rig;
+    let (nt, s_pole) = (rig.n_turns, rig.s_m2);
+    let mt = rig.magnet_mass();
+    let gap = |k: usize| m.true_gap(rec.gap[k]).max(1e-6);
+    let flux = |k: usize| m.true_b(rec.b[k]);
+    // Eq (5) at the measured gap and flux: the current the model needs, i_m.
+    let i_m = |k: usize| rig.magnetizing_current(flux(k), gap(k));
+    let ok = |k: usize| rec.i[k].abs() > 1e-3 && flux(k).abs() > 1e-3;
+    // Hall gain k_H: B_meas = k_H B, and i ∝ B (eq 5) ⇒ i_m(B_meas) / i = k_H (relative to the
+    // base's gain).
+    let hall_gain = m.hall.gain * median(ks.iter().filter(|&&k| ok(k)).map(|&k| i_m(k) / rec.i[k]).collect());
+    // Hall offset: the flux the measured current needs at the measured gap (eq 5 inverted,
+    // linear), read by the base's Hall sensor, against the reading.
+    let hall_offset =
+        m.hall.offset + median(ks.iter().filter(|&&k| ok(k)).map(|&k| rec.b[k] - m.hall.reading(flux(k) * rec.i[k] / i_m(k))).collect());
+    // Gap-sensor gain: gap_meas − b_g = k_g δ with δ from eq (5) given the measured current.
+    let l0 = rig.l_core;
+    let gap_gain = median(
+        ks.iter()
+            .filter(|&&k| ok(k))
+            .filter_map(|&k| {
+                let d_i = (maglev_fmu::physics::MU0 * nt * rec.i[k] / flux(k) - l0) / 2.0;
+                (d_i > 1e-4).then(|| (rec.gap[k] - m.sensor.bias) / d_i)
+            })
+            .collect(),
+    );
+    // Accelerometer: the true acceleration averages to zero over the fitting part (∫a dt =
+    // Δv, bounded), so the bias is the mean reading; the gain is the regression slope of the
+    // reading on the force balance's acceleration g − F(B, δ)/m.
+    let (accel_bias, accel_gain) = match rec.a_magnet.as_ref() {
+        Some(a) => {
+            let n = ks.len().max(1) as f64;
+            let bias = ks.iter().map(|&k| a[k]).sum::<f64>() / n;
+            let am: Vec<f64> = ks.iter().map(|&k| G - rig.force.force(flux(k), gap(k)) / mt).collect();
+            let mean_m = am.iter().sum::<f64>() / n;
+            let (mut sxy, mut sxx) = (0.0, 0.0);
+            for (j, &k) in ks.iter().enumerate() {
+                sxy += (am[j] - mean_m) * (a[k] - bias);
+                sxx += (am[j] - mean_m).powi(2);
+            }
+            (bias, if sxx > 0.0 { sxy / sxx } else { m.accel.gain })
+        }
+        None => (m.accel.bias, m.accel.gain),
+    };
+    // Amplifier lag: eq (6) with the coil voltage u_c ≈ u − τ u' leaves u − R i − N S B' =
+    // τ u' (both derivatives by ±1 ms central differences), least squares through the origin.
+    let h = ((1e-3 / rec.dt).round() as usize).max(1);
+    let (mut num, mut den) = (0.0, 0.0);
+    for &k in ks {
+        if k < h || k + h >= rec.len() {
+            continue;
+        }
+        let span = 2.0 * h as f64 * rec.dt;
+        let bdot = (flux(k + h) - flux(k - h)) / span;
+        let udot = (rec.u[k + h] - rec.u[k - h]) / span;
+        num += (rec.u[k] - rig.r_ohm * rec.i[k] - nt * s_pole * bdot) * udot;
+        den += udot * udot;
+    }
+    let amp_tau = if den > 0.0 { rig.amp_tau + num / den } else { rig.amp_tau };
+    Some(SensorGuesses { accel_bias, accel_gain, hall_gain, hall_offset, gap_gain, amp_tau })
 }
 
 fn guesses(base: &PlantParams, rec: &Record, n: usize) -> Guesses {
@@ -241,7 +346,29 @@ fn guesses(base: &PlantParams, rec: &Record, n: usize) -> Guesses {
             _ => (19.955073, 0.00135773),
         }
     };
-    Guesses { bias, l_core, sat_s, r, eq21, k19: median(k19), k16: median(k16) }
+    let sg = sensor_guesses(base, rec, &ks).unwrap_or(SensorGuesses {
+        accel_bias: base.get("accel_bias"),
+        accel_gain: base.get("accel_gain"),
+        hall_gain: base.get("hall_gain"),
+        hall_offset: base.get("hall_offset"),
+        gap_gain: base.get("gap_sensor_gain"),
+        amp_tau: base.get("amp_tau"),
+    });
+    Guesses {
+        bias,
+        l_core,
+        sat_s,
+        r,
+        eq21,
+        k19: median(k19),
+        k16: median(k16),
+        accel_bias: sg.accel_bias,
+        accel_gain: sg.accel_gain,
+        hall_gain: sg.hall_gain,
+        hall_offset: sg.hall_offset,
+        gap_gain: sg.gap_gain,
+        amp_tau: sg.amp_tau,
+    }
 }
 
 /// The candidates for a record and base model (`n_fit`: samples of the fitting part).
@@ -345,6 +472,65 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
             refits: "none",
         },
     ];
+    // The sensor and amplifier effects: one parameter each (see docs/diagnosis.md for why
+    // the gains and offsets are separate effects).
+    let fin = |x: f64, dflt: f64| if x.is_finite() { x } else { dflt };
+    let gain_param = |name: &'static str| p(name, 0.5, 2.0, 1e-5);
+    let gain_starts = |g: f64, b: f64| vec![vec![fin(g, b).clamp(0.5, 2.0)], vec![b]];
+    v.push(Candidate {
+        effect: "accel_bias",
+        variant: "",
+        kind: Kind::AccelBias,
+        params: vec![p("accel_bias", -2.0, 2.0, 1e-5)],
+        starts: vec![vec![fin(g.accel_bias, 0.0).clamp(-2.0, 2.0)], vec![base.get("accel_bias")]],
+        lm_runs: 1,
+        refits: "none",
+    });
+    v.push(Candidate {
+        effect: "accel_gain",
+        variant: "",
+        kind: Kind::AccelGain,
+        params: vec![gain_param("accel_gain")],
+        starts: gain_starts(g.accel_gain, base.get("accel_gain")),
+        lm_runs: 1,
+        refits: "none",
+    });
+    v.push(Candidate {
+        effect: "hall_gain",
+        variant: "",
+        kind: Kind::HallGain,
+        params: vec![gain_param("hall_gain")],
+        starts: gain_starts(g.hall_gain, base.get("hall_gain")),
+        lm_runs: 1,
+        refits: "none",
+    });
+    v.push(Candidate {
+        effect: "hall_offset",
+        variant: "",
+        kind: Kind::HallOffset,
+        params: vec![p("hall_offset", -0.1, 0.1, 1e-7)],
+        starts: vec![vec![fin(g.hall_offset, 0.0).clamp(-0.1, 0.1)], vec![base.get("hall_offset")]],
+        lm_runs: 1,
+        refits: "none",
+    });
+    v.push(Candidate {
+        effect: "gap_sensor_gain",
+        variant: "",
+        kind: Kind::GapGain,
+        params: vec![gain_param("gap_sensor_gain")],
+        starts: gain_starts(g.gap_gain, base.get("gap_sensor_gain")),
+        lm_runs: 1,
+        refits: "none (the gap sensor's bias is kept)",
+    });
+    v.push(Candidate {
+        effect: "amplifier_lag",
+        variant: "",
+        kind: Kind::AmpLag,
+        params: vec![p("amp_tau", 0.0, 5e-3, 1e-6)],
+        starts: vec![vec![fin(g.amp_tau, 0.0).clamp(0.0, 5e-3)], vec![3e-4], vec![1e-3], vec![2.5e-3]],
+        lm_runs: 1,
+        refits: "none",
+    });
     if base.get("track_model") as i32 == 1 {
         v.push(Candidate {
             effect: "track_flexibility",

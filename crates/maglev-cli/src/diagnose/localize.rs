@@ -44,6 +44,10 @@ pub struct Relation {
     pub mean: f64,
     /// Correlation of the equation error with the measured gap.
     pub corr_gap: f64,
+    /// Correlation of the equation error with the relation's own terms (the signatures of
+    /// the sensor and amplifier effects: e.g. the force balance's with `a_magnet` for an
+    /// accelerometer gain, the coil equation's with `Δu` for an amplifier lag).
+    pub corr: Vec<(&'static str, f64)>,
     /// Mean normalized equation error per gap bin (bin centre [m], mean).
     pub by_gap: Vec<(f64, f64)>,
 }
@@ -174,7 +178,7 @@ fn gap_edges(gap: &[f64]) -> Vec<f64> {
 
 /// The base model's magnet force at the measured flux and gap [N].
 fn magnet_force(rec: &Record, m: &Model) -> Vec<f64> {
-    (0..rec.len()).map(|k| m.rig.force.force(rec.b[k], (rec.gap[k] - m.sensor.bias).max(1e-6))).collect()
+    (0..rec.len()).map(|k| m.rig.force.force(m.true_b(rec.b[k]), true_gap(rec, m, k))).collect()
 }
 
 /// Residuals while the track is loaded by F_track and while not (empty without F_track).
@@ -306,9 +310,16 @@ fn relations(d: &Data, m: &Model, gap_edges: &[f64]) -> Vec<Relation> {
 /// Samples of an integral relation: over `MW` samples (2 ms at 10 kHz), placed at its start.
 const MW: usize = 20;
 
-/// The gap the relations use: the measured one less the base model's sensor bias.
+/// The gap the relations use: the measured one through the base model's gap sensor inverted
+/// (bias and gain).
 fn true_gap(rec: &Record, m: &Model, k: usize) -> f64 {
-    (rec.gap[k] - m.sensor.bias).max(1e-6)
+    m.true_gap(rec.gap[k]).max(1e-6)
+}
+
+/// The flux density the relations use: the Hall reading through the base model's Hall
+/// sensor inverted (offset and gain).
+fn true_b(rec: &Record, m: &Model, k: usize) -> f64 {
+    m.true_b(rec.b[k])
 }
 
 /// A relation's error `e` at every sample.
@@ -324,7 +335,14 @@ fn per_interval(n: usize, e: impl Fn(usize) -> f64) -> (Vec<f64>, Vec<usize>) {
 
 /// RMS, mean, correlation with the gap and mean per gap bin of a relation's errors `e` at
 /// samples `at`.
-fn relation(rec: &Record, name: &'static str, equation: &'static str, (e, at): (Vec<f64>, Vec<usize>), gap_edges: &[f64]) -> Relation {
+fn relation(
+    rec: &Record,
+    name: &'static str,
+    equation: &'static str,
+    (e, at): (Vec<f64>, Vec<usize>),
+    gap_edges: &[f64],
+    terms: &[(&'static str, &dyn Fn(usize) -> f64)],
+) -> Relation {
     let nn = e.len().max(1) as f64;
     let rho = (e.iter().map(|v| v * v).sum::<f64>() / nn).sqrt();
     let mean = e.iter().sum::<f64>() / nn;
@@ -336,7 +354,14 @@ fn relation(rec: &Record, name: &'static str, equation: &'static str, (e, at): (
             by_gap.push((0.5 * (w[0] + w[1]), sel.iter().sum::<f64>() / sel.len() as f64));
         }
     }
-    Relation { name, equation, rho, mean, corr_gap: pearson(&e, &gaps), by_gap }
+    let corr = terms
+        .iter()
+        .map(|(n, f)| {
+            let x: Vec<f64> = at.iter().map(|&k| f(k)).collect();
+            (*n, pearson(&e, &x))
+        })
+        .collect();
+    Relation { name, equation, rho, mean, corr_gap: pearson(&e, &gaps), corr, by_gap }
 }
 
 /// Eq (5): the current the flux and gap need.
@@ -346,13 +371,18 @@ fn flux_relation(d: &Data, m: &Model, gap_edges: &[f64]) -> Relation {
     let (sg, sb, si) = (d.sigma(Channel::Gap), d.sigma(Channel::B), d.sigma(Channel::I));
     let e = per_sample(rec.len(), |k| {
         let g = true_gap(rec, m, k);
-        let i_m = rig.magnetizing_current(rec.b[k], g);
-        let di_db = i_m / rec.b[k].abs().max(1e-6);
+        let b = true_b(rec, m, k);
+        let i_m = rig.magnetizing_current(b, g);
+        let di_db = i_m / b.abs().max(1e-6);
         let di_dg = 2.0 * i_m / (2.0 * g + rig.l_core);
         let s = (si * si + (di_db * sb).powi(2) + (di_dg * sg).powi(2)).sqrt();
         (rec.i[k] - i_m) / s
     });
-    relation(rec, "flux relation", "eq (5): i = 2 gap B / (mu0 N) (with l_core, B_sat of the base)", e, gap_edges)
+    // A Hall gain or gap-sensor gain leaves an error in proportion to the current; a Hall
+    // offset or gap-sensor bias one in proportion to the gap or the flux.
+    let b = |k: usize| rec.b[k];
+    let i = |k: usize| rec.i[k];
+    relation(rec, "flux relation", "eq (5): i = 2 gap B / (mu0 N) (with l_core, B_sat of the base)", e, gap_edges, &[("B", &b), ("i", &i)])
 }
 
 /// Eq (6) in integral form over 2 ms: N S ΔB = ∫ (u − R i) dt (terminal current).
@@ -362,11 +392,18 @@ fn coil_equation(d: &Data, m: &Model, gap_edges: &[f64]) -> Relation {
     let (sb, si, su) = (d.sigma(Channel::B), d.sigma(Channel::I), d.sigma_u);
     let ns = rig.n_turns * rig.s_m2;
     let s = ((ns * sb).powi(2) * 2.0 + (rec.dt * (MW as f64).sqrt()).powi(2) * (su * su + (rig.r_ohm * si).powi(2))).sqrt();
+    // The coil voltage: the logged u, through the base model's amplifier lag if it has one.
+    let uc = super::shoot::coil_voltage(m, rec, d.setup.u_linear);
+    let u = |j: usize| uc.as_ref().map_or(rec.u[j], |v| v[j]);
     let e = per_interval(rec.len(), |k| {
-        let int: f64 = (k..k + MW).map(|j| rec.u[j] - rig.r_ohm * rec.i[j]).sum::<f64>() * rec.dt;
-        (ns * (rec.b[k + MW] - rec.b[k]) - int) / s
+        let int: f64 = (k..k + MW).map(|j| u(j) - rig.r_ohm * rec.i[j]).sum::<f64>() * rec.dt;
+        (ns * (true_b(rec, m, k + MW) - true_b(rec, m, k)) - int) / s
     });
-    relation(rec, "coil equation", "eq (6): N S dB/dt = u - R i, integrated over 2 ms", e, gap_edges)
+    // An amplifier lag leaves an error against the voltage's change over the interval
+    // (−τ Δu), a Hall gain one in proportion to the flux change ((k_H − 1) N S ΔB).
+    let du = |k: usize| rec.u[k + MW] - rec.u[k];
+    let db = |k: usize| rec.b[k + MW] - rec.b[k];
+    relation(rec, "coil equation", "eq (6): N S dB/dt = u - R i, integrated over 2 ms", e, gap_edges, &[("du", &du), ("dB", &db)])
 }
 
 /// The magnet's force balance against the accelerometer (with a_magnet).
@@ -378,12 +415,16 @@ fn force_balance(d: &Data, m: &Model, gap_edges: &[f64]) -> Option<Relation> {
     let (sg, sb, sa) = (d.sigma(Channel::Gap), d.sigma(Channel::B), d.sigma(Channel::A));
     let e = per_sample(rec.len(), |k| {
         let g = true_gap(rec, m, k);
-        let f = rig.force.force(rec.b[k], g);
-        let df_dg = (rig.force.force(rec.b[k], g + 1e-7) - f) / 1e-7;
-        let s = ((mt * sa).powi(2) + (2.0 * f / rec.b[k].abs().max(1e-6) * sb).powi(2) + (df_dg * sg).powi(2)).sqrt();
-        (mt * (G - a[k]) - f) / s
+        let b = true_b(rec, m, k);
+        let f = rig.force.force(b, g);
+        let df_dg = (rig.force.force(b, g + 1e-7) - f) / 1e-7;
+        let s = ((mt * sa).powi(2) + (2.0 * f / b.abs().max(1e-6) * sb).powi(2) + (df_dg * sg).powi(2)).sqrt();
+        (mt * (G - m.true_a(a[k])) - f) / s
     });
-    Some(relation(rec, "force balance", "(m1 + m_payload) (g - a_magnet) = F(B, gap)", e, gap_edges))
+    // An accelerometer bias leaves a constant error (the mean), its gain one in proportion to
+    // the acceleration.
+    let acc = |k: usize| a[k];
+    Some(relation(rec, "force balance", "(m1 + m_payload) (g - a_magnet) = F(B, gap)", e, gap_edges, &[("a_magnet", &acc)]))
 }
 
 /// The track equation (one mode) in integral form over 2 ms (with z_track and v_track).
@@ -396,7 +437,7 @@ fn track_equation(d: &Data, m: &Model, gap_edges: &[f64]) -> Option<Relation> {
         return None;
     };
     let (sb, sz, sv) = (d.sigma(Channel::B), d.sigma(Channel::Z), d.sigma(Channel::V));
-    let fk = |j: usize| rig.force.force(rec.b[j], true_gap(rec, m, j));
+    let fk = |j: usize| rig.force.force(true_b(rec, m, j), true_gap(rec, m, j));
     let sf = 2.0 * fk(0) / rec.b[0].abs().max(1e-6) * sb;
     let s = ((modal_mass * sv).powi(2) * 2.0
         + (rec.dt * (MW as f64).sqrt()).powi(2)
@@ -414,6 +455,7 @@ fn track_equation(d: &Data, m: &Model, gap_edges: &[f64]) -> Option<Relation> {
         "eq (14): M dv/dt = F + F_track - M (omega1^2 z + 2 zeta omega1 v), integrated over 2 ms",
         e,
         gap_edges,
+        &[],
     ))
 }
 
@@ -480,8 +522,9 @@ fn summary(loc: &Localization, p: &Prediction, setup: &Setup, dt: f64, n_fit: us
         ));
     }
     for r in &loc.relations {
+        let corr: String = r.corr.iter().map(|(n, c)| format!(", with {n} {c:+.2}")).collect();
         summary.push(format!(
-            "Relation {}: equation error {:.2} sigma RMS, mean {:+.2} sigma, correlation with the gap {:+.2}.",
+            "Relation {}: equation error {:.2} sigma RMS, mean {:+.2} sigma, correlation with the gap {:+.2}{corr}.",
             r.name, r.rho, r.mean, r.corr_gap
         ));
     }

@@ -221,8 +221,7 @@ fn join(a: Prediction, b: Prediction) -> Prediction {
 }
 
 fn model_of(p: &PlantParams) -> Result<Model, ParamError> {
-    let (rig, sensor) = p.physics()?;
-    Ok(Model { rig, sensor })
+    p.model()
 }
 
 fn progress_bar(n: usize, on: bool, msg: &str) -> indicatif::ProgressBar {

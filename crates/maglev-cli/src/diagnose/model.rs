@@ -1,8 +1,10 @@
 //! Parameter sets of `MaglevPlant.fmu` as the diagnosis handles them: the named base models,
 //! the parameter file (TOML, one `[MaglevPlant]` table of FMU parameter names), conversion to
-//! the physics ([`RigParams`], [`GapSensor`]) through the plant binding itself, and the start
+//! the physics ([`RigParams`], [`GapSensor`], the comparison's [`Model`] with all three
+//! sensors) through the plant binding itself, and the start
 //! overrides a re-packaged FMU gets.
 
+use super::shoot::Model;
 use fmi2_export::{Causality, VarType, Variables};
 use fmi2_interface::toml;
 use maglev_fmu::models::maglev_plant::{MaglevPlant, Vars};
@@ -148,6 +150,18 @@ impl PlantParams {
     pub fn physics(&self) -> Result<(RigParams, GapSensor), ParamError> {
         let v = self.vars()?;
         Ok((MaglevPlant::params_from(&v).map_err(ParamError::Plant)?, MaglevPlant::sensor_from(&v).map_err(ParamError::Plant)?))
+    }
+
+    /// The comparison's model: the physics and all three sensors, exactly as the plant FMU
+    /// builds them.
+    pub fn model(&self) -> Result<Model, ParamError> {
+        let v = self.vars()?;
+        Ok(Model {
+            rig: MaglevPlant::params_from(&v).map_err(ParamError::Plant)?,
+            sensor: MaglevPlant::sensor_from(&v).map_err(ParamError::Plant)?,
+            hall: MaglevPlant::hall_from(&v).map_err(ParamError::Plant)?,
+            accel: MaglevPlant::accelerometer_from(&v).map_err(ParamError::Plant)?,
+        })
     }
 
     /// Parameters that differ from the FMU's defaults, typed for the interface table (the

@@ -20,9 +20,9 @@
 
 use super::noise::{self, ChannelNoise};
 use super::record::Record;
-use maglev_fmu::physics::integrate::rk4_step;
+use maglev_fmu::physics::integrate::{rk4_step, rk4_step_forced};
 use maglev_fmu::physics::rig::{Contact, RigInputs, RigParams, B, NX, V_M, W, W2, W2_DOT, W_DOT, Z_M};
-use maglev_fmu::physics::sensor::GapSensor;
+use maglev_fmu::physics::sensor::{Accelerometer, GapSensor, HallSensor};
 use maglev_fmu::physics::track::Track;
 use maglev_fmu::physics::G;
 use rayon::prelude::*;
@@ -75,11 +75,71 @@ impl Channel {
     }
 }
 
-/// The model the comparison simulates: the plant's physics and its gap sensor.
+/// The model the comparison simulates: the plant's physics (with its amplifier lag
+/// `rig.amp_tau`) and its sensors: the gap sensor, the Hall sensor and the accelerometer.
+/// The predicted `gap`, `B` and `a_magnet` are the sensors' readings of the simulated true
+/// values; a window's measured initial state inverts them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Model {
     pub rig: RigParams,
     pub sensor: GapSensor,
+    pub hall: HallSensor,
+    pub accel: Accelerometer,
+}
+
+impl Model {
+    /// The physics with ideal Hall sensor and accelerometer.
+    pub fn new(rig: RigParams, sensor: GapSensor) -> Model {
+        Model { rig, sensor, hall: HallSensor::default(), accel: Accelerometer::default() }
+    }
+
+    /// The true gap [m] from a gap reading (before the delay: `(gap_meas − b_g) / k_g`).
+    #[inline]
+    pub fn true_gap(&self, gap_meas: f64) -> f64 {
+        (gap_meas - self.sensor.bias) / self.sensor.gain
+    }
+
+    /// The true flux density [T] from a Hall reading: `(B_meas − B_off) / k_H`.
+    #[inline]
+    pub fn true_b(&self, b_meas: f64) -> f64 {
+        (b_meas - self.hall.offset) / self.hall.gain
+    }
+
+    /// The true acceleration [m/s²] from an accelerometer reading: `(a_meas − b_a) / k_a`.
+    #[inline]
+    pub fn true_a(&self, a_meas: f64) -> f64 {
+        (a_meas - self.accel.bias) / self.accel.gain
+    }
+}
+
+/// The voltage at the coil at every sample of the record when the model has an amplifier
+/// lag (`None` without): the logged `u` through `τ_a u_c' = u − u_c` from the record's start
+/// (`u_c = u` there), by the exact recursion for the input between samples as the comparison
+/// takes it (held, or linear between samples: [`Setup::u_linear`]). Computed once per model
+/// evaluation (O(n)); no extra state is refined per window.
+pub fn coil_voltage(m: &Model, rec: &Record, u_linear: bool) -> Option<Vec<f64>> {
+    let tau = m.rig.amp_tau;
+    if tau <= 0.0 {
+        return None;
+    }
+    let n = rec.len();
+    let mut uc = Vec::with_capacity(n);
+    let mut x = rec.u[0];
+    for k in 0..n {
+        uc.push(x);
+        if k + 1 < n {
+            let slope = if u_linear { (rec.u[k + 1] - rec.u[k]) / rec.dt } else { 0.0 };
+            x = lag_at(x, rec.u[k], slope, tau, rec.dt);
+        }
+    }
+    Some(uc)
+}
+
+/// Exact response of `τ u_c' = u − u_c` after a time `s` with `u(s) = u0 + slope s`:
+/// `u_c(s) = u(s) − τ slope + (u_c0 − u0 + τ slope) e^(−s/τ)`.
+#[inline]
+fn lag_at(uc0: f64, u0: f64, slope: f64, tau: f64, s: f64) -> f64 {
+    u0 + slope * s - tau * slope + (uc0 - u0 + tau * slope) * (-s / tau).exp()
 }
 
 /// Sample-to-sample variability of a series from its second differences (white noise's have
@@ -251,7 +311,9 @@ struct Traj {
     ok: bool,
 }
 
-fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], out: &mut Traj) {
+/// `uc`: the coil voltage of [`coil_voltage`] (with an amplifier lag).
+#[allow(clippy::too_many_arguments)]
+fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], uc: Option<&[f64]>, out: &mut Traj) {
     let rec = d.rec;
     let rig = &m.rig;
     let dt = rec.dt / setup.substeps as f64;
@@ -261,7 +323,7 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], out: 
     out.gap_rate0 = x0[V_M] - x0[W_DOT] - x0[W2_DOT];
     let external = rig.track == Track::External;
     for k in k0..=k0 + setup.len {
-        let mut inp = RigInputs { u: rec.u[k], f_track: rec.f_track_at(k), ..Default::default() };
+        let mut inp = RigInputs { u: uc.map_or(rec.u[k], |v| v[k]), f_track: rec.f_track_at(k), ..Default::default() };
         if external {
             // A record with track_model = 2: the track follows the measured z_track, v_track.
             if let (Some(z), Some(v)) = (rec.z_track.as_ref(), rec.v_track.as_ref()) {
@@ -283,7 +345,16 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], out: 
                 inp.u = rec.u[k] + du * f;
                 inp.f_track = rec.f_track_at(k) + df * f;
             }
-            rk4_step(&mut x, dt, |x| rig.rhs(x, &inp, Contact::Free));
+            if let Some(uc) = uc {
+                // Amplifier lag: the coil voltage at the RK4 stage times, by the lag's exact
+                // response from the sample's coil voltage (the command held or linear).
+                let slope = du / rec.dt;
+                let t0 = s as f64 * dt;
+                let v = [t0, t0 + 0.5 * dt, t0 + dt].map(|t| lag_at(uc[k], rec.u[k], slope, rig.amp_tau, t));
+                rk4_step_forced(&mut x, dt, v, |x, u| rig.rhs(x, &RigInputs { u, ..inp }, Contact::Free));
+            } else {
+                rk4_step(&mut x, dt, |x| rig.rhs(x, &inp, Contact::Free));
+            }
         }
         if !x.iter().all(|v| v.is_finite()) || rig.gap(&x) < rig.gap_min {
             // The prediction ran into the track (or blew up): hold the last valid outputs for
@@ -297,12 +368,16 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], out: 
     }
 }
 
-/// Model output of channel `c` at sample `j` of the window (the gap through the sensor:
-/// delayed by linear interpolation, before the window by the initial gap rate).
+/// Model output of channel `c` at sample `j` of the window: the sensors' readings (the gap
+/// delayed by linear interpolation, before the window by the initial gap rate; the flux
+/// through the Hall sensor, the acceleration through the accelerometer).
 #[inline]
 fn output(m: &Model, t: &Traj, c: Channel, j: usize, dt: f64) -> f64 {
-    if c != Channel::Gap {
-        return t.y[j][c.index()];
+    match c {
+        Channel::Gap => {}
+        Channel::B => return m.hall.reading(t.y[j][c.index()]),
+        Channel::A => return m.accel.reading(t.y[j][c.index()]),
+        _ => return t.y[j][c.index()],
     }
     let delayed = if m.sensor.delay > 0.0 {
         let p = j as f64 - m.sensor.delay / dt;
@@ -385,7 +460,7 @@ pub fn track_estimate(m: &Model, d: &Data) -> Vec<(f64, f64)> {
     let rig = &m.rig;
     let n = rec.len();
     let mut out = Vec::with_capacity(n);
-    let force = |k: usize| rig.force.force(rec.b[k], (rec.gap[k] - m.sensor.bias).max(1e-6)) + rec.f_track_at(k);
+    let force = |k: usize| rig.force.force(m.true_b(rec.b[k]), m.true_gap(rec.gap[k]).max(1e-6)) + rec.f_track_at(k);
     let (mut w, mut v) = (rig.track.static_deflection(force(0)), 0.0);
     for k in 0..n {
         out.push((w, v));
@@ -406,9 +481,10 @@ fn initial_guess(m: &Model, d: &Data, k0: usize, track: Option<&[(f64, f64)]>) -
     let dt = rec.dt;
     let shift = m.sensor.delay / dt;
     let (g, gs) = local_fit(&rec.gap, k0, q, shift);
-    let gap = g - m.sensor.bias;
-    let gap_rate = gs / dt;
-    let (b, _) = local_fit(&rec.b, k0, q, 0.0);
+    // The sensors inverted: true gap and flux from their readings.
+    let gap = m.true_gap(g);
+    let gap_rate = gs / dt / m.sensor.gain;
+    let b = m.true_b(local_fit(&rec.b, k0, q, 0.0).0);
     let (mut w, mut wd) = match (rec.z_track.as_ref(), rec.v_track.as_ref()) {
         (Some(z), Some(v)) => (local_fit(z, k0, q, 0.0).0, local_fit(v, k0, q, 0.0).0),
         (Some(z), None) => {
@@ -490,6 +566,7 @@ fn sensitivity(
     x: &[f64; NX],
     free: &[usize],
     r0: &[f64],
+    uc: Option<&[f64]>,
     traj: &mut Traj,
 ) -> nalgebra::DMatrix<f64> {
     let n = r0.len();
@@ -498,7 +575,7 @@ fn sensitivity(
     for (col, &s) in free.iter().enumerate() {
         let mut xp = *x;
         xp[s] += X0_STEP[s];
-        simulate(m, d, k0, setup, &xp, traj);
+        simulate(m, d, k0, setup, &xp, uc, traj);
         residuals_into(m, d, k0, setup, traj, &mut rs);
         for i in 0..n {
             sens[(i, col)] = (rs[i] - r0[i]) / X0_STEP[s];
@@ -507,19 +584,13 @@ fn sensitivity(
     sens
 }
 
-fn fit_window(m: &Model, d: &Data, k0: usize, setup: &Setup, track: Option<&[(f64, f64)]>) -> WindowFit {
-    fit_window_full(m, d, k0, setup, track).0
+fn fit_window(m: &Model, d: &Data, k0: usize, setup: &Setup, pre: &Pre) -> WindowFit {
+    fit_window_full(m, d, k0, setup, pre).0
 }
 
 /// [`fit_window`], with the sensitivities at the refined state (for [`Frozen`]).
-fn fit_window_full(
-    m: &Model,
-    d: &Data,
-    k0: usize,
-    setup: &Setup,
-    track: Option<&[(f64, f64)]>,
-) -> (WindowFit, [f64; NX], Option<nalgebra::DMatrix<f64>>) {
-    let x0g = initial_guess(m, d, k0, track);
+fn fit_window_full(m: &Model, d: &Data, k0: usize, setup: &Setup, pre: &Pre) -> (WindowFit, [f64; NX], Option<nalgebra::DMatrix<f64>>) {
+    let x0g = initial_guess(m, d, k0, pre.track.as_deref());
     let free = free_states(&m.rig);
     let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
     let mut r0 = Vec::new();
@@ -527,13 +598,13 @@ fn fit_window_full(
     let sigma = prior_sigma(&m.rig);
     let prior_cost = |x: &[f64; NX]| free.iter().map(|&s| ((x[s] - x0g[s]) / sigma[s]).powi(2)).sum::<f64>();
     let mut x = x0g;
-    simulate(m, d, k0, setup, &x, &mut traj);
+    simulate(m, d, k0, setup, &x, pre.uc.as_deref(), &mut traj);
     residuals_into(m, d, k0, setup, &traj, &mut r0);
     let n = r0.len();
     let mut cost = r0.iter().map(|r| r * r).sum::<f64>();
     let mut last_sens = None;
     for _ in 0..GN_MAX {
-        let sens = sensitivity(m, d, k0, setup, &x, &free, &r0, &mut traj);
+        let sens = sensitivity(m, d, k0, setup, &x, &free, &r0, pre.uc.as_deref(), &mut traj);
         // Minimize |r0 + S δ|² + Σ ((x + δ − x0g)/σ)².
         let mut h = sens.transpose() * &sens;
         let mut g = sens.transpose() * nalgebra::DVector::from_column_slice(&r0);
@@ -547,7 +618,7 @@ fn fit_window_full(
         for (col, &s) in free.iter().enumerate() {
             xn[s] += delta[col];
         }
-        simulate(m, d, k0, setup, &xn, &mut traj);
+        simulate(m, d, k0, setup, &xn, pre.uc.as_deref(), &mut traj);
         residuals_into(m, d, k0, setup, &traj, &mut rs);
         let cn = rs.iter().map(|r| r * r).sum::<f64>();
         if !(cn + prior_cost(&xn) < cost + prior_cost(&x)) {
@@ -584,6 +655,8 @@ pub struct Frozen {
 #[derive(Clone)]
 struct FrozenWindow {
     x0: [f64; NX],
+    /// The reference model's measured initial state (its prior's centre).
+    x0g: [f64; NX],
     /// Sensitivities `S` (residuals × free entries).
     sens: nalgebra::DMatrix<f64>,
     /// Cholesky factor of `SᵀS + P` (P: the prior's weights).
@@ -594,22 +667,22 @@ impl Frozen {
     /// Refine every window of `starts` with `m` (as [`evaluate`] does) and keep what the
     /// linearized evaluation needs.
     pub fn new(m: &Model, d: &Data, starts: &[usize], setup: &Setup) -> Frozen {
-        let track = if needs_track_estimate(d) { Some(track_estimate(m, d)) } else { None };
+        let pre = prepare(m, d, setup);
         let free = free_states(&m.rig);
         let sigma = prior_sigma(&m.rig);
         let windows: Vec<FrozenWindow> = starts
             .par_iter()
             .map(|&k0| {
-                let (f, _, sens) = fit_window_full(m, d, k0, setup, track.as_deref());
+                let (f, x0g, sens) = fit_window_full(m, d, k0, setup, &pre);
                 let sens = sens.unwrap_or_else(|| {
                     let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
-                    sensitivity(m, d, k0, setup, &f.x0, &free, &f.r, &mut traj)
+                    sensitivity(m, d, k0, setup, &f.x0, &free, &f.r, pre.uc.as_deref(), &mut traj)
                 });
                 let mut h = sens.transpose() * &sens;
                 for (col, &s) in free.iter().enumerate() {
                     h[(col, col)] += 1.0 / (sigma[s] * sigma[s]);
                 }
-                FrozenWindow { x0: f.x0, sens, chol: h.cholesky() }
+                FrozenWindow { x0: f.x0, x0g, sens, chol: h.cholesky() }
             })
             .collect();
         Frozen { starts: starts.to_vec(), free, sigma, windows }
@@ -627,27 +700,38 @@ impl Frozen {
     }
 
     /// Can models of `rig` be evaluated on these windows (the same initial-state entries free)?
+    /// Only the rig decides: the sensors (gains, offsets, biases, delay) change the readings
+    /// and the measured initial state, not which entries are refined or the residual layout
+    /// (that is the channels'), and [`evaluate_frozen`] starts each window from the model's
+    /// own measured state plus the reference's refinement.
     pub fn fits(&self, rig: &RigParams) -> bool {
         free_states(rig) == self.free
     }
 }
 
 /// Evaluate `m` on frozen windows (see [`Frozen`]); the same bookkeeping as [`evaluate`]. The
-/// measured initial state (the prior's centre) is `m`'s own: it depends on the gap sensor's
-/// bias and delay and, without track channels, on the track model.
+/// measured initial state (the prior's centre, and the start shifted by the reference's
+/// refinement) is `m`'s own: it depends on the sensors' gains, biases and offsets and the gap
+/// sensor's delay and, without track channels, on the track model.
 pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
-    let track = if needs_track_estimate(d) { Some(track_estimate(m, d)) } else { None };
+    let pre = prepare(m, d, setup);
     let fits: Vec<WindowFit> = f
         .starts
         .par_iter()
         .zip(&f.windows)
         .map(|(&k0, w)| {
-            let x0g = initial_guess(m, d, k0, track.as_deref());
+            let x0g = initial_guess(m, d, k0, pre.track.as_deref());
             let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
             let mut r = Vec::new();
-            simulate(m, d, k0, setup, &w.x0, &mut traj);
-            residuals_into(m, d, k0, setup, &traj, &mut r);
+            // The reference's refined state relative to its measured one, moved to this
+            // model's measured state (its sensors inverted, its track estimate): a model with
+            // other sensors starts where its own reading of the same data puts it.
             let mut x = w.x0;
+            for &s in &f.free {
+                x[s] += x0g[s] - w.x0g[s];
+            }
+            simulate(m, d, k0, setup, &x, pre.uc.as_deref(), &mut traj);
+            residuals_into(m, d, k0, setup, &traj, &mut r);
             if let Some(chol) = &w.chol {
                 let mut g = w.sens.transpose() * nalgebra::DVector::from_column_slice(&r);
                 for (col, &s) in f.free.iter().enumerate() {
@@ -706,10 +790,21 @@ fn needs_track_estimate(d: &Data) -> bool {
     d.rec.z_track.is_none()
 }
 
+/// What a model's windows share, computed once per evaluation over the whole record: the
+/// track estimate (without track channels) and the coil voltage (with an amplifier lag).
+struct Pre {
+    track: Option<Vec<(f64, f64)>>,
+    uc: Option<Vec<f64>>,
+}
+
+fn prepare(m: &Model, d: &Data, setup: &Setup) -> Pre {
+    Pre { track: if needs_track_estimate(d) { Some(track_estimate(m, d)) } else { None }, uc: coil_voltage(m, d.rec, setup.u_linear) }
+}
+
 /// Evaluate the model over windows starting at `starts`.
 pub fn evaluate(m: &Model, d: &Data, starts: &[usize], setup: &Setup) -> Eval {
-    let track = if needs_track_estimate(d) { Some(track_estimate(m, d)) } else { None };
-    let fits: Vec<WindowFit> = starts.par_iter().map(|&k0| fit_window(m, d, k0, setup, track.as_deref())).collect();
+    let pre = prepare(m, d, setup);
+    let fits: Vec<WindowFit> = starts.par_iter().map(|&k0| fit_window(m, d, k0, setup, &pre)).collect();
     let mut e =
         Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0 };
     e.vector.reserve(fits.iter().map(|f| f.r.len() + f.prior.len()).sum());
@@ -750,14 +845,14 @@ pub struct Prediction {
 /// Tile `[from, to)` with windows and predict every sample.
 pub fn predict(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup) -> Prediction {
     let starts = windows(from, to, setup, setup.len);
-    let track = if needs_track_estimate(d) { Some(track_estimate(m, d)) } else { None };
+    let pre = prepare(m, d, setup);
     let n = d.rec.len();
     let per: Vec<(WindowFit, Vec<[f64; 6]>)> = starts
         .par_iter()
         .map(|&k0| {
-            let f = fit_window(m, d, k0, setup, track.as_deref());
+            let f = fit_window(m, d, k0, setup, &pre);
             let mut t = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
-            simulate(m, d, k0, setup, &f.x0, &mut t);
+            simulate(m, d, k0, setup, &f.x0, pre.uc.as_deref(), &mut t);
             let mut ys = Vec::with_capacity(setup.len);
             for j in 0..setup.len {
                 let mut row = [f64::NAN; 6];

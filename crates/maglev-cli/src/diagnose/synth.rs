@@ -7,7 +7,7 @@
 //! The rig's controller is the paper's feedback-linearization law (or a slow PD) designed for
 //! the *true* plant as far as its parameters can express it (mass with payload, force law,
 //! coil resistance, track stiffness): a rig engineer's controller works on the rig. The effects
-//! it cannot express (sensor bias and delay, core reluctance, saturation, eddy currents, a
+//! it cannot express (the sensors' biases, gains, offsets and delay, an amplifier lag, core reluctance, saturation, eddy currents, a
 //! second track mode) are simply there. The controller reads the noisy sensors; the logger
 //! writes the same noisy readings, and the voltage with its own noise.
 
@@ -218,6 +218,30 @@ pub fn draw(effect: &str, base: &PlantParams, base_name: &str, rng: &mut Rng) ->
                 "mode2".into()
             }
         },
+        "accel_bias" => {
+            c.insert("accel_bias".into(), rng.sign() * rng.range(0.1, 0.4));
+            String::new()
+        }
+        "accel_gain" => {
+            c.insert("accel_gain".into(), 1.0 + rng.sign() * rng.range(0.05, 0.15));
+            String::new()
+        }
+        "hall_gain" => {
+            c.insert("hall_gain".into(), 1.0 + rng.sign() * rng.range(0.03, 0.08));
+            String::new()
+        }
+        "hall_offset" => {
+            c.insert("hall_offset".into(), rng.sign() * rng.range(5e-3, 1.5e-2));
+            String::new()
+        }
+        "gap_sensor_gain" => {
+            c.insert("gap_sensor_gain".into(), 1.0 + rng.sign() * rng.range(0.03, 0.08));
+            String::new()
+        }
+        "amplifier_lag" => {
+            c.insert("amp_tau".into(), rng.range(3e-4, 1.5e-3));
+            String::new()
+        }
         other => return Err(DiagnoseError::UnknownEffect { effect: other.to_string() }),
     };
     Ok((variant, c))

@@ -210,6 +210,8 @@ pub struct RelationReport<'a> {
     pub rho: f64,
     pub mean: f64,
     pub correlation_with_gap: f64,
+    /// Correlation of the equation error with the relation's own terms (name: correlation).
+    pub correlation_with: std::collections::BTreeMap<&'static str, f64>,
     /// (gap bin centre [m], mean error [σ]).
     pub mean_by_gap_m: &'a [(f64, f64)],
 }
@@ -290,6 +292,7 @@ fn localization_report(loc: &Localization) -> LocalizationReport<'_> {
                 rho: r.rho,
                 mean: r.mean,
                 correlation_with_gap: r.corr_gap,
+                correlation_with: r.corr.iter().copied().collect(),
                 mean_by_gap_m: &r.by_gap,
             })
             .collect(),

@@ -83,9 +83,18 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         s.push_str(&format!("- {line}\n"));
     }
     s.push_str("\n![residual against time](residual_time.png)\n\n![residual against gap](residual_gap.png)\n\n![residual spectrum](residual_spectrum.png)\n\n![residual-input cross-correlation](xcorr.png)\n\n");
-    s.push_str("Equation errors of the individual relations (measured channels only, base model; in units of their noise, 1 = consistent):\n\n| relation | equation | RMS [σ] | mean [σ] | corr. with gap |\n|---|---|---|---|---|\n");
+    s.push_str("Equation errors of the individual relations (measured channels only, base model; in units of their noise, 1 = consistent):\n\n| relation | equation | RMS [σ] | mean [σ] | corr. with gap | corr. with its terms |\n|---|---|---|---|---|---|\n");
     for r in &loc.relations {
-        s.push_str(&format!("| {} | {} | {:.2} | {:+.2} | {:+.2} |\n", r.name, r.equation, r.rho, r.mean, r.corr_gap));
+        let corr: Vec<String> = r.corr.iter().map(|(n, c)| format!("{n} {c:+.2}")).collect();
+        s.push_str(&format!(
+            "| {} | {} | {:.2} | {:+.2} | {:+.2} | {} |\n",
+            r.name,
+            r.equation,
+            r.rho,
+            r.mean,
+            r.corr_gap,
+            corr.join(", ")
+        ));
     }
     s.push_str("\n## Candidates\n\nEach candidate is fitted on the fitting part (Levenberg–Marquardt) and ranked by ρ held out, the normalized RMS of its held-out residuals over all channels (1 = noise); ΔBIC is against the base model on the fitting part (negative: better); the held-out NRMSE is of `");
     s.push_str(&format!("{}` and averaged over the channels; whiteness is the lag-1 autocorrelation of the held-out residuals (below {} in every channel).\n\n| rank | candidate | ρ held out | ΔBIC | ρ fit | NRMSE held out | mean NRMSE | white | parameters |\n|---|---|---|---|---|---|---|---|---|\n", diag.nrmse_channel.name(), WHITE_MAX_LAG1));
