@@ -56,7 +56,7 @@ fn run_case(effect: &'static str, seed: u64, controller: synth::Controller, dist
 #[test]
 fn generated_records_name_the_hidden_effect() {
     let mut cases: Vec<(&'static str, u64, synth::Controller)> = Vec::new();
-    for e in EFFECTS {
+    for e in EFFECTS.into_iter().filter(|e| !SENSOR_EFFECTS.iter().any(|(s, _)| s == e)) {
         for seed in 1..=3 {
             cases.push((e, seed, synth::Controller::Fl));
         }
@@ -109,6 +109,53 @@ fn generated_records_name_the_hidden_effect() {
     for o in named.iter().filter(|o| o.params.len() == 1) {
         let (k, t, f) = &o.params[0];
         assert!(((f - t) / t).abs() < 0.1, "{} seed {}: {k} fitted {f:e}, true {t:e}", o.effect, o.seed);
+    }
+}
+
+/// The sensor and amplifier effects of issue 15 with the stated tolerance of the effect's
+/// size (the parameter's departure from ideal: the bias, offset or lag itself, gain − 1).
+const SENSOR_EFFECTS: [(&str, f64); 6] = [
+    ("accel_bias", 0.05),
+    ("accel_gain", 0.05),
+    ("hall_gain", 0.05),
+    ("hall_offset", 0.05),
+    ("gap_sensor_gain", 0.05),
+    ("amplifier_lag", 0.05),
+];
+
+/// One generated record of each sensor and amplifier effect (FL firmware, 8 s, seed 1, random
+/// size): the effect is named, its parameter comes back within the stated tolerance of its
+/// size, and the held-out NRMSE shrinks to a third.
+#[test]
+fn generated_records_name_the_sensor_and_amplifier_effects() {
+    let out: Vec<_> = SENSOR_EFFECTS
+        .par_iter()
+        .map(|&(effect, tol)| {
+            let o = synth::Options { effect: effect.into(), seed: 1, duration: DURATION, ..Default::default() };
+            let s = synth::synth(&o).unwrap_or_else(|e| panic!("{effect}: {e}"));
+            let t0 = std::time::Instant::now();
+            let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|e| panic!("{effect}: {e}"));
+            (effect, tol, s, dg, t0.elapsed().as_secs_f64())
+        })
+        .collect();
+    for (effect, tol, s, dg, secs) in &out {
+        let (name, truth) = s.effect_params.iter().next().expect("one parameter");
+        let ideal = if name.ends_with("gain") { 1.0 } else { 0.0 };
+        let fitted = dg.chosen.and_then(|i| dg.candidates[i].params.iter().find(|p| &p.name == name).cloned());
+        let runner_up = dg.candidates.iter().find(|c| c.effect != dg.effect).map(|c| format!("{} {:.2}", c.label(), c.rho_holdout));
+        println!(
+            "{effect:<16} -> {:<16} {name} true {truth:.6e} fitted {} | NRMSE {:.4} -> {:.4} | runner-up {} | {secs:.1} s",
+            dg.effect,
+            fitted.as_ref().map_or("-".into(), |p| format!("{:.6e} ± {:.2e} ({:+.1} se)", p.value, p.se, (p.value - truth) / p.se)),
+            dg.nrmse_before,
+            dg.nrmse_after,
+            runner_up.unwrap_or_default()
+        );
+        assert_eq!(dg.effect, *effect, "{effect}: named {} ({})", dg.effect, dg.reason);
+        let f = fitted.expect("the named effect's parameter").value;
+        let size = truth - ideal;
+        assert!(((f - truth) / size).abs() < *tol, "{effect}: {name} fitted {f:e}, true {truth:e} (size {size:e}, tolerance {tol})");
+        assert!(dg.nrmse_after <= dg.nrmse_before / 3.0, "{effect}: NRMSE {:.5} -> {:.5}", dg.nrmse_before, dg.nrmse_after);
     }
 }
 

@@ -650,13 +650,14 @@ pub struct Frozen {
     free: Vec<usize>,
     sigma: [f64; NX],
     windows: Vec<FrozenWindow>,
+    /// The reference model's gap and Hall sensors (its reading of the measured state).
+    sensor: GapSensor,
+    hall: HallSensor,
 }
 
 #[derive(Clone)]
 struct FrozenWindow {
     x0: [f64; NX],
-    /// The reference model's measured initial state (its prior's centre).
-    x0g: [f64; NX],
     /// Sensitivities `S` (residuals × free entries).
     sens: nalgebra::DMatrix<f64>,
     /// Cholesky factor of `SᵀS + P` (P: the prior's weights).
@@ -673,7 +674,7 @@ impl Frozen {
         let windows: Vec<FrozenWindow> = starts
             .par_iter()
             .map(|&k0| {
-                let (f, x0g, sens) = fit_window_full(m, d, k0, setup, &pre);
+                let (f, _, sens) = fit_window_full(m, d, k0, setup, &pre);
                 let sens = sens.unwrap_or_else(|| {
                     let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
                     sensitivity(m, d, k0, setup, &f.x0, &free, &f.r, pre.uc.as_deref(), &mut traj)
@@ -682,10 +683,10 @@ impl Frozen {
                 for (col, &s) in free.iter().enumerate() {
                     h[(col, col)] += 1.0 / (sigma[s] * sigma[s]);
                 }
-                FrozenWindow { x0: f.x0, x0g, sens, chol: h.cholesky() }
+                FrozenWindow { x0: f.x0, sens, chol: h.cholesky() }
             })
             .collect();
-        Frozen { starts: starts.to_vec(), free, sigma, windows }
+        Frozen { starts: starts.to_vec(), free, sigma, windows, sensor: m.sensor, hall: m.hall }
     }
 
     /// Every `step`-th window (for screening many starting points).
@@ -696,22 +697,24 @@ impl Frozen {
             free: self.free.clone(),
             sigma: self.sigma,
             windows: self.windows.iter().step_by(step).cloned().collect(),
+            sensor: self.sensor,
+            hall: self.hall,
         }
     }
 
     /// Can models of `rig` be evaluated on these windows (the same initial-state entries free)?
     /// Only the rig decides: the sensors (gains, offsets, biases, delay) change the readings
     /// and the measured initial state, not which entries are refined or the residual layout
-    /// (that is the channels'), and [`evaluate_frozen`] starts each window from the model's
-    /// own measured state plus the reference's refinement.
+    /// (that is the channels'), and [`evaluate_frozen`] moves each window's start by the
+    /// difference of the two sensors' readings of the measured state.
     pub fn fits(&self, rig: &RigParams) -> bool {
         free_states(rig) == self.free
     }
 }
 
 /// Evaluate `m` on frozen windows (see [`Frozen`]); the same bookkeeping as [`evaluate`]. The
-/// measured initial state (the prior's centre, and the start shifted by the reference's
-/// refinement) is `m`'s own: it depends on the sensors' gains, biases and offsets and the gap
+/// measured initial state (the prior's centre; with other gap or Hall sensors than the
+/// reference's, the start moved by the difference of the readings) is `m`'s own: it depends on the sensors' gains, biases and offsets and the gap
 /// sensor's delay and, without track channels, on the track model.
 pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
     let pre = prepare(m, d, setup);
@@ -723,12 +726,18 @@ pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
             let x0g = initial_guess(m, d, k0, pre.track.as_deref());
             let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
             let mut r = Vec::new();
-            // The reference's refined state relative to its measured one, moved to this
-            // model's measured state (its sensors inverted, its track estimate): a model with
-            // other sensors starts where its own reading of the same data puts it.
+            // A model whose gap sensor (bias, gain) or Hall sensor reads the data differently
+            // starts from the reference's refined state moved by the difference of the two
+            // readings of the measured state (zero for the same sensors). The delay is left to
+            // the correction: shifting the start by the delayed reading's τ·rate as well moved
+            // a fitted delay 25 % off on a generated record (0.51 ms for 0.68 ms, 0.64 without).
             let mut x = w.x0;
-            for &s in &f.free {
-                x[s] += x0g[s] - w.x0g[s];
+            if (m.sensor.bias, m.sensor.gain, m.hall) != (f.sensor.bias, f.sensor.gain, f.hall) {
+                let reference = Model { sensor: GapSensor { delay: m.sensor.delay, ..f.sensor }, hall: f.hall, ..*m };
+                let x_ref = initial_guess(&reference, d, k0, pre.track.as_deref());
+                for &s in &f.free {
+                    x[s] += x0g[s] - x_ref[s];
+                }
             }
             simulate(m, d, k0, setup, &x, pre.uc.as_deref(), &mut traj);
             residuals_into(m, d, k0, setup, &traj, &mut r);

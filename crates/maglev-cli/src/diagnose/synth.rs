@@ -7,8 +7,8 @@
 //! The rig's controller is the paper's feedback-linearization law (or a slow PD) designed for
 //! the *true* plant as far as its parameters can express it (mass with payload, force law,
 //! coil resistance, track stiffness): a rig engineer's controller works on the rig. The effects
-//! it cannot express (the sensors' biases, gains, offsets and delay, an amplifier lag, core reluctance, saturation, eddy currents, a
-//! second track mode) are simply there. The controller reads the noisy sensors; the logger
+//! it cannot express (the sensors' biases, gains, offsets and delay, an amplifier lag, core
+//! reluctance, saturation, eddy currents, a second track mode) are simply there. The controller reads the noisy sensors; the logger
 //! writes the same noisy readings, and the voltage with its own noise.
 
 use super::model::PlantParams;
