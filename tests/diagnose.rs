@@ -237,6 +237,73 @@ fn generated_records_name_the_sensor_and_amplifier_effects() {
     }
 }
 
+/// Records shaped like a real rig's logs: sensor noise low-pass filtered (coloured), loggers
+/// from 1 to 10 kHz (the control at 10 kHz), firmwares other than the one the library was
+/// built on (the seed-000 fast PD through the flux loop, a slow PD, FL with other flux-loop and
+/// track-estimate settings), channels left out. Each names its hidden effect, or `none`.
+#[test]
+fn rig_like_records_coloured_noise_any_rate_any_firmware() {
+    use synth::Controller::{Fl, FlShipped, Pd, PdFast};
+    struct Case {
+        effect: &'static str,
+        seed: u64,
+        controller: synth::Controller,
+        rate: f64,
+        corner: Option<f64>,
+        drop: &'static [&'static str],
+        set: &'static [(&'static str, f64)],
+    }
+    let c = |effect, seed, controller, rate, corner, drop, set| Case { effect, seed, controller, rate, corner, drop, set };
+    let cases = [
+        c("none", 1, PdFast, 1e4, Some(300.0), &["z_track", "v_track"][..], &[][..]),
+        c("none", 2, Fl, 2e3, Some(300.0), &["F_track"][..], &[][..]),
+        c("none", 3, FlShipped, 5e3, Some(500.0), &[][..], &[][..]),
+        c("sensor_delay", 1, Fl, 1e4, Some(300.0), &[][..], &[("gap_sensor_delay", 5e-4)][..]),
+        c("core_reluctance", 1, PdFast, 1e4, Some(300.0), &[][..], &[][..]),
+        c("flux_leakage", 1, Fl, 2e3, Some(300.0), &[][..], &[][..]),
+        c("sensor_bias", 2, FlShipped, 5e3, None, &[][..], &[][..]),
+        c("coil_resistance", 1, Pd, 1e3, None, &[][..], &[][..]),
+        c("mass_offset", 2, FlShipped, 1e4, Some(500.0), &["F_track"][..], &[][..]),
+    ];
+    let out: Vec<_> = cases
+        .par_iter()
+        .map(|k| {
+            let logger = synth::DataLogger { rate: k.rate, drop: k.drop.iter().map(|c| c.to_string()).collect() };
+            let o = synth::Options {
+                effect: k.effect.into(),
+                seed: k.seed,
+                duration: DURATION,
+                controller: k.controller,
+                noise_corner: k.corner,
+                logger,
+                set: k.set.iter().map(|(n, v)| (n.to_string(), *v)).collect(),
+                ..Default::default()
+            };
+            let s = synth::synth(&o).unwrap_or_else(|e| panic!("{}: {e}", k.effect));
+            let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|e| panic!("{}: {e}", k.effect));
+            (s, dg)
+        })
+        .collect();
+    let mut wrong = Vec::new();
+    for (k, (s, dg)) in cases.iter().zip(&out) {
+        let what = format!(
+            "{} seed {} {} {} Hz corner {:?} without {:?}",
+            k.effect,
+            k.seed,
+            k.controller.name(),
+            k.rate,
+            k.corner,
+            k.drop
+        );
+        let ps: Vec<String> = dg.effects.iter().flat_map(|e| e.params.iter()).map(|p| format!("{} {:.4e}", p.name, p.value)).collect();
+        println!("{what}: {} [{}] (truth {:?}); rho {:.2} -> {:.2}", dg.effect, ps.join(", "), s.effect_params, dg.base_rho_holdout, dg.rho_holdout_after());
+        if dg.effect != k.effect {
+            wrong.push(format!("{what}: {} ({})", dg.effect, dg.reason));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
 /// An unmodelled disturbance force on the magnet (not in the library, not logged).
 #[test]
 fn an_effect_outside_the_library_is_unexplained() {
