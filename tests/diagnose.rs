@@ -21,6 +21,8 @@ struct Outcome {
     channel: &'static str,
     /// (parameter, true, fitted)
     params: Vec<(String, f64, f64)>,
+    /// Effects named.
+    n_effects: usize,
     second: String,
 }
 
@@ -51,6 +53,7 @@ fn run_case(effect: &'static str, seed: u64, controller: synth::Controller, dist
         nrmse_after: dg.nrmse_after,
         channel: dg.nrmse_channel.name(),
         params,
+        n_effects: dg.effects.len(),
         second,
     }
 }
@@ -95,6 +98,10 @@ fn generated_records_name_the_hidden_effect() {
     let rate = named.len() as f64 / with.len() as f64;
     println!("identification: {}/{} = {:.1} %", named.len(), with.len(), 100.0 * rate);
     assert!(rate >= 0.9, "named the right effect in {}/{} cases", named.len(), with.len());
+    // One effect hidden, one named: the forward selection adds nothing to it.
+    for o in &named {
+        assert!(o.n_effects == 1, "{} seed {}: named {} effects ({})", o.effect, o.seed, o.n_effects, o.second);
+    }
     for o in out.iter().filter(|o| o.effect == "none") {
         assert_eq!(o.answer, "none", "none case seed {} ({}) was named {}", o.seed, o.controller.name(), o.answer);
     }
@@ -241,6 +248,7 @@ fn generated_records_name_the_sensor_and_amplifier_effects() {
 /// from 1 to 10 kHz (the control at 10 kHz), firmwares other than the one the library was
 /// built on (the seed-000 fast PD through the flux loop, a slow PD, FL with other flux-loop and
 /// track-estimate settings), channels left out. Each names its hidden effect, or `none`.
+/// (Not here, a known limit, docs/diagnosis.md: the shipped FL firmware logged below 10 kHz.)
 #[test]
 fn rig_like_records_coloured_noise_any_rate_any_firmware() {
     use synth::Controller::{Fl, FlShipped, Pd, PdFast};
@@ -256,12 +264,14 @@ fn rig_like_records_coloured_noise_any_rate_any_firmware() {
     let c = |effect, seed, controller, rate, corner, drop, set| Case { effect, seed, controller, rate, corner, drop, set };
     let cases = [
         c("none", 1, PdFast, 1e4, Some(300.0), &["z_track", "v_track"][..], &[][..]),
-        c("none", 2, Fl, 2e3, Some(300.0), &["F_track"][..], &[][..]),
-        c("none", 3, FlShipped, 5e3, Some(500.0), &[][..], &[][..]),
+        c("none", 2, Fl, 2e3, Some(300.0), &[][..], &[][..]),
+        c("none", 3, FlShipped, 1e4, Some(500.0), &["F_track"][..], &[][..]),
+        c("none", 4, Pd, 2.5e3, Some(300.0), &["a_magnet"][..], &[][..]),
         c("sensor_delay", 1, Fl, 1e4, Some(300.0), &[][..], &[("gap_sensor_delay", 5e-4)][..]),
         c("core_reluctance", 1, PdFast, 1e4, Some(300.0), &[][..], &[][..]),
         c("flux_leakage", 1, Fl, 2e3, Some(300.0), &[][..], &[][..]),
-        c("sensor_bias", 2, FlShipped, 5e3, None, &[][..], &[][..]),
+        c("sensor_bias", 2, Fl, 5e3, None, &[][..], &[][..]),
+        c("sensor_bias", 3, FlShipped, 1e4, Some(300.0), &[][..], &[][..]),
         c("coil_resistance", 1, Pd, 1e3, None, &[][..], &[][..]),
         c("mass_offset", 2, FlShipped, 1e4, Some(500.0), &["F_track"][..], &[][..]),
     ];
@@ -286,19 +296,26 @@ fn rig_like_records_coloured_noise_any_rate_any_firmware() {
         .collect();
     let mut wrong = Vec::new();
     for (k, (s, dg)) in cases.iter().zip(&out) {
-        let what = format!(
-            "{} seed {} {} {} Hz corner {:?} without {:?}",
-            k.effect,
-            k.seed,
-            k.controller.name(),
-            k.rate,
-            k.corner,
-            k.drop
-        );
+        let what = format!("{} seed {} {} {} Hz corner {:?} without {:?}", k.effect, k.seed, k.controller.name(), k.rate, k.corner, k.drop);
         let ps: Vec<String> = dg.effects.iter().flat_map(|e| e.params.iter()).map(|p| format!("{} {:.4e}", p.name, p.value)).collect();
-        println!("{what}: {} [{}] (truth {:?}); rho {:.2} -> {:.2}", dg.effect, ps.join(", "), s.effect_params, dg.base_rho_holdout, dg.rho_holdout_after());
+        println!(
+            "{what}: {} [{}] (truth {:?}); rho {:.2} -> {:.2}",
+            dg.effect,
+            ps.join(", "),
+            s.effect_params,
+            dg.base_rho_holdout,
+            dg.rho_holdout_after()
+        );
         if dg.effect != k.effect {
             wrong.push(format!("{what}: {} ({})", dg.effect, dg.reason));
+            continue;
+        }
+        // The hidden effect's parameters within 3 % (the first effect's values).
+        for (name, t) in s.effect_params.iter().filter(|(n, _)| n.as_str() != "force_model") {
+            match dg.effects[0].params.iter().find(|p| &p.name == name) {
+                Some(p) if ((p.value - t) / t).abs() < 0.03 => {}
+                p => wrong.push(format!("{what}: {name} fitted {:?}, true {t:e}", p.map(|p| p.value))),
+            }
         }
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));

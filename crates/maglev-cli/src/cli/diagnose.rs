@@ -93,7 +93,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         );
     }
     for (k, s) in diag.steps.iter().enumerate() {
-        println!("effect {} added to {} (held out {:.3} before):", k + 2, diag.effects[..=k].iter().map(|e| e.label()).collect::<Vec<_>>().join(" + "), s.rho_before);
+        println!(
+            "effect {} added to {} (held out {:.3} before):",
+            k + 2,
+            diag.effects[..=k].iter().map(|e| e.label()).collect::<Vec<_>>().join(" + "),
+            s.rho_before
+        );
         for c in &s.ranked {
             println!(
                 "  + {:<28} {:>9.3} {:>10.0} {:>8.3} {:>10.5} {:>10.5} {:>6.1}s",

@@ -233,13 +233,17 @@ pub const MAX_EFFECTS: usize = 3;
 pub const RHO_STEP: f64 = 0.95;
 /// Where the model is already within the noise, a further effect (or a first one) must still
 /// lower the held-out normalized RMS by this factor.
-pub const RHO_SMALL_STEP: f64 = 1.0;
+pub const RHO_SMALL_STEP: f64 = 0.99;
+/// ... and be far more decisive than [`DBIC_MIN`]: below the noise the estimated noise model
+/// has absorbed part of any misfit, and small gains of the likelihood are no longer evidence
+/// (a lag candidate that only smooths the input of a slow logger gains some hundreds).
+pub const DBIC_STRONG: f64 = -1000.0;
 
 /// Forward selection from the first round's pick: fit every remaining effect of the library
 /// jointly with the chosen ones on windows refined with the model so far, and add the best if
 /// it is decisively better (ΔBIC < [`DBIC_MIN`] against that model) and predicts the held-out
-/// part better (by [`RHO_STEP`] while the model so far is above [`RHO_NONE`], by
-/// [`RHO_SMALL_STEP`] below); stop otherwise, or at [`MAX_EFFECTS`].
+/// part better (by [`RHO_STEP`] while the model so far is above [`RHO_NONE`]; below it by
+/// [`RHO_SMALL_STEP`] with ΔBIC < [`DBIC_STRONG`]); stop otherwise, or at [`MAX_EFFECTS`].
 #[allow(clippy::too_many_arguments)]
 fn select_more(
     lib: &[Candidate],
@@ -287,9 +291,9 @@ fn select_more(
         }
         pb.finish_and_clear();
         ranked.sort_by(|a, b| a.rho_holdout.partial_cmp(&b.rho_holdout).unwrap_or(std::cmp::Ordering::Equal));
-        let step = if cur_rho > RHO_NONE { RHO_STEP } else { RHO_SMALL_STEP };
+        let (step, dbic) = if cur_rho > RHO_NONE { (RHO_STEP, DBIC_MIN) } else { (RHO_SMALL_STEP, DBIC_STRONG) };
         let qualified: Vec<usize> = (0..ranked.len())
-            .filter(|&i| ranked[i].error.is_none() && ranked[i].delta_bic < DBIC_MIN && ranked[i].rho_holdout < step * cur_rho)
+            .filter(|&i| ranked[i].error.is_none() && ranked[i].delta_bic < dbic && ranked[i].rho_holdout < step * cur_rho)
             .collect();
         let Some(&best) = qualified.first() else {
             stopped = ranked;
@@ -633,7 +637,7 @@ pub fn decide(
 ) -> (String, Option<usize>, String, Option<usize>) {
     // Within the noise, and no candidate both decisively better on the fitting part and
     // better on the held-out part (an effect the noise model would otherwise absorb).
-    let better = ranked.iter().any(|c| c.error.is_none() && c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_SMALL_STEP * base_rho_hold);
+    let better = ranked.iter().any(|c| c.error.is_none() && c.delta_bic < DBIC_STRONG && c.rho_holdout < RHO_SMALL_STEP * base_rho_hold);
     if base_rho_fit <= RHO_NONE && base_rho_hold <= RHO_NONE && base_white && !better {
         return (
             "none".into(),
@@ -851,7 +855,8 @@ fn diagnose_excluding(
     // last joint fit: `last.before` holds the earlier ones, latest first.
     let mut effects: Vec<Selected> = Vec::new();
     if let (Some(last), Some(i)) = (last, pick) {
-        let order = std::iter::once((results[i].effect, results[i].variant)).chain(steps.iter().map(|s| (s.chosen.effect, s.chosen.variant)));
+        let order =
+            std::iter::once((results[i].effect, results[i].variant)).chain(steps.iter().map(|s| (s.chosen.effect, s.chosen.variant)));
         let values = last.before.iter().rev().chain(std::iter::once(&last.params));
         effects = order.zip(values).map(|((e, v), p)| Selected::of(e, v, p)).collect();
     }
@@ -870,7 +875,17 @@ fn diagnose_excluding(
             reason = format!(
                 "{names} together predict the held-out part: residuals at {after_hold:.2} times the noise (base {:.2}); {}",
                 base_hold_eval.rho(),
-                steps.iter().map(|s| format!("adding {} to the model before it: ΔBIC = {:.0}, held-out {:.2} -> {:.2}", s.chosen.label(), s.chosen.delta_bic, s.rho_before, s.chosen.rho_holdout)).collect::<Vec<_>>().join("; ")
+                steps
+                    .iter()
+                    .map(|s| format!(
+                        "adding {} to the model before it: ΔBIC = {:.0}, held-out {:.2} -> {:.2}",
+                        s.chosen.label(),
+                        s.chosen.delta_bic,
+                        s.rho_before,
+                        s.chosen.rho_holdout
+                    ))
+                    .collect::<Vec<_>>()
+                    .join("; ")
             );
         }
     } else if chosen.is_none() {

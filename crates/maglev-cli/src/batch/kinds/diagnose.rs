@@ -102,7 +102,11 @@ impl Kind for Diagnose {
             .flat_map(|e| e.params.iter())
             .map(|p| Parameter { name: p.name.clone(), value: p.value, se: p.se, unit: p.unit.clone() })
             .collect();
-        let effect = if diag.effects.len() > 1 { diag.effects.iter().map(|e| e.effect).collect::<Vec<_>>().join(" + ") } else { diag.effect.clone() };
+        let effect = if diag.effects.len() > 1 {
+            diag.effects.iter().map(|e| e.effect).collect::<Vec<_>>().join(" + ")
+        } else {
+            diag.effect.clone()
+        };
         Ok(Output {
             effect,
             parameters,
