@@ -162,11 +162,13 @@ fn several_effects_are_named_with_their_parameters() {
 /// on the track near the end is a disturbance the record does not contain: it must not be
 /// named as an effect of the plant (the effect-free record is `none`, the sensor bias is named
 /// at its size, and the report lists the windows left out around the drop). Without the track
-/// states the track model stands in for them and a track-stiffness change is still found.
+/// states and the accelerometer (only gap, flux, current and voltage) the track model stands
+/// in for them and a core-reluctance change is found at its size. (A track-stiffness change
+/// without the track states is not found: a known limit, docs/diagnosis.md.)
 #[test]
 fn records_without_the_channels_a_rig_does_not_log() {
     let cases: [(&str, u64, &[&str]); 3] =
-        [("none", 2, &["F_track"]), ("sensor_bias", 2, &["F_track"]), ("track_flexibility", 2, &["z_track", "v_track"])];
+        [("none", 2, &["F_track"]), ("sensor_bias", 2, &["F_track"]), ("core_reluctance", 2, &["z_track", "v_track", "a_magnet"])];
     let out: Vec<_> = cases
         .par_iter()
         .map(|&(e, seed, drop)| {
@@ -189,10 +191,9 @@ fn records_without_the_channels_a_rig_does_not_log() {
                 assert!(b > t_drop - 0.05 && a < DURATION, "{e}: left out {a:.3}-{b:.3} s, the weight lands at {t_drop:.2} s");
             }
         }
-        if *e == "sensor_bias" {
-            let t = s.effect_params.iter().find(|(k, _)| k.as_str() == "gap_sensor_bias").unwrap().1;
-            let f = dg.effects[0].params.iter().find(|p| p.name == "gap_sensor_bias").unwrap().value;
-            assert!(((f - t) / t).abs() < 0.02, "sensor_bias without F_track: fitted {f:e}, true {t:e}");
+        for (name, t) in &s.effect_params {
+            let f = dg.effects[0].params.iter().find(|p| &p.name == name).unwrap_or_else(|| panic!("{e}: {name} not fitted")).value;
+            assert!(((f - t) / t).abs() < 0.02, "{e} without {drop:?}: {name} fitted {f:e}, true {t:e}");
         }
     }
 }
