@@ -222,7 +222,7 @@ fn documented_crossing_row(page: &str, law: crossing::Law, v: f64) -> (f64, f64)
     let start = page.find("<!-- crossing summary").expect("docs/coupling.md lacks the crossing table");
     let title = match law {
         crossing::Law::FeedbackLinearization => "FL (rigid-track law)",
-        crossing::Law::Elastic => "FL (elastic design, told the first mode at midspan)",
+        crossing::Law::Elastic => "FL (moving-load design)",
         crossing::Law::Pd => "PD",
     };
     let row = page[start..]

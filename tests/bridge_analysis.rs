@@ -100,10 +100,11 @@ fn bridge_drop_scenario_compares_the_two_estimates() {
 
 /// The crossing over three spans: the magnet passes from the approach over spans 1, 2, 3 to
 /// the far side (GuidewayBeam's `span` output), levitating throughout with every controller;
-/// the elastic FL design (told the first mode at midspan) moves the gap less than the
-/// rigid-track law at every speed, and the table of docs/coupling.md is this run.
+/// the FL design for the moving load moves the gap less than PD (its own run, from the same
+/// master) and than the rigid-track law at every speed of the grid (issue 14), and the table
+/// of docs/coupling.md is this run.
 #[test]
-fn crossing_over_a_row_of_spans_with_the_elastic_design() {
+fn crossing_over_a_row_of_spans_fl_beats_pd_at_every_speed() {
     let dir = &common::fmus().dir;
     let page = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/coupling.md")).unwrap();
     let start = page.find("<!-- crossing summary").expect("docs/coupling.md lacks the crossing table");
@@ -132,6 +133,12 @@ fn crossing_over_a_row_of_spans_with_the_elastic_design() {
             gap.push((law, s.max_gap_error));
         }
         let of = |l: crossing::Law| gap.iter().find(|g| g.0 == l).unwrap().1;
+        assert!(
+            of(crossing::Law::Elastic) < of(crossing::Law::Pd),
+            "{v} m/s: FL (moving-load design) {:.0} um, PD {:.0} um",
+            of(crossing::Law::Elastic) * 1e6,
+            of(crossing::Law::Pd) * 1e6
+        );
         assert!(
             of(crossing::Law::Elastic) < of(crossing::Law::FeedbackLinearization),
             "{v} m/s: elastic {:.0} um, rigid-track law {:.0} um",

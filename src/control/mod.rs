@@ -8,5 +8,6 @@
 pub mod dem_control;
 pub mod feedback_linearization;
 pub mod flux_loop;
+pub mod moving_load;
 pub mod observer;
 pub mod pd;

@@ -14,6 +14,7 @@
 //! as one that exchanges initial values, provided the plant is not levitating at the start.
 
 use crate::control::feedback_linearization::{z_rigid, Gains, TrackConstants, TrackLaw};
+use crate::control::moving_load::{self, Spans, TrackAtMagnet};
 use crate::control::observer::{self, Observer};
 use crate::control::{flux_loop, pd};
 use fmi2_export::{Logger, Model, StepError};
@@ -70,8 +71,10 @@ enum Law {
 struct Config {
     law: Law,
     force: ForceLaw,
-    /// `None`: rigid-track law (dynamic extension).
+    /// `None`: rigid-track law (dynamic extension), or the moving load.
     track: Option<TrackConstants>,
+    /// `track_model = 3`: the row of spans under the moving magnet (its law, ML6).
+    moving: Option<Spans>,
     /// The same, compiled for the sample path (eq 40, 41, erratum 5).
     track_law: Option<TrackLaw>,
     /// Eq (47) with its constant computed once.
@@ -116,6 +119,8 @@ struct Run {
     /// The measured gap at the previous communication point and the step that followed it
     /// (the gap rate).
     gap_prev: Option<(f64, f64)>,
+    /// `track_model = 3`: the model of the span under the magnet.
+    girder: Option<moving_load::Girder>,
 }
 
 impl LevitationController {
@@ -129,7 +134,12 @@ impl LevitationController {
                 }
                 Some(TrackConstants { m1: v.m1, modal_mass: track::modal_mass(v.m2, v.phi1), omega: (v.k_t / v.m2).sqrt() })
             }
-            c => return Err(format!("track_model = {c}: expected 0, 1 or 2")),
+            3 => None,
+            c => return Err(format!("track_model = {c}: expected 0, 1, 2 or 3")),
+        };
+        let moving = match v.track_model {
+            3 => Some(Spans::new(v.L, v.n_spans, v.x0, v.V, v.m2, v.k_t, v.zeta_t, v.a_support)?),
+            _ => None,
         };
         let law = match v.mode {
             0 => Law::FeedbackLinearization,
@@ -162,6 +172,7 @@ impl LevitationController {
             law,
             force,
             track,
+            moving,
             track_law: track.map(|t| t.compile()),
             inverse: force.inverse(),
             resistive_gain: flux_loop::resistive_gain(v.R, v.N),
@@ -239,13 +250,16 @@ impl LevitationController {
 
 impl Run {
     /// Start the observer and the force integrator from a first measurement.
-    fn start(&mut self, cfg: &Config, m: &Measurement) -> Result<(), String> {
+    fn start(&mut self, cfg: &Config, m: &Measurement, t: f64) -> Result<(), String> {
         let mut obs = LevitationController::make_observer(cfg)?;
         let f_hat = cfg.force.force(m.b, m.gap.max(1e-6));
-        let w = match (cfg.track, cfg.measured_track) {
-            (Some(t), false) => LevitationController::track_load(cfg, m, f_hat) / (t.modal_mass * t.omega * t.omega),
-            (Some(_), true) => m.z_track,
-            (None, _) => 0.0,
+        let load = LevitationController::track_load(cfg, m, f_hat);
+        self.girder = cfg.moving.map(|s| moving_load::Girder::new(s, cfg.ts, t, load));
+        let w = match (cfg.track, cfg.measured_track, self.girder.as_mut()) {
+            (_, _, Some(g)) => g.track(t, load).w,
+            (Some(t), false, _) => load / (t.modal_mass * t.omega * t.omega),
+            (Some(_), true, _) => m.z_track,
+            (None, _, _) => 0.0,
         };
         obs.x = [m.gap + w, 0.0, w, if cfg.measured_track { m.v_track } else { 0.0 }, 0.0];
         self.obs = Some(obs);
@@ -254,14 +268,25 @@ impl Run {
         Ok(())
     }
 
-    /// One controller sample: observer update, law, flux loop. Writes the outputs.
-    fn sample(&mut self, cfg: &Config, m: &Measurement, v: &mut Vars) {
+    /// One controller sample on the measurement taken at `t` [s since the first communication
+    /// point]: observer update, law, flux loop. Writes the outputs.
+    fn sample(&mut self, cfg: &Config, m: &Measurement, t: f64, v: &mut Vars) {
         let obs = self.obs.as_mut().expect("started");
         let gap = m.gap.max(1e-6);
         let f_hat = cfg.force.force(m.b, gap);
-        let y = LevitationController::observer_output(cfg, m);
-        obs.update(y, [m.a_magnet, LevitationController::track_load(cfg, m, f_hat)], cfg.ts);
-        let (x3, x4) = LevitationController::track_states(cfg, obs, m);
+        let load = LevitationController::track_load(cfg, m, f_hat);
+        // The moving load: the track under the magnet from the model (ML1-ML5), for the
+        // observer as measured track states are and for the law.
+        let moving: Option<TrackAtMagnet> = self.girder.as_mut().map(|g| g.track(t, load));
+        let y = match moving {
+            Some(tr) => m.gap + tr.w,
+            None => LevitationController::observer_output(cfg, m),
+        };
+        obs.update(y, [m.a_magnet, load], cfg.ts);
+        let (x3, x4) = match moving {
+            Some(tr) => (tr.w, tr.w_dot),
+            None => LevitationController::track_states(cfg, obs, m),
+        };
         let x1 = obs.x[observer::Z_M];
         let x2 = obs.x[observer::V_M];
         let gap_rate = x2 - x4;
@@ -270,6 +295,7 @@ impl Run {
             Law::FeedbackLinearization => {
                 let gains = Gains { a1: v.a1, a2: v.a2, a3: v.a3, a4: v.a4 };
                 match cfg.track_law {
+                    _ if moving.is_some() => moving_load::force(cfg.m1, v.kp, v.kd, m.gap, gap_rate, m.gap_ref, moving.as_ref().unwrap()),
                     Some(t) => {
                         let z = t.z(&[x1, x2, x3, x4]);
                         t.force(x3, gains.v(&z, t.z1_ref(m.gap_ref)))
@@ -304,6 +330,9 @@ impl Run {
         v.v_track_est = x4;
         v.gap_rate_est = gap_rate;
         v.a_bias_est = obs.x[observer::BIAS];
+        if let Some(g) = self.girder.as_mut() {
+            g.advance(t, load);
+        }
     }
 
     /// The sample at the next instant: off before `t_on`, else start the observer if it is
@@ -314,11 +343,14 @@ impl Run {
             // Off (before t_on): hold u = 0, ignore the inputs.
             LevitationController::write_off(v);
         } else {
+            // The time the (delayed) measurement was taken.
+            let taken = self.samples_taken.saturating_sub(cfg.delay_samples as u64).max(cfg.first_sample);
+            let t = taken as f64 * cfg.ts;
             if self.obs.is_none() {
-                self.start(cfg, m_now).map_err(StepError::Error)?;
+                self.start(cfg, m_now, t).map_err(StepError::Error)?;
             }
             let m = self.delayed(cfg, *m_now);
-            self.sample(cfg, &m, v);
+            self.sample(cfg, &m, t, v);
         }
         self.samples_taken += 1;
         Ok(())
@@ -368,8 +400,8 @@ impl Model for LevitationController {
         // committing the observer (so that the first sample starts from the same point).
         let m = Self::measure(v);
         let mut probe = self.run.clone();
-        probe.start(&cfg, &m)?;
-        probe.sample(&cfg, &m, v);
+        probe.start(&cfg, &m, 0.0)?;
+        probe.sample(&cfg, &m, 0.0, v);
         Ok(())
     }
 

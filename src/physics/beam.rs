@@ -114,7 +114,7 @@ pub fn modal_acceleration(q_force_n: f64, modal_mass_kg: f64, omega: f64, zeta: 
 }
 
 /// Exact transition matrix of `y'' + 2ζω y' + ω² y = 0` over `dt` (`0 ≤ ζ < 1`).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Oscillator {
     a: [[f64; 2]; 2],
     /// `1/ω²` [s²] and `2ζ/ω³` [s³] of the ramp's particular solution.

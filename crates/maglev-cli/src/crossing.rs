@@ -7,12 +7,15 @@
 //! skids on the rigid approach, `T_ENTRY` before the span; levitation is switched on at
 //! `T_ON` (the controller's `t_on`) and has settled at 5 mm when the magnet reaches the span
 //! at x = 0. It crosses at V and runs on over the rigid far side while the girder rings.
-//! Both controllers run their rigid-track form (`track_model = 0`: the feedback
-//! linearization's dynamic-extension law, or the PD law, each with the magnet-only observer):
-//! the elastic-track law needs the track's modal mass at the magnet, which changes along the
-//! span (`m2/(2 sin²(πx/L))`) and is infinite on the approach, and with a fixed one-mode
-//! design it cannot even hold the gap on the rigid approach. The girder is then a
-//! disturbance both controllers reject through the gap and accelerometer signals.
+//! Three controllers: the FL design for the moving load ([`Law::Elastic`], controller
+//! `track_model = 3`, [`told_moving_load`]: the gap linearized on the span's first mode seen
+//! from the moving magnet, `maglev_fmu::control::moving_load`), and the rigid-track forms of
+//! feedback linearization and of the PD law (`track_model = 0`, the magnet-only observer), to
+//! which the girder is a disturbance rejected through the gap and accelerometer signals.
+//! Seed 000's elastic-track law (`track_model = 1`) needs the track's modal mass at the
+//! magnet, which changes along the span (`m2/(2 sin²(πx/L))`) and is infinite at the
+//! supports; told the first mode at midspan it moved the gap by 0.33–0.94 mm here (before the
+//! moving-load design, docs/bridges.md).
 //!
 //! With the magnet off the span and not levitating at the start, the zero inputs fmpy's
 //! `simulate_ssp` sends on its first step are the true values, so this system's SSP archive
@@ -45,9 +48,10 @@ pub enum Law {
     /// Seed 000 feedback linearization in its rigid-track form (controller `mode = 0`,
     /// `track_model = 0`: the dynamic extension), the crossing's FL before issue 14.
     FeedbackLinearization,
-    /// The FL design for an elastic guideway: the controller's defaults (the kinematic track
-    /// estimate) told the span's first mode at midspan (`track_model = 1`, `m2 = ρA L`,
-    /// `phi1 = 1`, `k_t = m2 ω1²`; [`crate::bridge::told_first_mode_at_midspan`]).
+    /// The FL design for an elastic guideway under the moving magnet (`track_model = 3`,
+    /// [`told_moving_load`]): the gap linearized on the span's first mode seen from the moving
+    /// magnet plus the static rest of the modes, outer gains kp = 4e4 1/s², kd = 283 1/s, the
+    /// support crossings taken at `a_support` = 4.9 m/s².
     Elastic,
     /// Conventional PD gap law (`mode = 1`, kp = 4e4 1/s², kd = 283 1/s).
     Pd,
@@ -72,7 +76,7 @@ impl Law {
     }
     pub fn title(self) -> &'static str {
         match self {
-            Law::Elastic => "FL (elastic design, told the first mode at midspan)",
+            Law::Elastic => "FL (moving-load design)",
             Law::FeedbackLinearization => "FL (rigid-track law)",
             Law::Pd => "PD",
         }
@@ -132,7 +136,7 @@ pub fn spec(v: f64, law: Law) -> Result<SystemSpec, String> {
     ctrl.set("t_on", T_ON);
     match law {
         Law::Elastic => {
-            for (k, x) in crate::bridge::told_first_mode_at_midspan(&g) {
+            for (k, x) in told_moving_load(&g) {
                 ctrl.set(k, x);
             }
         }
@@ -141,6 +145,24 @@ pub fn spec(v: f64, law: Law) -> Result<SystemSpec, String> {
     // A whole number of communication steps (FMUs refuse to step past their stop time).
     s.t_end = ((T_ENTRY + N_SPANS as f64 * g.span / v + T_AFTER) / s.h).ceil() * s.h;
     Ok(s)
+}
+
+/// The FL design for the moving load (controller `track_model = 3`,
+/// `maglev_fmu::control::moving_load`): the row of spans and the magnet's motion along it as
+/// `GuidewayBeam` has them (`L`, `n_spans`, `x0`, `V`), and the span's first mode as for a
+/// standing load (`m2 = ρA L`, `k_t = m2 ω1²`, `zeta_t = ζ`).
+pub fn told_moving_load(g: &Girder) -> Vec<(&'static str, f64)> {
+    let m2 = g.mass();
+    vec![
+        ("track_model", 3.0),
+        ("m2", m2),
+        ("k_t", m2 * g.omega1().powi(2)),
+        ("zeta_t", g.zeta),
+        ("L", g.span),
+        ("n_spans", N_SPANS as f64),
+        ("x0", g.x0),
+        ("V", g.speed),
+    ]
 }
 
 /// Variables recorded in a crossing run.
