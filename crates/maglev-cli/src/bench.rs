@@ -404,14 +404,13 @@ fn time_command(maglev: &Path, args: &[String]) -> anyhow::Result<Duration> {
     Ok(d)
 }
 
-/// A 12 s, 10 kHz record of the closed loop (plant outputs, controller outputs, time) as the
-/// built-in master writes it, for `maglev diagnose`.
-/// A 12 s, 10 kHz rig record in the measured-data format with a hidden effect
+/// A rig record of `seconds` at 10 kHz in the measured-data format with a hidden effect
 /// (`maglev synth-record`, not timed), and the `maglev diagnose` command that analyses it.
-fn diagnose_run(maglev: &Path, dir: &Path) -> anyhow::Result<Duration> {
+fn diagnose_run(maglev: &Path, dir: &Path, seconds: f64) -> anyhow::Result<Duration> {
     let record = dir.join("record.csv");
+    let duration = seconds.to_string();
     let synth: Vec<String> =
-        ["synth-record", "--effect", "flux_leakage", "--seed", "1", "--duration", "12", "--base", "rig-fitted", "--out"]
+        ["synth-record", "--effect", "flux_leakage", "--seed", "1", "--duration", &duration, "--base", "rig-fitted", "--out"]
             .iter()
             .map(|s| s.to_string())
             .chain([record.display().to_string()])
@@ -717,12 +716,16 @@ fn command_rows(t: &mut Table, o: &Options) -> anyhow::Result<()> {
         Some(m) if has_command(m, "diagnose") => {
             let tmp = std::env::temp_dir().join(format!("maglev-bench-diag-{}", std::process::id()));
             std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-            match diagnose_run(m, &tmp) {
-                Ok(d) => t.ours(
-                    "`maglev diagnose --base rig-fitted`, 12 s record at 10 kHz (synth-record, flux leakage)",
-                    format!("{:.2} s", d.as_secs_f64()),
-                ),
-                Err(e) => t.ours("`maglev diagnose`, 12 s record at 10 kHz", format!("failed: {e:#}")),
+            // The wall time, and the diagnosis time per second of record (a ratio: below 1,
+            // faster than the record).
+            for seconds in [12.0, 120.0] {
+                match diagnose_run(m, &tmp, seconds) {
+                    Ok(d) => t.ours(
+                        &format!("`maglev diagnose --base rig-fitted`, {seconds} s record at 10 kHz (synth-record, flux leakage): wall time, and per second of record"),
+                        format!("{:.2} s, {:.3} s/s", d.as_secs_f64(), d.as_secs_f64() / seconds),
+                    ),
+                    Err(e) => t.ours(&format!("`maglev diagnose`, {seconds} s record at 10 kHz"), format!("failed: {e:#}")),
+                }
             }
             let _ = std::fs::remove_dir_all(&tmp);
         }
