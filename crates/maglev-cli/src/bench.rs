@@ -718,7 +718,7 @@ fn command_rows(t: &mut Table, o: &Options) -> anyhow::Result<()> {
             std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
             // The wall time, and the diagnosis time per second of record (a ratio: below 1,
             // faster than the record).
-            for seconds in [12.0, 120.0] {
+            for seconds in [12.0, 600.0] {
                 match diagnose_run(m, &tmp, seconds) {
                     Ok(d) => t.ours(
                         &format!("`maglev diagnose --base rig-fitted`, {seconds} s record at 10 kHz (synth-record, flux leakage): wall time, and per second of record"),
