@@ -66,13 +66,22 @@ fn the_default_sweep_on_slurm_is_byte_for_byte_the_local_one() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
-/// report.json without its timing fields (`timing_s`, each candidate's `seconds`).
+/// report.json without its timing fields (`timing_s`, and every candidate's `seconds`: in
+/// `candidates`, the forward selection's rounds and its stop).
 fn without_timing(text: &str) -> serde_json::Value {
-    let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
-    v.as_object_mut().unwrap().remove("timing_s");
-    for c in v["candidates"].as_array_mut().unwrap() {
-        c.as_object_mut().unwrap().remove("seconds");
+    fn strip(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(m) => {
+                m.remove("timing_s");
+                m.remove("seconds");
+                m.values_mut().for_each(strip);
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
+            _ => {}
+        }
     }
+    let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
+    strip(&mut v);
     v
 }
 
