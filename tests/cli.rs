@@ -17,6 +17,14 @@ fn unknown_commands_and_arguments_are_errors_that_name_them() {
     let out = maglev().args(["bench", "--steps", "many"]).output().unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--steps needs a number"));
+    // --set cannot reach the crossing's fixed configuration: refused, not silently ignored.
+    let out = maglev().args(["simulate", "crossing", "--set", "controller.k_t=1e4", "--out", "/nonexistent-maglev-out"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--set does not apply to scenario 'crossing'"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 #[test]

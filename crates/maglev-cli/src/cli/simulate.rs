@@ -44,6 +44,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             .collect();
         anyhow::bail!("unknown scenario '{which}' (scenarios: {}; see `maglev help`)", names.join(", "));
     };
+    // The crossing and the bridge drop have a fixed configuration (docs/bridges.md): --set does
+    // not reach them, so it is refused rather than silently ignored.
+    if !a.set.is_empty() && list.is_empty() && dem_list.is_empty() {
+        anyhow::bail!(
+            "--set does not apply to scenario '{which}': the crossing and the bridge drop run a fixed configuration (docs/bridges.md; `maglev crossing` runs grids)"
+        );
+    }
     if a.ideal_current && !list.is_empty() && dem_list.is_empty() {
         anyhow::bail!("--ideal-current is only supported for the dem-* scenarios");
     }
@@ -86,6 +93,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     if crossing {
         println!();
+        if !a.set.is_empty() {
+            println!("(--set does not apply to the crossing and the bridge drop: they run a fixed configuration)");
+        }
         run_crossing(out).context("scenario crossing")?;
     }
     if bridge {
