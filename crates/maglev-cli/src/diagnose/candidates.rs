@@ -50,21 +50,12 @@ pub enum Kind {
     Eq21,
     Eq19,
     Eq16,
-    CoreReluctance,
     Saturation,
     Eddy,
-    Delay,
-    Bias,
-    Resistance,
-    Mass,
-    TrackStiffness,
     TrackMode2,
-    AccelBias,
-    AccelGain,
-    HallGain,
-    HallOffset,
-    GapGain,
-    AmpLag,
+    /// The fitted parameters are MaglevPlant parameters of the same names, set directly;
+    /// their units, in order.
+    Direct(&'static [&'static str]),
 }
 
 #[derive(Debug, Clone)]
@@ -99,23 +90,13 @@ impl Candidate {
                 set("force_model", 1.0);
                 set("k_eq16", theta[0]);
             }
-            Kind::CoreReluctance => set("l_core", theta[0]),
             Kind::Saturation => set("B_sat", if theta[0] > 0.0 { 1.0 / theta[0].sqrt() } else { 0.0 }),
             Kind::Eddy => set("R_eddy", if theta[0] > 0.0 { 1.0 / theta[0] } else { 0.0 }),
-            Kind::Delay => set("gap_sensor_delay", theta[0]),
-            Kind::Bias => set("gap_sensor_bias", theta[0]),
-            Kind::Resistance => set("R", theta[0]),
-            Kind::Mass => set("m_payload", theta[0]),
-            Kind::TrackStiffness => {
-                set("k_t", theta[0]);
-                set("zeta_t", theta[1]);
+            Kind::Direct(_) => {
+                for (q, t) in self.params.iter().zip(theta) {
+                    set(q.name, *t);
+                }
             }
-            Kind::AccelBias => set("accel_bias", theta[0]),
-            Kind::AccelGain => set("accel_gain", theta[0]),
-            Kind::HallGain => set("hall_gain", theta[0]),
-            Kind::HallOffset => set("hall_offset", theta[0]),
-            Kind::GapGain => set("gap_sensor_gain", theta[0]),
-            Kind::AmpLag => set("amp_tau", theta[0]),
             Kind::TrackMode2 => {
                 set("f_mode2", theta[0]);
                 set("m_mode2", theta[1]);
@@ -136,7 +117,6 @@ impl Candidate {
             Kind::Eq21 => vec![v("force_model", 3.0, 0.0, ""), v("k1", theta[0], se[0], "N.m/T2"), v("k2", theta[1], se[1], "m")],
             Kind::Eq19 => vec![v("force_model", 2.0, 0.0, ""), v("k_eq19", theta[0], se[0], "N.m/T2")],
             Kind::Eq16 => vec![v("force_model", 1.0, 0.0, ""), v("k_eq16", theta[0], se[0], "N.m2/T2")],
-            Kind::CoreReluctance => vec![v("l_core", theta[0], se[0], "m")],
             Kind::Saturation => {
                 let s = theta[0];
                 if s > 0.0 {
@@ -153,17 +133,9 @@ impl Candidate {
                     vec![v("R_eddy", 0.0, f64::NAN, "Ohm")]
                 }
             }
-            Kind::Delay => vec![v("gap_sensor_delay", theta[0], se[0], "s")],
-            Kind::Bias => vec![v("gap_sensor_bias", theta[0], se[0], "m")],
-            Kind::Resistance => vec![v("R", theta[0], se[0], "Ohm")],
-            Kind::Mass => vec![v("m_payload", theta[0], se[0], "kg")],
-            Kind::TrackStiffness => vec![v("k_t", theta[0], se[0], "N/m"), v("zeta_t", theta[1], se[1], "1")],
-            Kind::AccelBias => vec![v("accel_bias", theta[0], se[0], "m/s2")],
-            Kind::AccelGain => vec![v("accel_gain", theta[0], se[0], "1")],
-            Kind::HallGain => vec![v("hall_gain", theta[0], se[0], "1")],
-            Kind::HallOffset => vec![v("hall_offset", theta[0], se[0], "T")],
-            Kind::GapGain => vec![v("gap_sensor_gain", theta[0], se[0], "1")],
-            Kind::AmpLag => vec![v("amp_tau", theta[0], se[0], "s")],
+            Kind::Direct(units) => {
+                self.params.iter().zip(units.iter()).enumerate().map(|(k, (q, u))| v(q.name, theta[k], se[k], u)).collect()
+            }
             Kind::TrackMode2 => {
                 let mut out =
                     vec![v("f_mode2", theta[0], se[0], "Hz"), v("m_mode2", theta[1], se[1], "kg"), v("zeta_mode2", theta[2], se[2], "1")];
@@ -411,7 +383,7 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
         Candidate {
             effect: "core_reluctance",
             variant: "",
-            kind: Kind::CoreReluctance,
+            kind: Kind::Direct(&["m"]),
             params: vec![p("l_core", 0.0, 5e-3, 1e-7)],
             starts: vec![vec![g.l_core.min(5e-3)], vec![0.0]],
             lm_runs: 1,
@@ -438,7 +410,7 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
         Candidate {
             effect: "sensor_delay",
             variant: "",
-            kind: Kind::Delay,
+            kind: Kind::Direct(&["s"]),
             params: vec![p("gap_sensor_delay", 0.0, 5e-3, 2e-6)],
             starts: vec![vec![0.0], vec![3e-4], vec![1e-3], vec![2.5e-3]],
             lm_runs: 1,
@@ -447,7 +419,7 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
         Candidate {
             effect: "sensor_bias",
             variant: "",
-            kind: Kind::Bias,
+            kind: Kind::Direct(&["m"]),
             params: vec![p("gap_sensor_bias", -2e-3, 2e-3, 1e-8)],
             starts: vec![vec![g.bias.clamp(-2e-3, 2e-3)], vec![0.0]],
             lm_runs: 1,
@@ -456,7 +428,7 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
         Candidate {
             effect: "coil_resistance",
             variant: "",
-            kind: Kind::Resistance,
+            kind: Kind::Direct(&["Ohm"]),
             params: vec![p("R", 0.3 * r0, 3.0 * r0, 1e-5 * r0)],
             starts: vec![vec![g.r.clamp(0.3 * r0, 3.0 * r0)], vec![r0]],
             lm_runs: 1,
@@ -465,7 +437,7 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
         Candidate {
             effect: "mass_offset",
             variant: "",
-            kind: Kind::Mass,
+            kind: Kind::Direct(&["kg"]),
             params: vec![p("m_payload", -0.5 * m1, 2.0 * m1, 1e-5 * m1)],
             starts: vec![vec![base.get("m_payload")], vec![base.get("m_payload") + 0.1 * m1]],
             lm_runs: 1,
@@ -477,65 +449,47 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
     let fin = |x: f64, dflt: f64| if x.is_finite() { x } else { dflt };
     let gain_param = |name: &'static str| p(name, 0.5, 2.0, 1e-5);
     let gain_starts = |g: f64, b: f64| vec![vec![fin(g, b).clamp(0.5, 2.0)], vec![b]];
-    v.push(Candidate {
-        effect: "accel_bias",
-        variant: "",
-        kind: Kind::AccelBias,
-        params: vec![p("accel_bias", -2.0, 2.0, 1e-5)],
-        starts: vec![vec![fin(g.accel_bias, 0.0).clamp(-2.0, 2.0)], vec![base.get("accel_bias")]],
-        lm_runs: 1,
-        refits: "none",
-    });
-    v.push(Candidate {
-        effect: "accel_gain",
-        variant: "",
-        kind: Kind::AccelGain,
-        params: vec![gain_param("accel_gain")],
-        starts: gain_starts(g.accel_gain, base.get("accel_gain")),
-        lm_runs: 1,
-        refits: "none",
-    });
-    v.push(Candidate {
-        effect: "hall_gain",
-        variant: "",
-        kind: Kind::HallGain,
-        params: vec![gain_param("hall_gain")],
-        starts: gain_starts(g.hall_gain, base.get("hall_gain")),
-        lm_runs: 1,
-        refits: "none",
-    });
-    v.push(Candidate {
-        effect: "hall_offset",
-        variant: "",
-        kind: Kind::HallOffset,
-        params: vec![p("hall_offset", -0.1, 0.1, 1e-7)],
-        starts: vec![vec![fin(g.hall_offset, 0.0).clamp(-0.1, 0.1)], vec![base.get("hall_offset")]],
-        lm_runs: 1,
-        refits: "none",
-    });
-    v.push(Candidate {
-        effect: "gap_sensor_gain",
-        variant: "",
-        kind: Kind::GapGain,
-        params: vec![gain_param("gap_sensor_gain")],
-        starts: gain_starts(g.gap_gain, base.get("gap_sensor_gain")),
-        lm_runs: 1,
-        refits: "none (the gap sensor's bias is kept)",
-    });
-    v.push(Candidate {
-        effect: "amplifier_lag",
-        variant: "",
-        kind: Kind::AmpLag,
-        params: vec![p("amp_tau", 0.0, 5e-3, 1e-6)],
-        starts: vec![vec![fin(g.amp_tau, 0.0).clamp(0.0, 5e-3)], vec![3e-4], vec![1e-3], vec![2.5e-3]],
-        lm_runs: 1,
-        refits: "none",
-    });
+    // One parameter, set directly, with its unit.
+    let direct = |effect: &'static str, param: Param, unit: &'static [&'static str], starts: Vec<Vec<f64>>, refits: &'static str| {
+        Candidate { effect, variant: "", kind: Kind::Direct(unit), params: vec![param], starts, lm_runs: 1, refits }
+    };
+    v.extend([
+        direct(
+            "accel_bias",
+            p("accel_bias", -2.0, 2.0, 1e-5),
+            &["m/s2"],
+            vec![vec![fin(g.accel_bias, 0.0).clamp(-2.0, 2.0)], vec![base.get("accel_bias")]],
+            "none",
+        ),
+        direct("accel_gain", gain_param("accel_gain"), &["1"], gain_starts(g.accel_gain, base.get("accel_gain")), "none"),
+        direct("hall_gain", gain_param("hall_gain"), &["1"], gain_starts(g.hall_gain, base.get("hall_gain")), "none"),
+        direct(
+            "hall_offset",
+            p("hall_offset", -0.1, 0.1, 1e-7),
+            &["T"],
+            vec![vec![fin(g.hall_offset, 0.0).clamp(-0.1, 0.1)], vec![base.get("hall_offset")]],
+            "none",
+        ),
+        direct(
+            "gap_sensor_gain",
+            gain_param("gap_sensor_gain"),
+            &["1"],
+            gain_starts(g.gap_gain, base.get("gap_sensor_gain")),
+            "none (the gap sensor's bias is kept)",
+        ),
+        direct(
+            "amplifier_lag",
+            p("amp_tau", 0.0, 5e-3, 1e-6),
+            &["s"],
+            vec![vec![fin(g.amp_tau, 0.0).clamp(0.0, 5e-3)], vec![3e-4], vec![1e-3], vec![2.5e-3]],
+            "none",
+        ),
+    ]);
     if base.get("track_model") as i32 == 1 {
         v.push(Candidate {
             effect: "track_flexibility",
             variant: "stiffness",
-            kind: Kind::TrackStiffness,
+            kind: Kind::Direct(&["N/m", "1"]),
             params: vec![p("k_t", 0.2 * kt, 5.0 * kt, 1e-5 * kt), p("zeta_t", 0.0, 0.5, 1e-5)],
             starts: vec![vec![kt, base.get("zeta_t")], vec![0.8 * kt, 0.05], vec![1.25 * kt, 0.05]],
             lm_runs: 1,
