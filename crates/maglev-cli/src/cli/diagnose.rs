@@ -79,17 +79,21 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         diag.base_rho_holdout,
         diag.rho_holdout_after()
     );
-    println!("{:<32} {:>9} {:>10} {:>8} {:>10} {:>10} {:>7}", "candidate", "rho hold", "dBIC", "rho fit", "NRMSE", "mean NRMSE", "time");
+    println!(
+        "{:<32} {:>9} {:>10} {:>8} {:>10} {:>10} {:>7}  (screened: rho and dBIC on every third window)",
+        "candidate", "rho hold", "dBIC", "rho fit", "NRMSE", "mean NRMSE", "time"
+    );
     for c in &diag.candidates {
         println!(
-            "{:<32} {:>9.3} {:>10.0} {:>8.3} {:>10.5} {:>10.5} {:>6.1}s",
+            "{:<32} {:>9.3} {:>10.0} {:>8.3} {:>10.5} {:>10.5} {:>6.1}s{}",
             c.label(),
             c.rho_holdout,
             c.delta_bic,
             c.rho_fit,
             c.nrmse_holdout,
             c.nrmse_mean_holdout,
-            c.seconds
+            c.seconds,
+            if c.refined { "" } else { "  screened" }
         );
     }
     for (k, s) in diag.steps.iter().enumerate() {

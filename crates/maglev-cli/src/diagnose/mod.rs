@@ -54,6 +54,10 @@ impl Default for Options {
     }
 }
 
+/// A noise model is estimated on every this many windows of the record's tiling (a sample of
+/// the record; all windows where the unlogged disturbances are still to be found).
+pub const NOISE_SAMPLE_EVERY: usize = 3;
+
 /// Decision thresholds (see [`decide`]).
 pub const RHO_NONE: f64 = 1.10;
 pub const WHITE_MAX_LAG1: f64 = 0.25;
@@ -96,6 +100,11 @@ pub struct CandidateResult {
     pub error: Option<String>,
     /// Wall time of the fit and its held-out evaluation [s].
     pub seconds: f64,
+    /// Fitted in full (every fitting window, refined around the fit): the round's leaders.
+    /// The others were screened only: their BIC, ΔBIC and normalized RMS are those of the
+    /// screening windows (every third fitting and held-out window; ΔBIC against the model so
+    /// far on the same windows).
+    pub refined: bool,
 }
 
 /// A candidate's name in tables and messages: the effect, and its variant when it has one.
@@ -269,31 +278,26 @@ fn select_more(
         // missed and the noise model absorbed (the random walk of the unlogged input) is
         // then no longer counted as noise.
         let mut dn = d.clone();
-        dn.set_noise(noise_from_residuals(d, &shoot::predict(&m, d, 0, d.rec.len(), &setup)));
+        dn.set_noise(noise_from_residuals(d, &shoot::predict_every(&m, d, 0, d.rec.len(), &setup, NOISE_SAMPLE_EVERY)));
         let d = &dn;
         let fit = shoot::Frozen::new(&m, d, fit_starts, &setup);
         let hold = shoot::Frozen::new(&m, d, &d.windows(n_fit, d.rec.len(), setup.len), &setup);
-        let screen = fit.subset(3);
-        let w = Windows { fit: &fit, screen: &screen, hold: &hold };
-        let e = w.eval(&fit, &m, d);
+        let w = Windows::new(fit, hold);
+        let e = w.eval(&w.fit, &m, d);
         let cur_bic = bic(e.ss.iter().sum(), e.n_data, current.n_params + e.n_states);
-        let cur_rho = w.eval(&hold, &m, d).rho();
+        let cur_screen_bic = w.screen_bic(&m, d, current.n_params);
+        let cur_rho = w.eval(&w.hold, &m, d).rho();
         let rest: Vec<&Candidate> = lib.iter().filter(|c| chosen.iter().all(|(k, _)| k.effect != c.effect)).collect();
         let pb = progress_bar(rest.len(), progress, &format!("effect {}", chosen.len() + 1));
-        let mut ranked: Vec<CandidateResult> = Vec::new();
-        for c in rest {
-            pb.set_message(format!("fitting {} with {}", label(c.effect, c.variant), current.label()));
-            let chain = Chain { head: c, before: chosen.iter().map(|(k, t)| (*k, t.clone())).collect() };
-            let mut r = fit_chain(&chain, base, d, &w, cur_bic);
-            r.n_params = chain.params().len();
-            ranked.push(r);
-            pb.inc(1);
-        }
+        let chains: Vec<Chain> =
+            rest.iter().map(|c| Chain { head: c, before: chosen.iter().map(|(k, t)| (*k, t.clone())).collect() }).collect();
+        let mut ranked = fit_round(&chains, base, d, &w, (cur_bic, cur_screen_bic), &pb);
         pb.finish_and_clear();
-        ranked.sort_by(|a, b| a.rho_holdout.partial_cmp(&b.rho_holdout).unwrap_or(std::cmp::Ordering::Equal));
         let (step, dbic) = if cur_rho > RHO_NONE { (RHO_STEP, DBIC_MIN) } else { (RHO_SMALL_STEP, DBIC_STRONG) };
         let qualified: Vec<usize> = (0..ranked.len())
-            .filter(|&i| ranked[i].error.is_none() && ranked[i].delta_bic < dbic && ranked[i].rho_holdout < step * cur_rho)
+            .filter(|&i| {
+                ranked[i].refined && ranked[i].error.is_none() && ranked[i].delta_bic < dbic && ranked[i].rho_holdout < step * cur_rho
+            })
             .collect();
         let Some(&best) = qualified.first() else {
             stopped = ranked;
@@ -374,6 +378,8 @@ fn join(a: Prediction, b: Prediction) -> Prediction {
     }
     let mut starts = a.starts;
     starts.extend(b.starts);
+    let mut fits = a.fits;
+    fits.extend(b.fits);
     let mut e = a.eval;
     e.vector.extend(b.eval.vector);
     for c in 0..6 {
@@ -383,7 +389,7 @@ fn join(a: Prediction, b: Prediction) -> Prediction {
     e.window_rho.extend(b.eval.window_rho);
     e.n_data += b.eval.n_data;
     e.n_states += b.eval.n_states;
-    Prediction { y, starts, eval: e }
+    Prediction { y, starts, fits, eval: e }
 }
 
 fn model_of(p: &PlantParams) -> Result<Model, ParamError> {
@@ -403,15 +409,28 @@ fn progress_bar(n: usize, on: bool, msg: &str) -> indicatif::ProgressBar {
 
 /// The windows a candidate is fitted and judged on: refined once with the base model, so
 /// that a model is evaluated at one simulation per window ([`shoot::Frozen`]).
-pub struct Windows<'w> {
-    pub fit: &'w shoot::Frozen,
-    pub screen: &'w shoot::Frozen,
-    pub hold: &'w shoot::Frozen,
+pub struct Windows {
+    pub fit: shoot::Frozen,
+    pub hold: shoot::Frozen,
+    /// Every [`SCREEN_EVERY`]-th fitting and held-out window (the screening's).
+    pub screen: shoot::Frozen,
+    pub hold_screen: shoot::Frozen,
 }
 
-impl Windows<'_> {
+/// The screening fits and judges a candidate on every this many windows.
+pub const SCREEN_EVERY: usize = 3;
+
+impl Windows {
+    fn new(fit: shoot::Frozen, hold: shoot::Frozen) -> Windows {
+        Windows { screen: fit.subset(SCREEN_EVERY), hold_screen: hold.subset(SCREEN_EVERY), fit, hold }
+    }
     fn eval(&self, f: &shoot::Frozen, m: &Model, d: &Data) -> shoot::Eval {
         eval_on(f, m, d)
+    }
+    /// BIC of a model with `p` parameters on the screening windows.
+    fn screen_bic(&self, m: &Model, d: &Data, p: usize) -> f64 {
+        let e = eval_on(&self.screen, m, d);
+        bic(e.ss.iter().sum(), e.n_data, p + e.n_states)
     }
 }
 
@@ -441,6 +460,18 @@ pub struct Chain<'c> {
 }
 
 impl Chain<'_> {
+    fn label(&self) -> String {
+        let mut l = label(self.head.effect, self.head.variant);
+        for (c, _) in &self.before {
+            l.push_str(&format!(" with {}", label(c.effect, c.variant)));
+        }
+        l
+    }
+    /// Lower and upper bounds and finite-difference steps of [`Chain::params`].
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let p = self.params();
+        (p.iter().map(|p| p.lo).collect(), p.iter().map(|p| p.hi).collect(), p.iter().map(|p| p.step).collect())
+    }
     fn params(&self) -> Vec<&candidates::Param> {
         self.head.params.iter().chain(self.before.iter().flat_map(|(c, _)| c.params.iter())).collect()
     }
@@ -460,11 +491,6 @@ impl Chain<'_> {
     pub fn before_applied(&self, base: &PlantParams) -> PlantParams {
         self.before.iter().fold(base.clone(), |p, (c, t)| c.apply(&p, t))
     }
-    /// Starting points: the head's, each followed by the earlier effects' fitted values.
-    fn starts(&self) -> Vec<Vec<f64>> {
-        let tail: Vec<f64> = self.before.iter().flat_map(|(_, t)| t.iter().copied()).collect();
-        self.head.starts.iter().map(|s| s.iter().copied().chain(tail.iter().copied()).collect()).collect()
-    }
     /// Each effect's physical values, the head's first.
     fn physical(&self, theta: &[f64], se: &[f64]) -> Vec<Vec<Value>> {
         let n = self.head.params.len();
@@ -479,115 +505,209 @@ impl Chain<'_> {
     }
 }
 
-/// Fit one candidate on the fitting windows and evaluate it on the held-out windows.
-fn fit_candidate(c: &Candidate, base: &PlantParams, d: &Data, w: &Windows, base_bic: f64) -> CandidateResult {
-    fit_chain(&Chain { head: c, before: Vec::new() }, base, d, w, base_bic)
+/// The candidates of a round (each a chain: a head fitted with the effects chosen before it),
+/// ranked by held-out normalized RMS. Every candidate is first screened ([`screen_chain`]: its
+/// starting points compared and the best fitted on the screening windows, every
+/// [`SCREEN_EVERY`]-th, as the model so far refined them); the [`LEADERS_REFINED`] best of
+/// those that improve on the model so far there are then fitted in full ([`refine_chain`]).
+/// `reference`: BIC of the model so far on the fitting and on the screening windows.
+fn fit_round(
+    chains: &[Chain],
+    base: &PlantParams,
+    d: &Data,
+    w: &Windows,
+    reference: (f64, f64),
+    pb: &indicatif::ProgressBar,
+) -> Vec<CandidateResult> {
+    let mut ranked: Vec<(usize, CandidateResult)> = Vec::with_capacity(chains.len());
+    for (i, chain) in chains.iter().enumerate() {
+        pb.set_message(format!("screening {}", chain.label()));
+        ranked.push((i, screen_chain(chain, base, d, w, reference.1)));
+        pb.inc(1);
+    }
+    let by_rho = |a: &(usize, CandidateResult), b: &(usize, CandidateResult)| {
+        a.1.rho_holdout.partial_cmp(&b.1.rho_holdout).unwrap_or(std::cmp::Ordering::Equal)
+    };
+    ranked.sort_by(by_rho);
+    let best = ranked.iter().find(|(_, r)| r.error.is_none()).map_or(f64::INFINITY, |(_, r)| r.rho_holdout);
+    let leaders = ranked
+        .iter_mut()
+        .filter(|(_, r)| r.error.is_none() && r.delta_bic < 0.0 && r.rho_holdout <= REFINE_WITHIN * best)
+        .take(LEADERS_REFINED);
+    for (i, r) in leaders {
+        pb.set_message(format!("refining {}", chains[*i].label()));
+        *r = refine_chain(&chains[*i], base, d, w, reference.0, r);
+    }
+    ranked.sort_by(by_rho);
+    ranked.into_iter().map(|(_, r)| r).collect()
 }
 
-/// Fit a candidate with the effects chosen before it (jointly) on the fitting windows and
-/// evaluate it on the held-out windows; ΔBIC against `base_bic`, the model chosen so far.
-fn fit_chain(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, base_bic: f64) -> CandidateResult {
+/// Candidates of a round fitted in full after the screening: the best by the screening's
+/// held-out normalized RMS.
+pub const LEADERS_REFINED: usize = 3;
+/// ... those whose screened held-out normalized RMS is within this factor of the best's.
+pub const REFINE_WITHIN: f64 = 2.0;
+/// Levenberg–Marquardt iterations of the screening fit.
+const SCREEN_LM_ITER: usize = 10;
+
+/// The screening fit of a chain on the screening windows as the model so far refined them
+/// (refined with the candidate's own model where it refines other initial-state entries):
+/// its starting points compared and the best ones fitted; judged on the screening windows.
+fn screen_chain(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, ref_screen_bic: f64) -> CandidateResult {
     let t0 = Instant::now();
-    let c = chain.head;
     let setup = d.setup;
-    let params = chain.params();
-    let lo: Vec<f64> = params.iter().map(|p| p.lo).collect();
-    let hi: Vec<f64> = params.iter().map(|p| p.hi).collect();
-    let step: Vec<f64> = params.iter().map(|p| p.step).collect();
-    let clamp = |s: &[f64]| -> Vec<f64> { s.iter().zip(lo.iter().zip(&hi)).map(|(v, (l, h))| v.clamp(*l, *h)).collect() };
-    let model = |theta: &[f64]| model_of(&chain.apply(base, theta));
-    let all_starts = chain.starts();
-    // Windows frozen with this candidate's own model where it refines other initial-state
-    // entries than the base (a second track mode), from its first starting point.
+    // Only the head's parameters are fitted here, the effects chosen before kept at their values.
+    let nh = chain.head.params.len();
+    let (lo, hi, step) = chain.bounds();
+    let (lo, hi, step) = (&lo[..nh], &hi[..nh], &step[..nh]);
+    let tail: Vec<f64> = chain.before.iter().flat_map(|(_, t)| t.iter().copied()).collect();
+    let full = |head: &[f64]| -> Vec<f64> { head.iter().chain(&tail).copied().collect() };
+    let clamp = |s: &[f64]| -> Vec<f64> { s.iter().zip(lo.iter().zip(hi)).map(|(v, (l, h))| v.clamp(*l, *h)).collect() };
+    let model = |head: &[f64]| model_of(&chain.apply(base, &full(head)));
+    let all_starts = &chain.head.starts;
+    // A second track mode refines other initial-state entries: windows of its own model.
     let own = |f: &shoot::Frozen, theta: &[f64]| -> Option<shoot::Frozen> {
         match model(theta) {
-            Ok(m) if !f.fits(&m.rig) => Some(shoot::Frozen::new(&m, d, &f.starts, &setup)),
+            Ok(m) if !f.fits(&m.rig) => Some(f.warm(&m, d, &setup)),
             _ => None,
         }
     };
     let first = clamp(&all_starts[0]);
-    // Many starting points are screened on every third fitting window.
-    let screen_base = if all_starts.len() > 4 { w.screen } else { w.fit };
-    let own_screen = own(screen_base, &first);
-    let screen = own_screen.as_ref().unwrap_or(screen_base);
+    let own_screen = own(&w.screen, &first);
+    let screen = own_screen.as_ref().unwrap_or(&w.screen);
+    // Many starting points are compared on a third of the screening windows.
+    let sparse = (all_starts.len() > MANY_STARTS).then(|| screen.subset(SCREEN_EVERY));
+    let compare = sparse.as_ref().unwrap_or(screen);
     let mut starts: Vec<(f64, Vec<f64>)> = all_starts
         .iter()
         .map(|s| {
             let s = clamp(s);
-            let cost = model(&s).map_or(f64::INFINITY, |m| eval_on(screen, &m, d).cost());
+            let cost = model(&s).map_or(f64::INFINITY, |m| eval_on(compare, &m, d).cost());
             (cost, s)
         })
         .collect();
     starts.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
-    // Windows frozen at the best start where it is far from the base (its cost on the
-    // screening windows more than REFREEZE_CHANGE off the base's), or where it refines other
-    // entries; else the base's.
-    let base_screen_cost = model_of(&chain.before_applied(base)).map_or(f64::INFINITY, |m| eval_on(screen_base, &m, d).cost());
-    let far = starts[0].0.is_finite() && ((starts[0].0 - base_screen_cost) / base_screen_cost.max(1e-300)).abs() > REFREEZE_CHANGE;
-    let freeze_at = |f: &shoot::Frozen, theta: &[f64]| -> Option<shoot::Frozen> {
-        match model(theta) {
-            Ok(m) if far || !f.fits(&m.rig) => Some(shoot::Frozen::new(&m, d, &f.starts, &setup)),
-            _ => None,
-        }
+    let tries: Vec<Vec<f64>> = starts.iter().take(chain.head.lm_runs.max(1)).map(|(_, s)| s.clone()).collect();
+    let residual = residual_on(screen, d, &model, &tries[0]);
+    let opts = lm::Options { max_iter: SCREEN_LM_ITER, ..lm::Options::default() };
+    let fit = tries
+        .iter()
+        .map(|s| lm::minimize(&residual, s, lo, hi, step, &opts))
+        .min_by(|a, b| a.cost.partial_cmp(&b.cost).unwrap_or(std::cmp::Ordering::Equal))
+        .expect("at least one start");
+    let hold_own = own(&w.hold_screen, &fit.theta);
+    let mut se = fit.std_errors();
+    se.resize(nh + tail.len(), f64::NAN);
+    let theta = full(&fit.theta);
+    finish_chain(chain, base, d, &fit, theta, se, screen, hold_own.as_ref().unwrap_or(&w.hold_screen), ref_screen_bic, false, t0)
+}
+
+/// A chain with more starting points than this compares them on a third of the screening
+/// windows.
+const MANY_STARTS: usize = 8;
+
+/// The full fit of a screened chain, from the screening's values: first on the screening
+/// windows refined around the fit (again while the fit moves the cost by more than
+/// [`REFREEZE_CHANGE`], at most [`REFREEZE_MAX`] times), then on every fitting window refined
+/// around that; judged on every held-out window refined around the result.
+fn refine_chain(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, ref_bic: f64, screened: &CandidateResult) -> CandidateResult {
+    let t0 = Instant::now();
+    let setup = d.setup;
+    let (lo, hi, step) = chain.bounds();
+    let model = |theta: &[f64]| model_of(&chain.apply(base, theta));
+    // One fit on windows refined with the model at `theta`: the fit and how far it moved the
+    // cost (a fraction of the cost at `theta`).
+    let fit_on = |f: &shoot::Frozen, theta: &[f64]| -> (lm::Fit, f64) {
+        let residual = residual_on(f, d, &model, theta);
+        let best = lm::minimize(&residual, theta, &lo, &hi, &step, &lm::Options::default());
+        let start = residual(theta).iter().map(|r| r * r).sum::<f64>();
+        let moved = (start - best.cost).abs() / start.max(1e-300);
+        (best, moved)
     };
-    let mut fit_w = freeze_at(w.fit, &starts[0].1);
-    let mut hold_w: Option<shoot::Frozen> = fit_w.as_ref().and(freeze_at(w.hold, &starts[0].1));
-    let mut tries: Vec<Vec<f64>> = starts.iter().take(c.lm_runs.max(1)).map(|(_, s)| s.clone()).collect();
-    let mut fit = None;
-    for round in 0..=REFREEZE_MAX {
-        let f = fit_w.as_ref().unwrap_or(w.fit);
-        // The vector's length depends on the states refined per window.
-        let n_expected = model(&tries[0]).map(|m| eval_on(f, &m, d).vector.len()).unwrap_or(1);
-        let residual = |theta: &[f64]| -> Vec<f64> {
-            let r = model(theta).map_or_else(|_| vec![1e3; 1], |m| eval_on(f, &m, d).vector);
-            if r.len() == n_expected {
-                r
-            } else {
-                vec![1e3; n_expected]
-            }
-        };
-        let best = tries
-            .iter()
-            .map(|s| lm::minimize(&residual, s, &lo, &hi, &step, &lm::Options::default()))
-            .min_by(|a, b| a.cost.partial_cmp(&b.cost).unwrap_or(std::cmp::Ordering::Equal))
-            .expect("at least one start");
-        let start_cost = residual(&tries[0]).iter().map(|r| r * r).sum::<f64>();
-        let moved = (start_cost - best.cost).abs() / start_cost.max(1e-300);
-        let theta = best.theta.clone();
-        fit = Some(best);
-        if round == REFREEZE_MAX || moved < REFREEZE_CHANGE {
+    let mut theta = screened.theta.clone();
+    let Ok(m) = model(&theta) else { return screened.clone() };
+    let mut screen = w.screen.warm(&m, d, &setup);
+    for _ in 0..REFREEZE_MAX {
+        let (fit, moved) = fit_on(&screen, &theta);
+        theta = fit.theta;
+        let Ok(m) = model(&theta) else { break };
+        if moved < REFREEZE_CHANGE {
             break;
         }
-        // Far from the windows' model: refine the windows with the fitted model and refit.
-        match model(&theta) {
-            Ok(m) => {
-                fit_w = Some(shoot::Frozen::new(&m, d, &w.fit.starts, &setup));
-                hold_w = Some(shoot::Frozen::new(&m, d, &w.hold.starts, &setup));
-            }
-            Err(_) => break,
-        }
-        tries = vec![theta];
+        screen = screen.warm(&m, d, &setup);
     }
-    let fit = fit.expect("one round");
+    let Ok(m) = model(&theta) else { return screened.clone() };
+    let mut fit_w = w.fit.warm(&m, d, &setup);
+    let (mut fit, moved) = fit_on(&fit_w, &theta);
+    if moved >= REFREEZE_CHANGE {
+        if let Ok(m) = model(&fit.theta) {
+            fit_w = fit_w.warm(&m, d, &setup);
+            fit = fit_on(&fit_w, &fit.theta).0;
+        }
+    }
+    let Ok(m) = model(&fit.theta) else { return screened.clone() };
+    let hold_w = w.hold.warm(&m, d, &setup);
     let se = fit.std_errors();
-    let fitted = chain.apply(base, &fit.theta);
-    let p = params.len();
-    let mut physical = chain.physical(&fit.theta, &se);
+    let mut out = finish_chain(chain, base, d, &fit, fit.theta.clone(), se, &fit_w, &hold_w, ref_bic, true, t0);
+    out.seconds += screened.seconds;
+    out
+}
+
+/// The least-squares vector of a model on frozen windows, as a function of a chain's values
+/// (a model the parameters make invalid, or whose vector has another length than at
+/// `theta0`, gets a large constant vector).
+fn residual_on<'a>(
+    f: &'a shoot::Frozen,
+    d: &'a Data,
+    model: &'a (dyn Fn(&[f64]) -> Result<Model, ParamError> + Sync),
+    theta0: &[f64],
+) -> impl Fn(&[f64]) -> Vec<f64> + Sync + 'a {
+    // The vector's length depends on the states refined per window.
+    let n_expected = model(theta0).map(|m| eval_on(f, &m, d).vector.len()).unwrap_or(1);
+    move |theta: &[f64]| -> Vec<f64> {
+        let r = model(theta).map_or_else(|_| vec![1e3; 1], |m| eval_on(f, &m, d).vector);
+        if r.len() == n_expected {
+            r
+        } else {
+            vec![1e3; n_expected]
+        }
+    }
+}
+
+/// A chain's result from its fit: values and standard errors, BIC on the fitting windows,
+/// normalized RMS and whiteness on the held-out windows.
+#[allow(clippy::too_many_arguments)]
+fn finish_chain(
+    chain: &Chain,
+    base: &PlantParams,
+    d: &Data,
+    fit: &lm::Fit,
+    theta: Vec<f64>,
+    se: Vec<f64>,
+    fit_w: &shoot::Frozen,
+    hold_w: &shoot::Frozen,
+    ref_bic: f64,
+    refined: bool,
+    t0: Instant,
+) -> CandidateResult {
+    let c = chain.head;
+    let fitted = chain.apply(base, &theta);
+    let p = chain.params().len();
+    let mut physical = chain.physical(&theta, &se);
     let own_params = physical.remove(0);
-    let mut b = f64::INFINITY;
     let mut out = CandidateResult {
         effect: c.effect,
         variant: c.variant,
         refits: c.refits,
         params: own_params,
         before: physical,
-        theta: fit.theta.clone(),
+        theta,
         fitted: fitted.clone(),
         n_params: p,
         cost_fit: fit.cost,
         n_fit: fit.n,
-        bic: b,
-        delta_bic: b - base_bic,
+        bic: f64::INFINITY,
+        delta_bic: f64::INFINITY,
         rho_fit: f64::NAN,
         rho_holdout: f64::NAN,
         nrmse_holdout: f64::NAN,
@@ -596,18 +716,18 @@ fn fit_chain(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, base_bic:
         iterations: fit.iterations,
         error: None,
         seconds: 0.0,
+        refined,
     };
     match model_of(&fitted) {
         Ok(m) => {
-            let e_fit = eval_on(fit_w.as_ref().unwrap_or(w.fit), &m, d);
+            let e_fit = eval_on(fit_w, &m, d);
             out.rho_fit = e_fit.rho();
             // BIC on the data residuals (the prior terms of the window states are nuisance).
-            b = bic(e_fit.ss.iter().sum(), e_fit.n_data, p + e_fit.n_states);
-            out.bic = b;
-            out.delta_bic = b - base_bic;
-            let e_hold = eval_on(hold_w.as_ref().unwrap_or(w.hold), &m, d);
+            out.bic = bic(e_fit.ss.iter().sum(), e_fit.n_data, p + e_fit.n_states);
+            out.delta_bic = out.bic - ref_bic;
+            let e_hold = eval_on(hold_w, &m, d);
             out.rho_holdout = e_hold.rho();
-            out.lag1 = lag1(&e_hold, d, &setup);
+            out.lag1 = lag1(&e_hold, d, &d.setup);
         }
         Err(e) => out.error = Some(e.to_string()),
     }
@@ -635,22 +755,32 @@ pub fn decide(
     base_nrmse: f64,
     ranked: &[CandidateResult],
 ) -> (String, Option<usize>, String, Option<usize>) {
-    // Within the noise, and no candidate both decisively better on the fitting part and
-    // better on the held-out part (an effect the noise model would otherwise absorb).
-    let better = ranked.iter().any(|c| c.error.is_none() && c.delta_bic < DBIC_STRONG && c.rho_holdout < RHO_SMALL_STEP * base_rho_hold);
-    if base_rho_fit <= RHO_NONE && base_rho_hold <= RHO_NONE && base_white && !better {
+    // Within the noise, an effect must be far more decisive than above it ([`DBIC_STRONG`] and
+    // a held-out normalized RMS [`RHO_SMALL_STEP`] lower: the noise model estimated from the
+    // base model's residuals absorbs part of any misfit, and a lag that only smooths a slow
+    // logger's input gains some hundreds); without such a candidate the answer is `none`,
+    // white residuals or not (the whiteness of a coloured noise's whitened residuals is itself
+    // an estimate).
+    let within = base_rho_fit <= RHO_NONE && base_rho_hold <= RHO_NONE;
+    let ok = |c: &CandidateResult| c.refined && c.error.is_none() && c.rho_holdout.is_finite();
+    let strong = |c: &CandidateResult| ok(c) && c.delta_bic < DBIC_STRONG && c.rho_holdout < RHO_SMALL_STEP * base_rho_hold;
+    if within && !ranked.iter().any(strong) {
+        let white = if base_white {
+            "the residuals are white, and".to_string()
+        } else {
+            format!("the residuals are not white (lag-1 autocorrelation at least {WHITE_MAX_LAG1} in a channel), but")
+        };
         return (
             "none".into(),
             None,
             format!(
-                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, the residuals are white, and no candidate is decisively better"
+                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, {white} no candidate is decisively better (ΔBIC < {DBIC_STRONG} and held out {RHO_SMALL_STEP} times the base's)"
             ),
             None,
         );
     }
-    let qualified: Vec<usize> = (0..ranked.len())
-        .filter(|&i| ranked[i].error.is_none() && ranked[i].delta_bic < DBIC_MIN && ranked[i].rho_holdout.is_finite())
-        .collect();
+    let qualified: Vec<usize> =
+        (0..ranked.len()).filter(|&i| if within { strong(&ranked[i]) } else { ok(&ranked[i]) && ranked[i].delta_bic < DBIC_MIN }).collect();
     let Some(&first) = qualified.first() else {
         return ("unexplained".into(), None, format!("the base model misses the record (normalized RMS {base_rho_hold:.3} held out) and no candidate improves the fit decisively (ΔBIC < {DBIC_MIN})"), None);
     };
@@ -782,7 +912,10 @@ fn diagnose_excluding(
     // 1. Compare; first the windows an unlogged disturbance spoils (where the record has no
     // track force), then the noise model, from the base model's residuals over the rest.
     let t = Instant::now();
-    let mut first = shoot::predict(&base_model, &d, 0, n, &setup);
+    // Every window where the exclusion needs them all (no track force logged); else every
+    // third (the noise model needs a sample of the record, not all of it).
+    let every = if rec.f_track_applied().is_some() { NOISE_SAMPLE_EVERY } else { 1 };
+    let mut first = shoot::predict_every(&base_model, &d, 0, n, &setup, every);
     let excluded = match preset {
         Some(r) => {
             d.excluded = r.clone();
@@ -791,7 +924,7 @@ fn diagnose_excluding(
         None => d.exclude_unlogged(&first),
     };
     if !excluded.is_empty() {
-        first = shoot::predict(&base_model, &d, 0, n, &setup);
+        first = shoot::predict_every(&base_model, &d, 0, n, &setup, NOISE_SAMPLE_EVERY);
     }
     d.set_noise(noise_from_residuals(&d, &first));
     let fit_starts = d.windows(0, n_fit, spacing);
@@ -802,16 +935,16 @@ fn diagnose_excluding(
             window_ms: setup.len as f64 * rec.dt * 1e3,
         });
     }
-    // The fitting and held-out windows, refined once with the base model.
-    let frozen_fit = shoot::Frozen::new(&base_model, &d, &fit_starts, &setup);
-    let frozen_hold = shoot::Frozen::new(&base_model, &d, &d.windows(n_fit, n, setup.len), &setup);
-    let frozen_screen = frozen_fit.subset(3);
-    let windows = Windows { fit: &frozen_fit, screen: &frozen_screen, hold: &frozen_hold };
-    let base_fit = windows.eval(&frozen_fit, &base_model, &d);
-    let base_bic = bic(base_fit.ss.iter().sum(), base_fit.n_data, base_fit.n_states);
+    // The base model's prediction, and the fitting and held-out windows refined with it (the
+    // prediction's windows where they are the same).
     let base_pred = join(shoot::predict(&base_model, &d, 0, n_fit, &setup), shoot::predict(&base_model, &d, n_fit, n, &setup));
-    let base_hold = shoot::predict(&base_model, &d, n_fit, n, &setup);
-    let base_hold_eval = windows.eval(&frozen_hold, &base_model, &d);
+    let frozen_fit = shoot::Frozen::from_prediction(&base_model, &d, &fit_starts, &setup, &base_pred);
+    let frozen_hold = shoot::Frozen::from_prediction(&base_model, &d, &d.windows(n_fit, n, setup.len), &setup, &base_pred);
+    let windows = Windows::new(frozen_fit, frozen_hold);
+    let base_fit = windows.eval(&windows.fit, &base_model, &d);
+    let base_bic = bic(base_fit.ss.iter().sum(), base_fit.n_data, base_fit.n_states);
+    let base_screen_bic = windows.screen_bic(&base_model, &d, 0);
+    let base_hold_eval = windows.eval(&windows.hold, &base_model, &d);
     let base_lag1 = lag1(&base_hold_eval, &d, &setup);
     let base_white = base_lag1.iter().all(|(_, r)| r.abs() < WHITE_MAX_LAG1);
     seconds.push(("compare", t.elapsed().as_secs_f64()));
@@ -825,14 +958,9 @@ fn diagnose_excluding(
     let t = Instant::now();
     let lib = candidates::library(base, rec, n_fit);
     let pb = progress_bar(lib.len(), opts.progress, "fitting candidates");
-    let mut results: Vec<CandidateResult> = Vec::with_capacity(lib.len());
-    for c in &lib {
-        pb.set_message(format!("fitting {}", label(c.effect, c.variant)));
-        results.push(fit_candidate(c, base, &d, &windows, base_bic));
-        pb.inc(1);
-    }
+    let chains: Vec<Chain> = lib.iter().map(|c| Chain { head: c, before: Vec::new() }).collect();
+    let mut results = fit_round(&chains, base, &d, &windows, (base_bic, base_screen_bic), &pb);
     pb.finish_and_clear();
-    results.sort_by(|a, b| a.rho_holdout.partial_cmp(&b.rho_holdout).unwrap_or(std::cmp::Ordering::Equal));
     let dom = localization.dominant;
     // The leading candidates' held-out NRMSE by full prediction (the table's others: not
     // predicted).
@@ -840,7 +968,7 @@ fn diagnose_excluding(
         candidate_nrmse(c, &d, n_fit, dom);
     }
     seconds.push(("fit candidates", t.elapsed().as_secs_f64()));
-    let base_nrmse_hold = base_hold.nrmse_channel(&d, dom, n_fit, n);
+    let base_nrmse_hold = base_pred.nrmse_channel(&d, dom, n_fit, n);
     let (mut effect, chosen, mut reason, pick) = decide(base_fit.rho(), base_hold_eval.rho(), base_white, base_nrmse_hold, &results);
 
     // 3b. Forward selection: more effects while the model chosen so far misses the record.

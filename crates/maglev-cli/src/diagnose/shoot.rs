@@ -589,6 +589,8 @@ pub struct WindowFit {
 /// Gauss–Newton iterations of the initial-state refinement (more only where one step leaves
 /// a window far from the noise: strongly nonlinear stretches such as an impact).
 const GN_MAX: usize = 4;
+/// ... from a state refined before with a nearby model.
+const GN_MAX_WARM: usize = 2;
 const GN_AGAIN_RHO: f64 = 1.5;
 
 /// The prior σ of the initial-state entries: with a second mode the split of the measured
@@ -632,12 +634,18 @@ fn sensitivity(
     sens
 }
 
-fn fit_window(m: &Model, d: &Data, k0: usize, setup: &Setup, pre: &Pre) -> WindowFit {
-    fit_window_full(m, d, k0, setup, pre).0
-}
-
-/// [`fit_window`], with the sensitivities at the refined state (for [`Frozen`]).
-fn fit_window_full(m: &Model, d: &Data, k0: usize, setup: &Setup, pre: &Pre) -> (WindowFit, [f64; NX], Option<nalgebra::DMatrix<f64>>) {
+/// [`fit_window`], with the sensitivities at the refined state where the last Gauss–Newton
+/// step computed them there (for [`Frozen`]). The refinement starts from `start` when given (a
+/// window refined before with a nearby model: one or two iterations then suffice), else from
+/// the measured state; the prior is centred on the measured state either way.
+fn fit_window_full(
+    m: &Model,
+    d: &Data,
+    k0: usize,
+    setup: &Setup,
+    pre: &Pre,
+    start: Option<[f64; NX]>,
+) -> (WindowFit, [f64; NX], Option<nalgebra::DMatrix<f64>>) {
     let x0g = initial_guess(m, d, k0, pre.track.as_deref());
     let free = free_states(&m.rig);
     let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
@@ -650,8 +658,19 @@ fn fit_window_full(m: &Model, d: &Data, k0: usize, setup: &Setup, pre: &Pre) -> 
     residuals_into(m, d, k0, setup, &traj, &mut r0);
     let n = r0.len();
     let mut cost = r0.iter().map(|r| r * r).sum::<f64>();
+    if let Some(xs) = start {
+        // From the earlier refined state where it fits better than the measured one.
+        simulate(m, d, k0, setup, &xs, pre.uc.as_deref(), &mut traj);
+        residuals_into(m, d, k0, setup, &traj, &mut rs);
+        let cs = rs.iter().map(|r| r * r).sum::<f64>();
+        if cs + prior_cost(&xs) < cost {
+            x = xs;
+            cost = cs;
+            std::mem::swap(&mut r0, &mut rs);
+        }
+    }
     let mut last_sens = None;
-    for _ in 0..GN_MAX {
+    for _ in 0..if start.is_some() { GN_MAX_WARM } else { GN_MAX } {
         let sens = sensitivity(m, d, k0, setup, &x, &free, &r0, pre.uc.as_deref(), &mut traj);
         // Minimize |r0 + S δ|² + Σ ((x + δ − x0g)/σ)².
         let mut h = sens.transpose() * &sens;
@@ -712,29 +731,99 @@ struct FrozenWindow {
     chol: Option<nalgebra::Cholesky<f64, nalgebra::Dyn>>,
 }
 
+impl FrozenWindow {
+    /// Refine the window with `m` (from `start`, else the measured state) and keep the
+    /// linearization at the refined state.
+    fn refine(m: &Model, d: &Data, k0: usize, setup: &Setup, pre: &Pre, start: Option<[f64; NX]>) -> FrozenWindow {
+        let (f, _, sens) = fit_window_full(m, d, k0, setup, pre, start);
+        FrozenWindow::with(m, d, k0, setup, pre, f.x0, &f.r, sens)
+    }
+
+    /// From a window a prediction refined (its sensitivities when the refinement kept them).
+    fn of_fit(m: &Model, d: &Data, k0: usize, setup: &Setup, pre: &Pre, f: &PredictedWindow) -> FrozenWindow {
+        FrozenWindow::with(m, d, k0, setup, pre, f.x0, &f.r, f.sens.clone())
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn with(
+        m: &Model,
+        d: &Data,
+        k0: usize,
+        setup: &Setup,
+        pre: &Pre,
+        x0: [f64; NX],
+        r: &[f64],
+        sens: Option<nalgebra::DMatrix<f64>>,
+    ) -> FrozenWindow {
+        let free = free_states(&m.rig);
+        let sigma = prior_sigma(&m.rig);
+        let sens = sens.unwrap_or_else(|| {
+            let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
+            sensitivity(m, d, k0, setup, &x0, &free, r, pre.uc.as_deref(), &mut traj)
+        });
+        let mut h = sens.transpose() * &sens;
+        for (col, &s) in free.iter().enumerate() {
+            h[(col, col)] += 1.0 / (sigma[s] * sigma[s]);
+        }
+        FrozenWindow { x0, sens, chol: h.cholesky() }
+    }
+}
+
 impl Frozen {
     /// Refine every window of `starts` with `m` (as [`evaluate`] does) and keep what the
     /// linearized evaluation needs.
     pub fn new(m: &Model, d: &Data, starts: &[usize], setup: &Setup) -> Frozen {
         let pre = prepare(m, d, setup);
-        let free = free_states(&m.rig);
-        let sigma = prior_sigma(&m.rig);
-        let windows: Vec<FrozenWindow> = starts
+        let windows = starts.par_iter().map(|&k0| FrozenWindow::refine(m, d, k0, setup, &pre, None)).collect();
+        Frozen::of(m, starts.to_vec(), windows)
+    }
+
+    fn of(m: &Model, starts: Vec<usize>, windows: Vec<FrozenWindow>) -> Frozen {
+        Frozen { starts, free: free_states(&m.rig), sigma: prior_sigma(&m.rig), windows, sensor: m.sensor, hall: m.hall }
+    }
+
+    /// The same windows refined anew with `m`, each from its refined state here (moved by the
+    /// difference of the two models' sensor readings of the measured state): a model near
+    /// this one needs one or two Gauss–Newton iterations per window instead of up to
+    /// [`GN_MAX`] from the measured state.
+    pub fn warm(&self, m: &Model, d: &Data, setup: &Setup) -> Frozen {
+        let pre = prepare(m, d, setup);
+        let windows = self
+            .starts
             .par_iter()
-            .map(|&k0| {
-                let (f, _, sens) = fit_window_full(m, d, k0, setup, &pre);
-                let sens = sens.unwrap_or_else(|| {
-                    let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
-                    sensitivity(m, d, k0, setup, &f.x0, &free, &f.r, pre.uc.as_deref(), &mut traj)
-                });
-                let mut h = sens.transpose() * &sens;
-                for (col, &s) in free.iter().enumerate() {
-                    h[(col, col)] += 1.0 / (sigma[s] * sigma[s]);
-                }
-                FrozenWindow { x0: f.x0, sens, chol: h.cholesky() }
+            .zip(&self.windows)
+            .map(|(&k0, w)| FrozenWindow::refine(m, d, k0, setup, &pre, Some(self.moved_start(m, d, k0, w.x0, &pre))))
+            .collect();
+        Frozen::of(m, self.starts.clone(), windows)
+    }
+
+    /// A window's refined state `x0` here, moved for `m`'s sensors: by the difference of the
+    /// two sensors' readings of the measured state (zero for the same sensors).
+    fn moved_start(&self, m: &Model, d: &Data, k0: usize, x0: [f64; NX], pre: &Pre) -> [f64; NX] {
+        let mut x = x0;
+        if (m.sensor.bias, m.sensor.gain, m.hall) != (self.sensor.bias, self.sensor.gain, self.hall) {
+            let reference = Model { sensor: GapSensor { delay: m.sensor.delay, ..self.sensor }, hall: self.hall, ..*m };
+            let x_ref = initial_guess(&reference, d, k0, pre.track.as_deref());
+            let x0g = initial_guess(m, d, k0, pre.track.as_deref());
+            for s in free_states(&m.rig) {
+                x[s] += x0g[s] - x_ref[s];
+            }
+        }
+        x
+    }
+
+    /// The windows of `starts` refined with `m`: those the prediction `p` (of the same model
+    /// and noise) tiled taken from it, the others refined here.
+    pub fn from_prediction(m: &Model, d: &Data, starts: &[usize], setup: &Setup, p: &Prediction) -> Frozen {
+        let pre = prepare(m, d, setup);
+        let windows = starts
+            .par_iter()
+            .map(|&k0| match p.starts.binary_search(&k0) {
+                Ok(i) => FrozenWindow::of_fit(m, d, k0, setup, &pre, &p.fits[i]),
+                Err(_) => FrozenWindow::refine(m, d, k0, setup, &pre, None),
             })
             .collect();
-        Frozen { starts: starts.to_vec(), free, sigma, windows, sensor: m.sensor, hall: m.hall }
+        Frozen::of(m, starts.to_vec(), windows)
     }
 
     /// Every `step`-th window (for screening many starting points).
@@ -779,14 +868,7 @@ pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
             // readings of the measured state (zero for the same sensors). The delay is left to
             // the correction: shifting the start by the delayed reading's τ·rate as well moved
             // a fitted delay 25 % off on a generated record (0.51 ms for 0.68 ms, 0.64 without).
-            let mut x = w.x0;
-            if (m.sensor.bias, m.sensor.gain, m.hall) != (f.sensor.bias, f.sensor.gain, f.hall) {
-                let reference = Model { sensor: GapSensor { delay: m.sensor.delay, ..f.sensor }, hall: f.hall, ..*m };
-                let x_ref = initial_guess(&reference, d, k0, pre.track.as_deref());
-                for &s in &f.free {
-                    x[s] += x0g[s] - x_ref[s];
-                }
-            }
+            let mut x = f.moved_start(m, d, k0, w.x0, &pre);
             simulate(m, d, k0, setup, &x, pre.uc.as_deref(), &mut traj);
             residuals_into(m, d, k0, setup, &traj, &mut r);
             if let Some(chol) = &w.chol {
@@ -861,7 +943,7 @@ fn prepare(m: &Model, d: &Data, setup: &Setup) -> Pre {
 /// Evaluate the model over windows starting at `starts`.
 pub fn evaluate(m: &Model, d: &Data, starts: &[usize], setup: &Setup) -> Eval {
     let pre = prepare(m, d, setup);
-    let fits: Vec<WindowFit> = starts.par_iter().map(|&k0| fit_window(m, d, k0, setup, &pre)).collect();
+    let fits: Vec<WindowFit> = starts.par_iter().map(|&k0| fit_window_full(m, d, k0, setup, &pre, None).0).collect();
     let mut e =
         Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0 };
     e.vector.reserve(fits.iter().map(|f| f.r.len() + f.prior.len()).sum());
@@ -896,18 +978,34 @@ pub struct Prediction {
     /// window covers it.
     pub y: [Vec<f64>; 6],
     pub starts: Vec<usize>,
+    /// Each window's refinement (for [`Frozen::from_prediction`]).
+    pub fits: Vec<PredictedWindow>,
     pub eval: Eval,
+}
+
+/// A window of a prediction: its refined initial state, residuals there and, when the
+/// refinement computed them at that state, the sensitivities.
+pub struct PredictedWindow {
+    x0: [f64; NX],
+    r: Vec<f64>,
+    sens: Option<nalgebra::DMatrix<f64>>,
 }
 
 /// Tile `[from, to)` with windows and predict every sample.
 pub fn predict(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup) -> Prediction {
-    let starts = d.windows(from, to, setup.len);
+    predict_every(m, d, from, to, setup, 1)
+}
+
+/// [`predict`] on every `step`-th window of the tiling only (a sample of the record: for
+/// the noise model).
+pub fn predict_every(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup, step: usize) -> Prediction {
+    let starts: Vec<usize> = d.windows(from, to, setup.len).into_iter().step_by(step.max(1)).collect();
     let pre = prepare(m, d, setup);
     let n = d.rec.len();
-    let per: Vec<(WindowFit, Vec<[f64; 6]>)> = starts
+    let per: Vec<((WindowFit, Option<nalgebra::DMatrix<f64>>), Vec<[f64; 6]>)> = starts
         .par_iter()
         .map(|&k0| {
-            let f = fit_window(m, d, k0, setup, &pre);
+            let (f, _, sens) = fit_window_full(m, d, k0, setup, &pre, None);
             let mut t = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
             simulate(m, d, k0, setup, &f.x0, pre.uc.as_deref(), &mut t);
             let mut ys = Vec::with_capacity(setup.len);
@@ -920,20 +1018,22 @@ pub fn predict(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup) -> Pr
                 }
                 ys.push(row);
             }
-            (f, ys)
+            ((f, sens), ys)
         })
         .collect();
     let mut y: [Vec<f64>; 6] = std::array::from_fn(|_| vec![f64::NAN; n]);
     let mut e = Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::new(), n_data: 0, n_states: 0 };
-    for (&k0, (f, ys)) in starts.iter().zip(&per) {
+    let mut fits = Vec::with_capacity(per.len());
+    for (&k0, ((f, sens), ys)) in starts.iter().zip(per) {
         for (j, row) in ys.iter().enumerate() {
             for c in 0..6 {
                 y[c][k0 + j] = row[c];
             }
         }
-        e.add_window(f, &d.channels);
+        e.add_window(&f, &d.channels);
+        fits.push(PredictedWindow { x0: f.x0, r: f.r, sens });
     }
-    Prediction { y, starts, eval: e }
+    Prediction { y, starts, fits, eval: e }
 }
 
 impl Prediction {

@@ -139,6 +139,9 @@ pub struct CandidateReport<'a> {
     pub refits: &'static str,
     pub iterations: usize,
     pub seconds: f64,
+    /// Fitted in full (true) or screened only: then rho and delta_bic are those of every third
+    /// fitting and held-out window.
+    pub refined: bool,
     pub error: Option<&'a str>,
 }
 
@@ -152,6 +155,10 @@ pub struct Rho {
 #[derive(Debug, Serialize)]
 pub struct DecisionRule {
     pub none_if_base_rho_at_most: f64,
+    /// ... unless a candidate has delta_bic below this and a held-out rho below
+    /// `within_noise_rho_factor` times the base's (then also what a candidate needs).
+    pub within_noise_delta_bic_below: f64,
+    pub within_noise_rho_factor: f64,
     pub white_if_lag1_below: f64,
     pub candidate_needs_delta_bic_below: f64,
     pub unexplained_if_best_rho_holdout_above: f64,
@@ -284,6 +291,7 @@ fn candidate_report(rank: usize, c: &CandidateResult) -> CandidateReport<'_> {
         refits: c.refits,
         iterations: c.iterations,
         seconds: c.seconds,
+        refined: c.refined,
         error: c.error.as_deref(),
     }
 }
@@ -411,11 +419,13 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
             .collect(),
         decision_rule: DecisionRule {
             none_if_base_rho_at_most: crate::diagnose::RHO_NONE,
+            within_noise_delta_bic_below: crate::diagnose::DBIC_STRONG,
+            within_noise_rho_factor: crate::diagnose::RHO_SMALL_STEP,
             white_if_lag1_below: crate::diagnose::WHITE_MAX_LAG1,
             candidate_needs_delta_bic_below: crate::diagnose::DBIC_MIN,
             unexplained_if_best_rho_holdout_above: crate::diagnose::RHO_UNEXPLAINED,
             rho_tie_factor: crate::diagnose::RHO_TIE,
-            ranking: "by rho_holdout, the held-out normalized RMS (prediction error in units of the noise, all channels)",
+            ranking: "by rho_holdout, the held-out normalized RMS (prediction error in units of the noise, all channels); only candidates fitted in full (refined) are chosen",
         },
         localization: localization_report(&diag.localization),
         method: method(&diag.options, &diag.setup, diag.dt),

@@ -119,10 +119,10 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             corr.join(", ")
         ));
     }
-    s.push_str("\n## Candidates\n\nEach candidate is fitted on the fitting part (Levenberg–Marquardt) and ranked by ρ held out, the normalized RMS of its held-out residuals over all channels (1 = noise); ΔBIC is against the base model on the fitting part (negative: better); the held-out NRMSE is of `");
-    s.push_str(&format!("{}` and averaged over the channels; whiteness is the lag-1 autocorrelation of the held-out residuals (below {} in every channel).\n\n| rank | candidate | ρ held out | ΔBIC | ρ fit | NRMSE held out | mean NRMSE | white | parameters |\n|---|---|---|---|---|---|---|---|---|\n", diag.nrmse_channel.name(), WHITE_MAX_LAG1));
+    s.push_str("\n## Candidates\n\nEach candidate is screened (fitted by Levenberg–Marquardt on every third fitting window), the best (marked *full*) fitted in full on the fitting part, and all ranked by ρ held out, the normalized RMS of its held-out residuals over all channels (1 = noise); ΔBIC is against the base model on the fitting part (negative: better; for a candidate only screened, ρ and ΔBIC are on every third window); the held-out NRMSE is of `");
+    s.push_str(&format!("{}` and averaged over the channels; whiteness is the lag-1 autocorrelation of the held-out residuals (below {} in every channel).\n\n| rank | candidate | fit | ρ held out | ΔBIC | ρ fit | NRMSE held out | mean NRMSE | white | parameters |\n|---|---|---|---|---|---|---|---|---|---|\n", diag.nrmse_channel.name(), WHITE_MAX_LAG1));
     s.push_str(&format!(
-        "| - | base model | {:.3} | 0 | {:.3} | {:.4} | {:.4} | {} | |\n",
+        "| - | base model | | {:.3} | 0 | {:.3} | {:.4} | {:.4} | {} | |\n",
         diag.base_rho_holdout,
         diag.base_rho_fit,
         diag.nrmse_before,
@@ -133,10 +133,11 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         let ps: Vec<String> =
             c.params.iter().filter(|p| !p.unit.is_empty()).map(|p| format!("{} = {}", p.name, fmt_val(p.value, &p.unit))).collect();
         s.push_str(&format!(
-            "| {} | {}{} | {:.3} | {:.0} | {:.3} | {:.4} | {:.4} | {} | {} |\n",
+            "| {} | {}{} | {} | {:.3} | {:.0} | {:.3} | {:.4} | {:.4} | {} | {} |\n",
             k + 1,
             c.label(),
             if Some(k) == diag.chosen { " **(chosen)**" } else { "" },
+            fit_kind(c),
             c.rho_holdout,
             c.delta_bic,
             c.rho_fit,
@@ -148,17 +149,18 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
     }
     for (k, st) in diag.steps.iter().enumerate() {
         s.push_str(&format!(
-            "\nForward selection, effect {}: each remaining candidate fitted jointly with {} (held-out ρ {:.3} before; ΔBIC against that model):\n\n| rank | candidate | held-out ρ | ΔBIC | fit ρ | white |\n|---|---|---|---|---|---|\n",
+            "\nForward selection, effect {}: each remaining candidate fitted jointly with {} (held-out ρ {:.3} before; ΔBIC against that model):\n\n| rank | candidate | fit | held-out ρ | ΔBIC | fit ρ | white |\n|---|---|---|---|---|---|---|\n",
             k + 2,
             diag.effects[..=k].iter().map(|e| e.label()).collect::<Vec<_>>().join(" + "),
             st.rho_before
         ));
         for (r, c) in st.ranked.iter().enumerate() {
             s.push_str(&format!(
-                "| {} | {}{} | {:.3} | {:.0} | {:.3} | {} |\n",
+                "| {} | {}{} | {} | {:.3} | {:.0} | {:.3} | {} |\n",
                 r + 1,
                 c.label(),
                 if c.label() == st.chosen.label() { " **(added)**" } else { "" },
+                fit_kind(c),
                 c.rho_holdout,
                 c.delta_bic,
                 c.rho_fit,
@@ -177,12 +179,12 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         }
     }
     s.push_str(&format!(
-        "\nDecision rule: `none` when the base model's ρ is at most {} on both parts and its residuals are white; otherwise the candidate with the lowest held-out ρ among those with ΔBIC < {} (within a factor {} of the best ρ, the lowest BIC). `none` needs also that no candidate has ΔBIC < {} and a held-out ρ below {} times the base's. Then each remaining candidate is fitted jointly with the effects chosen (forward selection, at most {} effects) and the best is added if ΔBIC < {} against the model before it and it lowers the held-out ρ below {} times that model's (where that model is within the noise: ΔBIC < {} and {} times). `unexplained` when the final model leaves held-out ρ above {}.\n\n",
+        "\nDecision rule (among the candidates fitted in full): `none` when the base model's ρ is at most {} on both parts and no candidate has ΔBIC < {} and a held-out ρ below {} times the base's; otherwise the candidate with the lowest held-out ρ among those with ΔBIC < {} (within a factor {} of the best ρ, the lowest BIC). Then each remaining candidate is fitted jointly with the effects chosen (forward selection, at most {} effects) and the best is added if ΔBIC < {} against the model before it and it lowers the held-out ρ below {} times that model's (where that model is within the noise: ΔBIC < {} and {} times). `unexplained` when the final model leaves held-out ρ above {}.\n\n",
         RHO_NONE,
-        DBIC_MIN,
-        RHO_TIE,
         crate::diagnose::DBIC_STRONG,
         crate::diagnose::RHO_SMALL_STEP,
+        DBIC_MIN,
+        RHO_TIE,
         crate::diagnose::MAX_EFFECTS,
         DBIC_MIN,
         crate::diagnose::RHO_STEP,
@@ -198,4 +200,13 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
     let t: Vec<String> = diag.seconds.iter().map(|(k, v)| format!("{k} {v:.1} s")).collect();
     s.push_str(&format!("Run time: {}.\n", t.join(", ")));
     s
+}
+
+/// Whether a candidate was fitted in full or screened only (the table's `fit` column).
+fn fit_kind(c: &crate::diagnose::CandidateResult) -> &'static str {
+    if c.refined {
+        "full"
+    } else {
+        "screened"
+    }
 }
