@@ -45,17 +45,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let base = PlantParams::base(&a.base).map_err(anyhow::Error::msg).context("diagnose: base model")?;
     let t0 = std::time::Instant::now();
     let rec = record::read(&data).map_err(anyhow::Error::msg).context("diagnose: reading the record")?;
-    let d = diagnose::shoot::Data::new(&rec);
     eprintln!(
         "{}: {} samples at {} Hz, {:.1} s; channels {}",
         data.display(),
         rec.len(),
         format!("{:.6}", 1.0 / rec.dt).trim_end_matches('0').trim_end_matches('.'),
         rec.duration(),
-        d.channels.iter().map(|c| c.name()).collect::<Vec<_>>().join(", ")
+        diagnose::shoot::channels_of(&rec).iter().map(|c| c.name()).collect::<Vec<_>>().join(", ")
     );
     let diag =
         diagnose::diagnose(&rec, &base, &opts).map_err(anyhow::Error::msg).with_context(|| format!("diagnosing {}", data.display()))?;
+    let d = diag.data(&rec);
     let files = report::write_all(&diag, &d, &a.base, &a.out, report::FmuSource::Build { build: a.build })
         .map_err(anyhow::Error::msg)
         .with_context(|| format!("writing the report into {}", a.out.display()))?;

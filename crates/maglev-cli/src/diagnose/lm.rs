@@ -80,11 +80,24 @@ pub fn minimize(r: &(dyn Fn(&[f64]) -> Vec<f64> + Sync), theta0: &[f64], lo: &[f
         iterations += 1;
         let jtj = jac.transpose() * &jac;
         let g = jac.transpose() * DVector::from_column_slice(&res);
+        // Active bounds: a parameter at a bound that the gradient pushes outwards is held
+        // there, the step solved for the others (a clamped full step would point elsewhere
+        // and the fit would stall at the bound).
+        let active: Vec<bool> = (0..p).map(|i| (theta[i] <= lo[i] && g[i] > 0.0) || (theta[i] >= hi[i] && g[i] < 0.0)).collect();
         let mut accepted = false;
         for _ in 0..12 {
             let mut a = jtj.clone();
             for i in 0..p {
                 a[(i, i)] += lambda * jtj[(i, i)].max(1e-12);
+            }
+            let mut g = g.clone();
+            for i in (0..p).filter(|&i| active[i]) {
+                for j in 0..p {
+                    a[(i, j)] = 0.0;
+                    a[(j, i)] = 0.0;
+                }
+                a[(i, i)] = 1.0;
+                g[i] = 0.0;
             }
             let Some(delta) = a.cholesky().map(|c| -c.solve(&g)) else {
                 lambda *= 10.0;
@@ -135,5 +148,19 @@ mod tests {
         assert!((f.theta[0] - 2.0).abs() < 1e-5 && (f.theta[1] - 0.7).abs() < 1e-5, "{:?}", f.theta);
         let f = minimize(&r, &[1.0, 0.2], &[0.0, 0.0], &[1.5, 10.0], &[1e-6, 1e-6], &Options::default());
         assert_eq!(f.theta[0], 1.5);
+    }
+
+    /// A fit that starts at a bound the gradient pushes against still moves the other
+    /// parameters to their best values there: y = a t + b with b held at its upper bound 0
+    /// (true b = 1): the best a for b = 0 is Σ t y / Σ t².
+    #[test]
+    fn a_parameter_held_at_its_bound_does_not_stall_the_others() {
+        let t: Vec<f64> = (1..=20).map(|k| k as f64 * 0.1).collect();
+        let y: Vec<f64> = t.iter().map(|t| 2.0 * t + 1.0).collect();
+        let r = |th: &[f64]| t.iter().zip(&y).map(|(t, y)| th[0] * t + th[1] - y).collect::<Vec<f64>>();
+        let f = minimize(&r, &[0.5, 0.0], &[-10.0, -10.0], &[10.0, 0.0], &[1e-6, 1e-6], &Options::default());
+        let a = t.iter().zip(&y).map(|(t, y)| t * y).sum::<f64>() / t.iter().map(|t| t * t).sum::<f64>();
+        assert_eq!(f.theta[1], 0.0);
+        assert!((f.theta[0] - a).abs() < 1e-6 * a, "{:?} vs a = {a}", f.theta);
     }
 }

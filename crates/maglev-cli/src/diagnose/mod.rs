@@ -32,6 +32,7 @@ pub mod synth;
 use candidates::{Candidate, Value};
 pub use error::DiagnoseError;
 use model::{ParamError, PlantParams};
+use rayon::prelude::*;
 use record::Record;
 use shoot::{Channel, Data, Model, Prediction, Setup};
 use std::time::Instant;
@@ -63,7 +64,7 @@ pub const RHO_NONE: f64 = 1.10;
 pub const WHITE_MAX_LAG1: f64 = 0.25;
 pub const DBIC_MIN: f64 = -50.0;
 pub const RHO_UNEXPLAINED: f64 = 1.30;
-/// Candidates whose held-out NRMSE is computed by full prediction (the best by held-out
+/// Candidates whose held-out NRMSE is computed by full prediction (the best fitted in full by held-out
 /// normalized RMS; the decision reads only these).
 pub const LEADERS_PREDICTED: usize = 3;
 /// Candidates within this factor of the best held-out normalized RMS count as equally good;
@@ -105,6 +106,8 @@ pub struct CandidateResult {
     /// screening windows (every third fitting and held-out window; ΔBIC against the model so
     /// far on the same windows).
     pub refined: bool,
+    /// The screening's best starting point (the chain's values; empty where not screened).
+    pub start: Vec<f64>,
 }
 
 /// A candidate's name in tables and messages: the effect, and its variant when it has one.
@@ -200,6 +203,17 @@ impl Diagnosis {
             .collect();
         v.sort_by(|a, b| b.1.partial_cmp(&a.1).unwrap_or(std::cmp::Ordering::Equal));
         v
+    }
+    /// The record prepared as the diagnosis compared it: its noise models and excluded ranges
+    /// (for the report's plots and tables).
+    pub fn data<'a>(&self, rec: &'a Record) -> Data<'a> {
+        let mut noise = [noise::ChannelNoise::white(1.0); 6];
+        for &(c, n) in &self.noise_models {
+            noise[c as usize] = n;
+        }
+        let mut d = Data::with_noise(rec, self.setup, noise);
+        d.excluded = self.excluded.iter().map(|&(a, b)| ((a / self.dt).round() as usize, (b / self.dt).round() as usize)).collect();
+        d
     }
     /// The effects' labels joined by ` + ` (empty when none was named).
     pub fn effects_label(&self) -> String {
@@ -310,7 +324,7 @@ fn select_more(
             .filter(|&i| ranked[i].rho_holdout <= best_rho * RHO_TIE)
             .min_by(|&a, &b| ranked[a].bic.partial_cmp(&ranked[b].bic).unwrap())
             .unwrap_or(best);
-        for r in ranked.iter_mut().take(LEADERS_PREDICTED) {
+        for r in ranked.iter_mut().filter(|r| r.refined).take(LEADERS_PREDICTED) {
             candidate_nrmse(r, d, n_fit, dom);
         }
         let r = ranked[pick].clone();
@@ -519,24 +533,61 @@ fn fit_round(
     reference: (f64, f64),
     pb: &indicatif::ProgressBar,
 ) -> Vec<CandidateResult> {
-    let mut ranked: Vec<(usize, CandidateResult)> = Vec::with_capacity(chains.len());
-    for (i, chain) in chains.iter().enumerate() {
-        pb.set_message(format!("screening {}", chain.label()));
-        ranked.push((i, screen_chain(chain, base, d, w, reference.1)));
-        pb.inc(1);
-    }
+    // The candidates side by side (each one's windows in parallel too).
+    let mut ranked: Vec<(usize, CandidateResult)> = chains
+        .par_iter()
+        .enumerate()
+        .map(|(i, chain)| {
+            pb.set_message(format!("screening {}", chain.label()));
+            let r = screen_chain(chain, base, d, w, reference.1);
+            pb.inc(1);
+            (i, r)
+        })
+        .collect();
     let by_rho = |a: &(usize, CandidateResult), b: &(usize, CandidateResult)| {
         a.1.rho_holdout.partial_cmp(&b.1.rho_holdout).unwrap_or(std::cmp::Ordering::Equal)
     };
     ranked.sort_by(by_rho);
-    let best = ranked.iter().find(|(_, r)| r.error.is_none()).map_or(f64::INFINITY, |(_, r)| r.rho_holdout);
-    let leaders = ranked
-        .iter_mut()
-        .filter(|(_, r)| r.error.is_none() && r.delta_bic < 0.0 && r.rho_holdout <= REFINE_WITHIN * best)
-        .take(LEADERS_REFINED);
-    for (i, r) in leaders {
-        pb.set_message(format!("refining {}", chains[*i].label()));
-        *r = refine_chain(&chains[*i], base, d, w, reference.0, r);
+    // The screening's values are rough where a candidate moves the model far from the one the
+    // windows were refined with (its ρ then too high): the leaders are compared again after
+    // the first stage of their full fit, on windows refined around their own values.
+    let leaders: Vec<usize> = (0..ranked.len())
+        .filter(|&k| {
+            let r = &ranked[k].1;
+            r.error.is_none() && r.delta_bic < 0.0
+        })
+        .take(LEADERS_REFINED)
+        .collect();
+    // The leaders on the screening windows refined around their own fits; those that settle
+    // far behind the best there are left as screened (with these values).
+    pb.set_message("refining the leaders");
+    let stage1: Vec<Option<Stage1>> = leaders
+        .par_iter()
+        .map(|&k| {
+            let (i, r) = &ranked[k];
+            let from_fit = refine_on_screen(&chains[*i], base, d, w, &r.theta);
+            if from_fit.as_ref().is_some_and(|s| s.converged && s.rho <= RHO_UNEXPLAINED) || r.start.is_empty() || r.start == r.theta {
+                return from_fit;
+            }
+            // The screening's fit, on windows the model so far refined, can run far from a
+            // candidate that changes the dynamics much (a stiffer track): try its best
+            // starting point as well and keep the better.
+            let from_start = refine_on_screen(&chains[*i], base, d, w, &r.start);
+            match (from_fit, from_start) {
+                (Some(a), Some(b)) => Some(if b.rho < a.rho { b } else { a }),
+                (a, b) => a.or(b),
+            }
+        })
+        .collect();
+    let best1 = stage1.iter().flatten().map(|s| s.rho).fold(f64::INFINITY, f64::min);
+    for (&k, s1) in leaders.iter().zip(stage1) {
+        let Some(s1) = s1 else { continue };
+        let (i, r) = &mut ranked[k];
+        *r = if !s1.converged || s1.rho <= REFINE_WITHIN * best1 {
+            refine_in_full(&chains[*i], base, d, w, reference.0, r, s1)
+        } else {
+            screened_at(&chains[*i], base, d, w, reference.1, r, s1)
+        };
     }
     ranked.sort_by(by_rho);
     ranked.into_iter().map(|(_, r)| r).collect()
@@ -545,7 +596,8 @@ fn fit_round(
 /// Candidates of a round fitted in full after the screening: the best by the screening's
 /// held-out normalized RMS.
 pub const LEADERS_REFINED: usize = 3;
-/// ... those whose screened held-out normalized RMS is within this factor of the best's.
+/// ... and of those, the ones whose normalized RMS after the first stage (on the screening
+/// windows refined around their own values) is within this factor of the best's.
 pub const REFINE_WITHIN: f64 = 2.0;
 /// Levenberg–Marquardt iterations of the screening fit.
 const SCREEN_LM_ITER: usize = 10;
@@ -588,7 +640,8 @@ fn screen_chain(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, ref_sc
         .collect();
     starts.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
     let tries: Vec<Vec<f64>> = starts.iter().take(chain.head.lm_runs.max(1)).map(|(_, s)| s.clone()).collect();
-    let residual = residual_on(screen, d, &model, &tries[0]);
+    // ... and fitted there too.
+    let residual = residual_on(compare, d, &model, &tries[0]);
     let opts = lm::Options { max_iter: SCREEN_LM_ITER, ..lm::Options::default() };
     let fit = tries
         .iter()
@@ -599,50 +652,86 @@ fn screen_chain(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, ref_sc
     let mut se = fit.std_errors();
     se.resize(nh + tail.len(), f64::NAN);
     let theta = full(&fit.theta);
-    finish_chain(chain, base, d, &fit, theta, se, screen, hold_own.as_ref().unwrap_or(&w.hold_screen), ref_screen_bic, false, t0)
+    let mut out =
+        finish_chain(chain, base, d, &fit, theta, se, screen, hold_own.as_ref().unwrap_or(&w.hold_screen), ref_screen_bic, false, t0);
+    out.start = full(&starts[0].1);
+    out
 }
 
-/// A chain with more starting points than this compares them on a third of the screening
-/// windows.
+/// A chain with more starting points than this compares and fits them on a third of the
+/// screening windows.
 const MANY_STARTS: usize = 8;
 
-/// The full fit of a screened chain, from the screening's values: first on the screening
-/// windows refined around the fit (again while the fit moves the cost by more than
-/// [`REFREEZE_CHANGE`], at most [`REFREEZE_MAX`] times), then on every fitting window refined
-/// around that; judged on every held-out window refined around the result.
-fn refine_chain(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, ref_bic: f64, screened: &CandidateResult) -> CandidateResult {
-    let t0 = Instant::now();
-    let setup = d.setup;
+/// A leader after the first stage of its full fit: its values fitted on the screening windows
+/// refined around them, those windows, and its normalized RMS there.
+struct Stage1 {
+    theta: Vec<f64>,
+    screen: shoot::Frozen,
+    fit: lm::Fit,
+    rho: f64,
+    /// The last refinement moved the cost by less than [`REFREEZE_CHANGE`] (else the values
+    /// are still on their way and say nothing yet).
+    converged: bool,
+}
+
+/// One fit on windows refined with the model at `theta`: the fit and how far it moved the
+/// cost (a fraction of the cost at `theta`).
+fn fit_on(chain: &Chain, base: &PlantParams, d: &Data, f: &shoot::Frozen, theta: &[f64]) -> (lm::Fit, f64) {
     let (lo, hi, step) = chain.bounds();
     let model = |theta: &[f64]| model_of(&chain.apply(base, theta));
-    // One fit on windows refined with the model at `theta`: the fit and how far it moved the
-    // cost (a fraction of the cost at `theta`).
-    let fit_on = |f: &shoot::Frozen, theta: &[f64]| -> (lm::Fit, f64) {
-        let residual = residual_on(f, d, &model, theta);
-        let best = lm::minimize(&residual, theta, &lo, &hi, &step, &lm::Options::default());
-        let start = residual(theta).iter().map(|r| r * r).sum::<f64>();
-        let moved = (start - best.cost).abs() / start.max(1e-300);
-        (best, moved)
-    };
-    let mut theta = screened.theta.clone();
-    let Ok(m) = model(&theta) else { return screened.clone() };
-    let mut screen = w.screen.warm(&m, d, &setup);
+    let residual = residual_on(f, d, &model, theta);
+    let best = lm::minimize(&residual, theta, &lo, &hi, &step, &lm::Options::default());
+    let start = residual(theta).iter().map(|r| r * r).sum::<f64>();
+    let moved = (start - best.cost).abs() / start.max(1e-300);
+    (best, moved)
+}
+
+/// The first stage of a screened chain's full fit, from `from` (its screening's values): all its
+/// parameters fitted on the screening windows refined around the fit (again while the fit
+/// moves the cost by more than [`REFREEZE_CHANGE`], at most [`REFREEZE_MAX`] times).
+fn refine_on_screen(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, from: &[f64]) -> Option<Stage1> {
+    let model = |theta: &[f64]| model_of(&chain.apply(base, theta));
+    let mut theta = from.to_vec();
+    let mut screen = w.screen.warm(&model(&theta).ok()?, d, &d.setup);
+    let mut last = None;
+    let mut converged = false;
     for _ in 0..REFREEZE_MAX {
-        let (fit, moved) = fit_on(&screen, &theta);
-        theta = fit.theta;
-        let Ok(m) = model(&theta) else { break };
+        let (fit, moved) = fit_on(chain, base, d, &screen, &theta);
+        theta = fit.theta.clone();
+        last = Some(fit);
         if moved < REFREEZE_CHANGE {
+            converged = true;
             break;
         }
-        screen = screen.warm(&m, d, &setup);
+        screen = screen.warm(&model(&theta).ok()?, d, &d.setup);
     }
-    let Ok(m) = model(&theta) else { return screened.clone() };
+    let fit = last?;
+    let rho = eval_on(&screen, &model(&theta).ok()?, d).rho();
+    Some(Stage1 { theta, screen, fit, rho, converged })
+}
+
+/// The second stage: every fitting window refined around the first stage's values, the fit
+/// there (refined once more if it moved the cost by more than [`REFREEZE_CHANGE`]); judged on
+/// every held-out window refined around the result.
+fn refine_in_full(
+    chain: &Chain,
+    base: &PlantParams,
+    d: &Data,
+    w: &Windows,
+    ref_bic: f64,
+    screened: &CandidateResult,
+    s1: Stage1,
+) -> CandidateResult {
+    let t0 = Instant::now();
+    let setup = d.setup;
+    let model = |theta: &[f64]| model_of(&chain.apply(base, theta));
+    let Ok(m) = model(&s1.theta) else { return screened.clone() };
     let mut fit_w = w.fit.warm(&m, d, &setup);
-    let (mut fit, moved) = fit_on(&fit_w, &theta);
+    let (mut fit, moved) = fit_on(chain, base, d, &fit_w, &s1.theta);
     if moved >= REFREEZE_CHANGE {
         if let Ok(m) = model(&fit.theta) {
             fit_w = fit_w.warm(&m, d, &setup);
-            fit = fit_on(&fit_w, &fit.theta).0;
+            fit = fit_on(chain, base, d, &fit_w, &fit.theta).0;
         }
     }
     let Ok(m) = model(&fit.theta) else { return screened.clone() };
@@ -650,6 +739,28 @@ fn refine_chain(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, ref_bi
     let se = fit.std_errors();
     let mut out = finish_chain(chain, base, d, &fit, fit.theta.clone(), se, &fit_w, &hold_w, ref_bic, true, t0);
     out.seconds += screened.seconds;
+    out.start = screened.start.clone();
+    out
+}
+
+/// A leader left behind after the first stage: screened, with the first stage's values
+/// (judged on the screening windows refined around them and every third held-out window).
+fn screened_at(
+    chain: &Chain,
+    base: &PlantParams,
+    d: &Data,
+    w: &Windows,
+    ref_screen_bic: f64,
+    screened: &CandidateResult,
+    s1: Stage1,
+) -> CandidateResult {
+    let t0 = Instant::now();
+    let Ok(m) = model_of(&chain.apply(base, &s1.theta)) else { return screened.clone() };
+    let hold = w.hold_screen.warm(&m, d, &d.setup);
+    let se = s1.fit.std_errors();
+    let mut out = finish_chain(chain, base, d, &s1.fit, s1.theta.clone(), se, &s1.screen, &hold, ref_screen_bic, false, t0);
+    out.seconds += screened.seconds;
+    out.start = screened.start.clone();
     out
 }
 
@@ -717,6 +828,7 @@ fn finish_chain(
         error: None,
         seconds: 0.0,
         refined,
+        start: Vec::new(),
     };
     match model_of(&fitted) {
         Ok(m) => {
@@ -964,7 +1076,7 @@ fn diagnose_excluding(
     let dom = localization.dominant;
     // The leading candidates' held-out NRMSE by full prediction (the table's others: not
     // predicted).
-    for c in results.iter_mut().take(LEADERS_PREDICTED) {
+    for c in results.iter_mut().filter(|c| c.refined).take(LEADERS_PREDICTED) {
         candidate_nrmse(c, &d, n_fit, dom);
     }
     seconds.push(("fit candidates", t.elapsed().as_secs_f64()));

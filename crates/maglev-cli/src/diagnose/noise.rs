@@ -28,6 +28,7 @@
 //! inverse of its Cholesky factor (generalized least squares). With white measurement noise
 //! and no random walk this is division by `σ`, the comparison of the white-noise model.
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// The noise of one channel (see the module documentation).
@@ -118,20 +119,21 @@ pub fn random_walk_possible(dt: f64) -> bool {
 /// `None` when there are too few differences.
 pub fn estimate(segments: &[&[f64]], dt: f64, floor: f64) -> Option<ChannelNoise> {
     let lags = lags(dt);
-    let mut v3 = Vec::with_capacity(lags.len());
-    for &l in &lags {
-        let mut d: Vec<f64> = Vec::new();
-        for s in segments {
-            if s.len() > 3 * l {
-                d.extend((0..s.len() - 3 * l).map(|k| s[k + 3 * l] - 3.0 * s[k + 2 * l] + 3.0 * s[k + l] - s[k]).filter(|x| x.is_finite()));
+    let v3: Option<Vec<f64>> = lags
+        .par_iter()
+        .map(|&l| {
+            let mut d: Vec<f64> = Vec::new();
+            for s in segments {
+                if s.len() > 3 * l {
+                    d.extend(
+                        (0..s.len() - 3 * l).map(|k| s[k + 3 * l] - 3.0 * s[k + 2 * l] + 3.0 * s[k + l] - s[k]).filter(|x| x.is_finite()),
+                    );
+                }
             }
-        }
-        if d.len() < 50 {
-            return None;
-        }
-        v3.push(robust_variance(&mut d));
-    }
-    Some(fit(&lags, &v3, dt, floor, random_walk_possible(dt)))
+            (d.len() >= 50).then(|| robust_variance(&mut d))
+        })
+        .collect();
+    Some(fit(&lags, &v3?, dt, floor, random_walk_possible(dt)))
 }
 
 /// Least-squares fit of `(σ², a, q)` to the third-difference variances (relative errors), `a`

@@ -24,7 +24,6 @@ use maglev_fmu::physics::integrate::{rk4_step, rk4_step_forced};
 use maglev_fmu::physics::rig::{Contact, RigInputs, RigParams, B, NX, V_M, W, W2, W2_DOT, W_DOT, Z_M};
 use maglev_fmu::physics::sensor::{Accelerometer, GapSensor, HallSensor};
 use maglev_fmu::physics::track::Track;
-use maglev_fmu::physics::G;
 use rayon::prelude::*;
 
 /// A measured channel the model predicts.
@@ -187,29 +186,32 @@ impl<'a> Data<'a> {
     }
 
     pub fn with_setup(rec: &'a Record, setup: Setup) -> Data<'a> {
-        let mut meas: [Option<&[f64]>; 6] = [None; 6];
-        meas[0] = Some(&rec.gap);
-        meas[1] = Some(&rec.b);
-        meas[2] = Some(&rec.i);
-        meas[3] = rec.a_magnet.as_deref();
-        meas[4] = rec.z_track.as_deref();
-        meas[5] = rec.v_track.as_deref();
+        let meas = measured(rec);
         let mut noise = [ChannelNoise::white(1.0); 6];
-        let mut channels = Vec::new();
-        for c in ALL_CHANNELS {
-            if let Some(y) = meas[c.index()] {
-                noise[c.index()] = noise::estimate(&[y], rec.dt, c.sigma_floor()).unwrap_or(ChannelNoise::white(c.sigma_floor()));
-                channels.push(c);
-            }
+        let channels = channels_of(rec);
+        let estimates: Vec<ChannelNoise> = channels
+            .par_iter()
+            .map(|c| {
+                let y = meas[c.index()].expect("present");
+                noise::estimate(&[y], rec.dt, c.sigma_floor()).unwrap_or(ChannelNoise::white(c.sigma_floor()))
+            })
+            .collect();
+        for (c, n) in channels.iter().zip(estimates) {
+            noise[c.index()] = n;
         }
+        Data::with_noise(rec, setup, noise)
+    }
+
+    /// The record with these noise models (no estimate).
+    pub fn with_noise(rec: &'a Record, setup: Setup, noise: [ChannelNoise; 6]) -> Data<'a> {
         let mut d = Data {
             rec,
-            channels,
+            channels: channels_of(rec),
             noise,
             sigma: [0.0; 6],
             whiten: Default::default(),
             inv_sigma: [0.0; 6],
-            meas,
+            meas: measured(rec),
             sigma_u: noise_sigma(&rec.u),
             setup,
             excluded: Vec::new(),
@@ -277,6 +279,17 @@ impl<'a> Data<'a> {
     pub fn sigma(&self, c: Channel) -> f64 {
         self.sigma[c.index()]
     }
+}
+
+/// The measured series of each channel (index by [`Channel`]; `None` where not logged).
+fn measured(rec: &Record) -> [Option<&[f64]>; 6] {
+    [Some(&rec.gap[..]), Some(&rec.b[..]), Some(&rec.i[..]), rec.a_magnet.as_deref(), rec.z_track.as_deref(), rec.v_track.as_deref()]
+}
+
+/// The channels a record logs, in [`ALL_CHANNELS`] order.
+pub fn channels_of(rec: &Record) -> Vec<Channel> {
+    let meas = measured(rec);
+    ALL_CHANNELS.into_iter().filter(|c| meas[c.index()].is_some()).collect()
 }
 
 /// Window layout, in samples of one record.
@@ -364,6 +377,8 @@ struct Traj {
 fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], uc: Option<&[f64]>, out: &mut Traj) {
     let rec = d.rec;
     let rig = &m.rig;
+    // The same relations with their constants computed once (reciprocals for divisions).
+    let kernel = rig.compile();
     let dt = rec.dt / setup.substeps as f64;
     let mut x = *x0;
     out.y.clear();
@@ -379,9 +394,8 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], uc: O
                 x[W_DOT] = v[k];
             }
         }
-        let f = rig.force(&x);
-        let a = G + (inp.f_magnet - f) / rig.magnet_mass();
-        out.y.push([rig.gap(&x), x[B], rig.terminal_current(&x, inp.u), a, rig.track_displacement(&x), rig.track_velocity(&x)]);
+        let o = kernel.outputs(&x, &inp, inp.u, Contact::Free);
+        out.y.push([rig.gap(&x), x[B], o.current, o.a_magnet, rig.track_displacement(&x), rig.track_velocity(&x)]);
         if k == k0 + setup.len {
             break;
         }
@@ -399,9 +413,9 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], uc: O
                 let slope = du / rec.dt;
                 let t0 = s as f64 * dt;
                 let v = [t0, t0 + 0.5 * dt, t0 + dt].map(|t| lag_at(uc[k], rec.u[k], slope, rig.amp_tau, t));
-                rk4_step_forced(&mut x, dt, v, |x, u| rig.rhs(x, &RigInputs { u, ..inp }, Contact::Free));
+                rk4_step_forced(&mut x, dt, v, |x, u| kernel.rhs(x, &RigInputs { u, ..inp }, Contact::Free));
             } else {
-                rk4_step(&mut x, dt, |x| rig.rhs(x, &inp, Contact::Free));
+                rk4_step(&mut x, dt, |x| kernel.rhs(x, &inp, Contact::Free));
             }
         }
         if !x.iter().all(|v| v.is_finite()) || rig.gap(&x) < rig.gap_min {

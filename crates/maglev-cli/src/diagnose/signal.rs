@@ -1,5 +1,7 @@
 //! Small signal-processing helpers: FFT, Welch power spectral density, cross-correlation.
 
+use rayon::prelude::*;
+
 /// In-place iterative radix-2 FFT of (re, im); the length must be a power of two.
 pub fn fft(re: &mut [f64], im: &mut [f64]) {
     let n = re.len();
@@ -146,27 +148,26 @@ pub fn xcorr(x: &[f64], y: &[f64], max: usize, step: usize) -> Vec<(isize, f64)>
     let n = x.len().min(y.len());
     let mx = mean_finite(&x[..n]);
     let my = mean_finite(&y[..n]);
-    let mut out = Vec::new();
     let max = max as isize;
-    let mut lag = -max;
-    while lag <= max {
-        let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-        for k in 0..n as isize {
-            let j = k - lag;
-            if j < 0 || j >= n as isize {
-                continue;
+    let lags: Vec<isize> = (-max..=max).step_by(step.max(1)).collect();
+    lags.par_iter()
+        .map(|&lag| {
+            let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+            for k in 0..n as isize {
+                let j = k - lag;
+                if j < 0 || j >= n as isize {
+                    continue;
+                }
+                let (a, b) = (x[k as usize] - mx, y[j as usize] - my);
+                if a.is_finite() && b.is_finite() {
+                    sxy += a * b;
+                    sxx += a * a;
+                    syy += b * b;
+                }
             }
-            let (a, b) = (x[k as usize] - mx, y[j as usize] - my);
-            if a.is_finite() && b.is_finite() {
-                sxy += a * b;
-                sxx += a * a;
-                syy += b * b;
-            }
-        }
-        out.push((lag, if sxx > 0.0 && syy > 0.0 { sxy / (sxx * syy).sqrt() } else { 0.0 }));
-        lag += step as isize;
-    }
-    out
+            (lag, if sxx > 0.0 && syy > 0.0 { sxy / (sxx * syy).sqrt() } else { 0.0 })
+        })
+        .collect()
 }
 
 pub fn mean_finite(x: &[f64]) -> f64 {

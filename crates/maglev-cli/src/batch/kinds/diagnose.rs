@@ -6,7 +6,7 @@
 //! after), a record that failed in its row.
 
 use crate::batch::{plan::float, Kind, Outcome};
-use crate::diagnose::{self, model::PlantParams, record, report, shoot::Data};
+use crate::diagnose::{self, model::PlantParams, record, report};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -91,7 +91,7 @@ impl Kind for Diagnose {
         let rec = record::read(&t.record).map_err(|e| e.to_string())?;
         let opts = diagnose::Options { progress: false, holdout: self.holdout, ..Default::default() };
         let diag = diagnose::diagnose(&rec, &base, &opts).map_err(|e| e.to_string())?;
-        let d = Data::new(&rec);
+        let d = diag.data(&rec);
         let dir = self.out.join(&t.name);
         report::write_all(&diag, &d, &self.base, &dir, report::FmuSource::Build { build: false })
             .map_err(|e| format!("writing the report into {}: {e}", dir.display()))?;

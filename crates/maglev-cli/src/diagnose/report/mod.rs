@@ -63,10 +63,11 @@ pub fn write_all(diag: &Diagnosis, d: &Data, base_label: &str, out: &Path, fmu: 
             diag.effect
         );
         write("params.toml", diag.updated.to_toml(&comment))?;
-        plots(diag, d, &tmp)?;
-        let wrote_fmu = match fmu {
-            FmuSource::Skip => false,
-            FmuSource::Build { build } => {
+        // The plots and the FMU at the same time (independent files).
+        let (drawn, wrote_fmu) = rayon::join(
+            || plots(diag, d, &tmp),
+            || -> Result<bool, DiagnoseError> {
+                let FmuSource::Build { build } = fmu else { return Ok(false) };
                 let spec = maglev_fmu::models::ALL.iter().find(|s| s.model_identifier == "MaglevPlant").expect("MaglevPlant spec");
                 let so = crate::package::cdylib_path(spec);
                 if build || !so.exists() {
@@ -74,9 +75,11 @@ pub fn write_all(diag: &Diagnosis, d: &Data, base_label: &str, out: &Path, fmu: 
                 }
                 crate::package::write_fmu(spec, &so, &tmp.join("MaglevPlant.fmu"), &diag.updated.start_overrides())
                     .map_err(|e| DiagnoseError::Package(e.to_string()))?;
-                true
-            }
-        };
+                Ok(true)
+            },
+        );
+        drawn?;
+        let wrote_fmu = wrote_fmu?;
         write("report.md", markdown(diag, d, base_label, wrote_fmu))?;
         Ok(wrote_fmu)
     })();

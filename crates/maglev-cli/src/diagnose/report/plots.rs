@@ -4,6 +4,7 @@
 use crate::diagnose::shoot::{Channel, Data, Prediction};
 use crate::diagnose::{localize, signal, DiagnoseError, Diagnosis};
 use crate::plot::{stacked, Panel, Series, COLORS};
+use rayon::prelude::*;
 use std::path::Path;
 
 /// Colours of the measured, base and updated traces.
@@ -16,11 +17,16 @@ type Curve = (Vec<f64>, Vec<f64>);
 
 /// Every plot, into `dir`.
 pub fn plots(diag: &Diagnosis, d: &Data, dir: &Path) -> Result<(), DiagnoseError> {
-    plot_compare(diag, d, &dir.join("compare.png"))?;
-    plot_residual_time(diag, d, &dir.join("residual_time.png"))?;
-    plot_residual_gap(diag, d, &dir.join("residual_gap.png"))?;
-    plot_residual_spectrum(diag, d, &dir.join("residual_spectrum.png"))?;
-    plot_xcorr(diag, d, &dir.join("xcorr.png"))
+    type Plot = fn(&Diagnosis, &Data, &Path) -> Result<(), DiagnoseError>;
+    let all: [(Plot, &str); 5] = [
+        (plot_compare, "compare.png"),
+        (plot_residual_time, "residual_time.png"),
+        (plot_residual_gap, "residual_gap.png"),
+        (plot_residual_spectrum, "residual_spectrum.png"),
+        (plot_xcorr, "xcorr.png"),
+    ];
+    // Each plot is its own file: drawn in parallel.
+    all.par_iter().try_for_each(|(plot, name)| plot(diag, d, &dir.join(name)))
 }
 
 fn draw(path: &Path, title: &str, xlabel: &str, panels: &[Panel]) -> Result<(), DiagnoseError> {
@@ -151,12 +157,24 @@ fn plot_residual_time(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), Dia
 fn rms_by_gap(d: &Data, p: &Prediction, c: Channel, edges: &[f64]) -> Curve {
     let gap = &d.rec.gap;
     let r = p.normalized(d, c);
+    // Sum of squares and count per bin, in one pass (the edges are sorted).
+    let bins = edges.len().saturating_sub(1);
+    let (mut ss, mut n) = (vec![0.0; bins], vec![0usize; bins]);
+    for (g, v) in gap.iter().zip(&r) {
+        if !v.is_finite() {
+            continue;
+        }
+        let b = edges.partition_point(|e| e <= g);
+        if b >= 1 && b <= bins {
+            ss[b - 1] += v * v;
+            n[b - 1] += 1;
+        }
+    }
     let (mut x, mut y) = (Vec::new(), Vec::new());
-    for w in edges.windows(2) {
-        let sel: Vec<f64> = (0..gap.len()).filter(|&k| gap[k] >= w[0] && gap[k] < w[1] && r[k].is_finite()).map(|k| r[k]).collect();
-        if sel.len() >= 100 {
+    for (k, w) in edges.windows(2).enumerate() {
+        if n[k] >= 100 {
             x.push(0.5 * (w[0] + w[1]) * 1e3);
-            y.push((sel.iter().map(|v| v * v).sum::<f64>() / sel.len() as f64).sqrt());
+            y.push((ss[k] / n[k] as f64).sqrt());
         }
     }
     (x, y)
