@@ -78,8 +78,8 @@ pub fn minimize(r: &(dyn Fn(&[f64]) -> Vec<f64> + Sync), theta0: &[f64], lo: &[f
     let mut iterations = 0;
     for _ in 0..opts.max_iter {
         iterations += 1;
-        let jtj = jac.transpose() * &jac;
-        let g = jac.transpose() * DVector::from_column_slice(&res);
+        let jtj = jac.tr_mul(&jac);
+        let g = jac.tr_mul(&DVector::from_column_slice(&res));
         // Active bounds: a parameter at a bound that the gradient pushes outwards is held
         // there, the step solved for the others (a clamped full step would point elsewhere
         // and the fit would stall at the bound).

@@ -566,12 +566,11 @@ fn fit_round(
         .map(|&k| {
             let (i, r) = &ranked[k];
             let from_fit = refine_on_screen(&chains[*i], base, d, w, &r.theta);
-            if from_fit.as_ref().is_some_and(|s| s.converged && s.rho <= RHO_UNEXPLAINED) || r.start.is_empty() || r.start == r.theta {
+            if from_fit.as_ref().is_some_and(|s| s.converged) || r.start.is_empty() || r.start == r.theta {
                 return from_fit;
             }
-            // The screening's fit, on windows the model so far refined, can run far from a
-            // candidate that changes the dynamics much (a stiffer track): try its best
-            // starting point as well and keep the better.
+            // Still on its way after the refinements: try the screening's best starting point
+            // as well and keep the better.
             let from_start = refine_on_screen(&chains[*i], base, d, w, &r.start);
             match (from_fit, from_start) {
                 (Some(a), Some(b)) => Some(if b.rho < a.rho { b } else { a }),
@@ -600,7 +599,7 @@ pub const LEADERS_REFINED: usize = 3;
 /// windows refined around their own values) is within this factor of the best's.
 pub const REFINE_WITHIN: f64 = 2.0;
 /// Levenberg–Marquardt iterations of the screening fit.
-const SCREEN_LM_ITER: usize = 10;
+const SCREEN_LM_ITER: usize = 6;
 
 /// The screening fit of a chain on the screening windows as the model so far refined them
 /// (refined with the candidate's own model where it refines other initial-state entries):
@@ -964,7 +963,8 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     if first.effect != "unexplained" || rec.f_track_applied().is_some() {
         return Ok(first);
     }
-    let Some(best) = first.candidates.iter().find(|c| c.error.is_none()) else { return Ok(first) };
+    // The best candidate that fits better than the base (else the first pass looked already).
+    let Some(best) = first.candidates.iter().find(|c| c.error.is_none() && c.delta_bic < 0.0) else { return Ok(first) };
     let Ok(m) = model_of(&best.fitted) else { return Ok(first) };
     let mut d = Data::new(rec);
     let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
@@ -978,7 +978,7 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     let mut merged: Vec<(usize, usize)> = Vec::new();
     for (a, b) in ranges {
         match merged.last_mut() {
-            Some(last) if a <= last.1 => last.1 = last.1.max(b),
+            Some(last) if a <= last.1 + d.setup.len => last.1 = last.1.max(b),
             _ => merged.push((a, b)),
         }
     }

@@ -247,9 +247,11 @@ impl<'a> Data<'a> {
         let mut out: Vec<(usize, usize)> = Vec::new();
         for (&k, &r) in p.starts.iter().zip(&p.eval.window_rho) {
             if r > limit || !r.is_finite() {
+                // A window between two that stand out is within the same disturbance (its
+                // transient spans it even where that window alone stays below the limit).
                 let (a, b) = (k, k + self.setup.len);
                 match out.last_mut() {
-                    Some(last) if a <= last.1 => last.1 = b,
+                    Some(last) if a <= last.1 + self.setup.len => last.1 = b,
                     _ => out.push((a, b)),
                 }
             }
@@ -370,6 +372,15 @@ struct Traj {
     y: Vec<[f64; 6]>,
     gap_rate0: f64,
     ok: bool,
+    /// Outputs at every sample (a prediction); else the current and the acceleration only at
+    /// the residual points (every `stride`-th sample), NaN between.
+    every_sample: bool,
+}
+
+impl Traj {
+    fn new(setup: &Setup, every_sample: bool) -> Traj {
+        Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true, every_sample }
+    }
 }
 
 /// `uc`: the coil voltage of [`coil_voltage`] (with an amplifier lag).
@@ -394,8 +405,13 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], uc: O
                 x[W_DOT] = v[k];
             }
         }
-        let o = kernel.outputs(&x, &inp, inp.u, Contact::Free);
-        out.y.push([rig.gap(&x), x[B], o.current, o.a_magnet, rig.track_displacement(&x), rig.track_velocity(&x)]);
+        let (current, a_magnet) = if out.every_sample || (k - k0) % setup.stride == 0 {
+            let o = kernel.outputs(&x, &inp, inp.u, Contact::Free);
+            (o.current, o.a_magnet)
+        } else {
+            (f64::NAN, f64::NAN)
+        };
+        out.y.push([rig.gap(&x), x[B], current, a_magnet, rig.track_displacement(&x), rig.track_velocity(&x)]);
         if k == k0 + setup.len {
             break;
         }
@@ -421,7 +437,12 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], uc: O
         if !x.iter().all(|v| v.is_finite()) || rig.gap(&x) < rig.gap_min {
             // The prediction ran into the track (or blew up): hold the last valid outputs for
             // the rest of the window, a large but finite disagreement.
-            let last = *out.y.last().expect("one row");
+            let mut last = *out.y.last().expect("one row");
+            if !last[2].is_finite() {
+                // Between residual points: the current and acceleration of the last point.
+                let point = out.y.iter().rev().find(|r| r[2].is_finite()).copied().unwrap_or(last);
+                (last[2], last[3]) = (point[2], point[3]);
+            }
             while out.y.len() < setup.len + 1 {
                 out.y.push(last);
             }
@@ -479,10 +500,11 @@ fn residuals_into(m: &Model, d: &Data, k0: usize, setup: &Setup, t: &Traj, r: &m
     // Coloured noise: the whitening matrix on each channel's column (r holds raw/σ so far).
     for (ci, &c) in d.channels.iter().enumerate() {
         if let Some(w) = &d.whiten[c.index()] {
+            // In place from the last point down (point p needs the raw values of 0..=p only).
             let sigma = d.sigma[c.index()];
-            let raw: Vec<f64> = (0..np).map(|p| r[p * nch + ci] * sigma).collect();
-            for p in 0..np {
-                r[p * nch + ci] = (0..=p).map(|q| w[p * np + q] * raw[q]).sum();
+            for p in (0..np).rev() {
+                let row = &w[p * np..p * np + p + 1];
+                r[p * nch + ci] = sigma * row.iter().enumerate().map(|(q, wq)| wq * r[q * nch + ci]).sum::<f64>();
             }
         }
     }
@@ -662,7 +684,7 @@ fn fit_window_full(
 ) -> (WindowFit, [f64; NX], Option<nalgebra::DMatrix<f64>>) {
     let x0g = initial_guess(m, d, k0, pre.track.as_deref());
     let free = free_states(&m.rig);
-    let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
+    let mut traj = Traj::new(setup, false);
     let mut r0 = Vec::new();
     let mut rs = Vec::new();
     let sigma = prior_sigma(&m.rig);
@@ -687,8 +709,8 @@ fn fit_window_full(
     for _ in 0..if start.is_some() { GN_MAX_WARM } else { GN_MAX } {
         let sens = sensitivity(m, d, k0, setup, &x, &free, &r0, pre.uc.as_deref(), &mut traj);
         // Minimize |r0 + S δ|² + Σ ((x + δ − x0g)/σ)².
-        let mut h = sens.transpose() * &sens;
-        let mut g = sens.transpose() * nalgebra::DVector::from_column_slice(&r0);
+        let mut h = sens.tr_mul(&sens);
+        let mut g = sens.tr_mul(&nalgebra::DVector::from_column_slice(&r0));
         for (col, &s) in free.iter().enumerate() {
             let w = 1.0 / (sigma[s] * sigma[s]);
             h[(col, col)] += w;
@@ -772,10 +794,10 @@ impl FrozenWindow {
         let free = free_states(&m.rig);
         let sigma = prior_sigma(&m.rig);
         let sens = sens.unwrap_or_else(|| {
-            let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
+            let mut traj = Traj::new(setup, false);
             sensitivity(m, d, k0, setup, &x0, &free, r, pre.uc.as_deref(), &mut traj)
         });
-        let mut h = sens.transpose() * &sens;
+        let mut h = sens.tr_mul(&sens);
         for (col, &s) in free.iter().enumerate() {
             h[(col, col)] += 1.0 / (sigma[s] * sigma[s]);
         }
@@ -873,38 +895,41 @@ pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
         .starts
         .par_iter()
         .zip(&f.windows)
-        .map(|(&k0, w)| {
-            let x0g = initial_guess(m, d, k0, pre.track.as_deref());
-            let mut traj = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
-            let mut r = Vec::new();
-            // A model whose gap sensor (bias, gain) or Hall sensor reads the data differently
-            // starts from the reference's refined state moved by the difference of the two
-            // readings of the measured state (zero for the same sensors). The delay is left to
-            // the correction: shifting the start by the delayed reading's τ·rate as well moved
-            // a fitted delay 25 % off on a generated record (0.51 ms for 0.68 ms, 0.64 without).
-            let mut x = f.moved_start(m, d, k0, w.x0, &pre);
-            simulate(m, d, k0, setup, &x, pre.uc.as_deref(), &mut traj);
-            residuals_into(m, d, k0, setup, &traj, &mut r);
-            if let Some(chol) = &w.chol {
-                let mut g = w.sens.transpose() * nalgebra::DVector::from_column_slice(&r);
-                for (col, &s) in f.free.iter().enumerate() {
-                    g[col] += (x[s] - x0g[s]) / (f.sigma[s] * f.sigma[s]);
+        .map_init(
+            || Traj::new(setup, false),
+            |traj, (&k0, w)| {
+                let x0g = initial_guess(m, d, k0, pre.track.as_deref());
+                let mut r = Vec::with_capacity(setup.points() * d.channels.len());
+                // A model whose gap sensor (bias, gain) or Hall sensor reads the data differently
+                // starts from the reference's refined state moved by the difference of the two
+                // readings of the measured state (zero for the same sensors). The delay is left to
+                // the correction: shifting the start by the delayed reading's τ·rate as well moved
+                // a fitted delay 25 % off on a generated record (0.51 ms for 0.68 ms, 0.64 without).
+                let mut x = f.moved_start(m, d, k0, w.x0, &pre);
+                simulate(m, d, k0, setup, &x, pre.uc.as_deref(), traj);
+                residuals_into(m, d, k0, setup, traj, &mut r);
+                if let Some(chol) = &w.chol {
+                    let mut g = w.sens.tr_mul(&nalgebra::DVector::from_column_slice(&r));
+                    for (col, &s) in f.free.iter().enumerate() {
+                        g[col] += (x[s] - x0g[s]) / (f.sigma[s] * f.sigma[s]);
+                    }
+                    let delta = -chol.solve(&g);
+                    let dr = &w.sens * &delta;
+                    for (ri, di) in r.iter_mut().zip(dr.iter()) {
+                        *ri += di;
+                    }
+                    for (col, &s) in f.free.iter().enumerate() {
+                        x[s] += delta[col];
+                    }
                 }
-                let delta = -chol.solve(&g);
-                let dr = &w.sens * &delta;
-                for (ri, di) in r.iter_mut().zip(dr.iter()) {
-                    *ri += di;
-                }
-                for (col, &s) in f.free.iter().enumerate() {
-                    x[s] += delta[col];
-                }
-            }
-            let prior = f.free.iter().map(|&s| (x[s] - x0g[s]) / f.sigma[s]).collect();
-            WindowFit { r, prior, x0: x }
-        })
+                let prior = f.free.iter().map(|&s| (x[s] - x0g[s]) / f.sigma[s]).collect();
+                WindowFit { r, prior, x0: x }
+            },
+        )
         .collect();
     let mut e =
         Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0 };
+    e.vector.reserve(fits.iter().map(|f| f.r.len() + f.prior.len()).sum());
     for w in &fits {
         e.add_window(w, &d.channels);
     }
@@ -1020,7 +1045,7 @@ pub fn predict_every(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup,
         .par_iter()
         .map(|&k0| {
             let (f, _, sens) = fit_window_full(m, d, k0, setup, &pre, None);
-            let mut t = Traj { y: Vec::with_capacity(setup.len + 1), gap_rate0: 0.0, ok: true };
+            let mut t = Traj::new(setup, true);
             simulate(m, d, k0, setup, &f.x0, pre.uc.as_deref(), &mut t);
             let mut ys = Vec::with_capacity(setup.len);
             for j in 0..setup.len {
