@@ -405,7 +405,7 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], uc: O
                 x[W_DOT] = v[k];
             }
         }
-        let (current, a_magnet) = if out.every_sample || (k - k0) % setup.stride == 0 {
+        let (current, a_magnet) = if out.every_sample || (k - k0).is_multiple_of(setup.stride) {
             let o = kernel.outputs(&x, &inp, inp.u, Contact::Free);
             (o.current, o.a_magnet)
         } else {
