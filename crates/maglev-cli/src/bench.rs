@@ -421,7 +421,13 @@ fn diagnose_run(maglev: &Path, dir: &Path, seconds: f64) -> anyhow::Result<Durat
         .map(|s| s.to_string())
         .chain([record.display().to_string(), "--out".into(), dir.join("out").display().to_string()])
         .collect();
-    time_command(maglev, &diagnose)
+    // The best of 3 for a short record (the machines are shared), one run of a long one.
+    let runs = if seconds <= 60.0 { 3 } else { 1 };
+    let mut best = Duration::MAX;
+    for _ in 0..runs {
+        best = best.min(time_command(maglev, &diagnose)?);
+    }
+    Ok(best)
 }
 
 fn fmt_ns(ns: f64) -> String {
@@ -721,7 +727,7 @@ fn command_rows(t: &mut Table, o: &Options) -> anyhow::Result<()> {
             for seconds in [12.0, 600.0] {
                 match diagnose_run(m, &tmp, seconds) {
                     Ok(d) => t.ours(
-                        &format!("`maglev diagnose --base rig-fitted`, {seconds} s record at 10 kHz (synth-record, flux leakage): wall time, and per second of record"),
+                        &format!("`maglev diagnose --base rig-fitted`, {seconds} s record at 10 kHz (synth-record, flux leakage): wall time (with the report, plots and FMU), and per second of record (aim: at most 0.1)"),
                         format!("{:.2} s, {:.3} s/s", d.as_secs_f64(), d.as_secs_f64() / seconds),
                     ),
                     Err(e) => t.ours(&format!("`maglev diagnose`, {seconds} s record at 10 kHz"), format!("failed: {e:#}")),

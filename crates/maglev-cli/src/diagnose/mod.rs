@@ -9,11 +9,13 @@
 //! 2. **Localize** ([`localize`]): where the base model's residuals sit in time, gap, flux,
 //!    load and frequency, their lag against the inputs, and which physical relation (eq 5,
 //!    eq 6, force balance, track equation) the measured channels violate.
-//! 3. **Name** ([`candidates`]): fit every candidate effect by Levenberg–Marquardt ([`lm`])
-//!    on the fitting part; rank by held-out NRMSE and ΔBIC; check residual whiteness.
-//!    Decision: `none` when the base model already predicts the record within its noise;
-//!    otherwise the best candidate if it is decisively better than the base (ΔBIC) and leaves
-//!    held-out residuals near the noise; `unexplained` when no candidate does.
+//! 3. **Name** ([`candidates`]): screen every candidate effect by Levenberg–Marquardt ([`lm`])
+//!    on every third fitting window ([`fit_round`]), fit the leaders in full on the fitting
+//!    part; rank by held-out normalized RMS and ΔBIC; check residual whiteness.
+//!    Decision: `none` when the base model already predicts the record within its noise and
+//!    no candidate is far more decisive; otherwise the best candidate fitted in full if it is
+//!    decisively better than the base (ΔBIC) and leaves held-out residuals near the noise;
+//!    `unexplained` when no candidate does. Then the forward selection ([`select_more`]).
 //! 4. **Update**: the base parameters with the effect switched on and its fitted values.
 
 pub mod candidates;
