@@ -34,6 +34,9 @@ pub struct Param {
     pub hi: f64,
     /// Finite-difference step.
     pub step: f64,
+    /// The smallest value the record can tell from zero, and why (a fit below it names no
+    /// effect); `None`: any value.
+    pub resolvable: Option<(f64, &'static str)>,
 }
 
 /// A physical parameter value of the updated FMU with its standard error.
@@ -350,7 +353,7 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
     let m1 = base.get("m1");
     let kt = base.get("k_t");
     let b_max = rec.b.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-3);
-    let p = |name: &'static str, lo: f64, hi: f64, step: f64| Param { name, lo, hi, step };
+    let p = |name: &'static str, lo: f64, hi: f64, step: f64| Param { name, lo, hi, step, resolvable: None };
     let (k1g, k2g) = g.eq21;
     let mut v = vec![
         Candidate {
@@ -485,6 +488,15 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
             "none",
         ),
     ]);
+    // A logger slower than the control loop logs the voltage as a sample of a faster signal: a
+    // lag shorter than its sample period only smooths the voltage between samples, which the
+    // record does not contain (the fast PD's voltage is fitted so at 2–5 kHz with 0.05–0.08 ms).
+    if rec.dt > 1.5 * super::shoot::MAX_STEP {
+        for c in v.iter_mut().filter(|c| c.effect == "amplifier_lag") {
+            c.params[0].resolvable =
+                Some((rec.dt, "shorter than the logger's sample period: not resolvable from a log slower than the control loop"));
+        }
+    }
     if base.get("track_model") as i32 == 1 {
         v.push(Candidate {
             effect: "track_flexibility",

@@ -831,7 +831,12 @@ fn finish_chain(
         refined,
         start: Vec::new(),
     };
+    let unresolvable = c.params.iter().zip(&out.theta).find_map(|(p, &v)| match p.resolvable {
+        Some((min, why)) if v < min => Some(format!("{} = {v:.4e} is below {min:.4e}: {why}", p.name)),
+        _ => None,
+    });
     match model_of(&fitted) {
+        Ok(_) if unresolvable.is_some() => out.error = unresolvable,
         Ok(m) => {
             let e_fit = eval_on(fit_w, &m, d);
             out.rho_fit = e_fit.rho();
@@ -892,10 +897,12 @@ pub fn decide(
             None,
         );
     }
-    let qualified: Vec<usize> =
-        (0..ranked.len()).filter(|&i| if within { strong(&ranked[i]) } else { ok(&ranked[i]) && ranked[i].delta_bic < DBIC_MIN }).collect();
+    // Above the noise: decisively better on the fitting part and better on the held-out part
+    // (as a further effect of the forward selection must be).
+    let better = |c: &CandidateResult| ok(c) && c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_STEP * base_rho_hold;
+    let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| if within { strong(&ranked[i]) } else { better(&ranked[i]) }).collect();
     let Some(&first) = qualified.first() else {
-        return ("unexplained".into(), None, format!("the base model misses the record (normalized RMS {base_rho_hold:.3} held out) and no candidate improves the fit decisively (ΔBIC < {DBIC_MIN})"), None);
+        return ("unexplained".into(), None, format!("the base model misses the record (normalized RMS {base_rho_hold:.3} held out) and no candidate improves the fit decisively (ΔBIC < {DBIC_MIN}) and the held-out part (by {:.0} %)", 100.0 * (1.0 - RHO_STEP)), None);
     };
     // Parsimony among equally good candidates: lowest BIC.
     let best_rho = ranked[first].rho_holdout;
