@@ -987,7 +987,7 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     let mut merged: Vec<(usize, usize)> = Vec::new();
     for (a, b) in ranges {
         match merged.last_mut() {
-            Some(last) if a <= last.1 + d.setup.len => last.1 = last.1.max(b),
+            Some(last) if a <= last.1 + d.bridge() => last.1 = last.1.max(b),
             _ => merged.push((a, b)),
         }
     }

@@ -247,17 +247,23 @@ impl<'a> Data<'a> {
         let mut out: Vec<(usize, usize)> = Vec::new();
         for (&k, &r) in p.starts.iter().zip(&p.eval.window_rho) {
             if r > limit || !r.is_finite() {
-                // A window between two that stand out is within the same disturbance (its
-                // transient spans it even where that window alone stays below the limit).
+                // Windows between two that stand out, up to [`OUTLIER_BRIDGE`] apart, are within
+                // the same disturbance (its transient spans them even where they alone stay
+                // below the limit; a weight dropped on the track stays there).
                 let (a, b) = (k, k + self.setup.len);
                 match out.last_mut() {
-                    Some(last) if a <= last.1 + self.setup.len => last.1 = b,
+                    Some(last) if a <= last.1 + self.bridge() => last.1 = b,
                     _ => out.push((a, b)),
                 }
             }
         }
         self.excluded = out.clone();
         out
+    }
+
+    /// Excluded ranges closer than this [samples] are one ([`OUTLIER_BRIDGE`]).
+    pub fn bridge(&self) -> usize {
+        (OUTLIER_BRIDGE / self.rec.dt).round() as usize
     }
 
     /// Use these noise models from now on (the whitening of every comparison).
@@ -349,6 +355,8 @@ impl Setup {
 pub const OUTLIER_RHO: f64 = 4.0;
 /// ... and above this many times the median window's.
 pub const OUTLIER_FACTOR: f64 = 4.0;
+/// Windows that stand out this close [s] belong to one disturbance: excluded together.
+pub const OUTLIER_BRIDGE: f64 = 0.1;
 
 /// Window start indices: from `from` to `to` (exclusive end of the last window) every `spacing`.
 pub fn windows(from: usize, to: usize, setup: &Setup, spacing: usize) -> Vec<usize> {
