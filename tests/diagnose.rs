@@ -651,7 +651,7 @@ fn updated_fmu_carries_the_fitted_parameters() {
 /// without the accelerometer. Asserted: every condition drawn at least once, no effect-free
 /// record named, the median held-out NRMSE after / before at most 1/3, and the records with
 /// effects answered with exactly the effects hidden (both where two are) in at least
-/// [`MATRIX_FLOOR`] of them. The aim is 90 %: not met (measured 25/33; the misses, most
+/// [`MATRIX_FLOOR`] of them. The aim is 90 %: not met (measured 27/33; the misses, most
 /// of them the fast PD logged at 2 kHz and 1 kHz loggers, are in docs/diagnosis.md), so the
 /// floor guards what is reached while the gap stays open.
 const MATRIX_FLOOR: f64 = 0.7;

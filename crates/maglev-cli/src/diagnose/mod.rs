@@ -553,13 +553,18 @@ fn fit_round(
     // The screening's values are rough where a candidate moves the model far from the one the
     // windows were refined with (its ρ then too high): the leaders are compared again after
     // the first stage of their full fit, on windows refined around their own values.
-    let leaders: Vec<usize> = (0..ranked.len())
-        .filter(|&k| {
-            let r = &ranked[k].1;
-            r.error.is_none() && r.delta_bic < 0.0
-        })
-        .take(LEADERS_REFINED)
-        .collect();
+    // The screening's held-out ρ is the roughest of its values (those windows are not fitted
+    // at all): the best by its ΔBIC join the leaders (an amplifier lag screened at its true
+    // value and ΔBIC −3678 ranked tenth by a held-out ρ of 13).
+    let eligible: Vec<usize> = (0..ranked.len()).filter(|&k| ranked[k].1.error.is_none() && ranked[k].1.delta_bic < 0.0).collect();
+    let mut leaders: Vec<usize> = eligible.iter().copied().take(LEADERS_REFINED).collect();
+    let mut by_bic = eligible.clone();
+    by_bic.sort_by(|&a, &b| ranked[a].1.delta_bic.partial_cmp(&ranked[b].1.delta_bic).unwrap_or(std::cmp::Ordering::Equal));
+    for k in by_bic.into_iter().take(LEADERS_BY_BIC) {
+        if !leaders.contains(&k) {
+            leaders.push(k);
+        }
+    }
     // The leaders on the screening windows refined around their own fits; those that settle
     // far behind the best there are left as screened (with these values).
     pb.set_message("refining the leaders");
@@ -597,6 +602,8 @@ fn fit_round(
 /// Candidates of a round fitted in full after the screening: the best by the screening's
 /// held-out normalized RMS.
 pub const LEADERS_REFINED: usize = 3;
+/// ... and the best this many by the screening's ΔBIC.
+pub const LEADERS_BY_BIC: usize = 2;
 /// ... and of those, the ones whose normalized RMS after the first stage (on the screening
 /// windows refined around their own values) is within this factor of the best's.
 pub const REFINE_WITHIN: f64 = 2.0;
