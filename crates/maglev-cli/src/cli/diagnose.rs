@@ -84,17 +84,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "candidate", "rho hold", "dBIC", "rho fit", "NRMSE", "mean NRMSE", "time"
     );
     for c in &diag.candidates {
-        println!(
-            "{:<32} {:>9.3} {:>10.0} {:>8.3} {:>10.5} {:>10.5} {:>6.1}s{}",
-            c.label(),
-            c.rho_holdout,
-            c.delta_bic,
-            c.rho_fit,
-            c.nrmse_holdout,
-            c.nrmse_mean_holdout,
-            c.seconds,
-            if c.refined { "" } else { "  screened" }
-        );
+        println!("{}", candidate_row(&format!("{:<32}", c.label()), c));
     }
     for (k, s) in diag.steps.iter().enumerate() {
         println!(
@@ -104,16 +94,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             s.rho_before
         );
         for c in &s.ranked {
-            println!(
-                "  + {:<28} {:>9.3} {:>10.0} {:>8.3} {:>10.5} {:>10.5} {:>6.1}s",
-                c.label(),
-                c.rho_holdout,
-                c.delta_bic,
-                c.rho_fit,
-                c.nrmse_holdout,
-                c.nrmse_mean_holdout,
-                c.seconds
-            );
+            println!("{}", candidate_row(&format!("  + {:<28}", c.label()), c));
         }
     }
     for f in files {
@@ -185,4 +166,19 @@ fn run_batch(a: Args) -> anyhow::Result<()> {
     eprintln!("{} records to diagnose against {} into {}", tasks.len(), a.base, a.out.display());
     let kind = Diagnose { base: a.base.clone(), holdout: a.holdout, out: a.out.clone(), mean_duration };
     batch::execute(kind, tasks, &a.engine, !a.quiet)
+}
+
+/// A row of the candidate table after its (padded) label: held-out and fit ρ, ΔBIC, NRMSE,
+/// time, and whether it was only screened.
+fn candidate_row(label: &str, c: &diagnose::CandidateResult) -> String {
+    format!(
+        "{label} {:>9.3} {:>10.0} {:>8.3} {:>10.5} {:>10.5} {:>6.1}s{}",
+        c.rho_holdout,
+        c.delta_bic,
+        c.rho_fit,
+        c.nrmse_holdout,
+        c.nrmse_mean_holdout,
+        c.seconds,
+        if c.refined { "" } else { "  screened" }
+    )
 }

@@ -169,12 +169,7 @@ struct Guesses {
     eq21: (f64, f64),
     k19: f64,
     k16: f64,
-    accel_bias: f64,
-    accel_gain: f64,
-    hall_gain: f64,
-    hall_offset: f64,
-    gap_gain: f64,
-    amp_tau: f64,
+    sensor: SensorGuesses,
 }
 
 /// Equation-error estimates of the sensor and amplifier effects, each against the base
@@ -321,7 +316,7 @@ fn guesses(base: &PlantParams, rec: &Record, n: usize) -> Guesses {
             _ => (19.955073, 0.00135773),
         }
     };
-    let sg = sensor_guesses(base, rec, &ks).unwrap_or(SensorGuesses {
+    let sensor = sensor_guesses(base, rec, &ks).unwrap_or(SensorGuesses {
         accel_bias: base.get("accel_bias"),
         accel_gain: base.get("accel_gain"),
         hall_gain: base.get("hall_gain"),
@@ -329,21 +324,7 @@ fn guesses(base: &PlantParams, rec: &Record, n: usize) -> Guesses {
         gap_gain: base.get("gap_sensor_gain"),
         amp_tau: base.get("amp_tau"),
     });
-    Guesses {
-        bias,
-        l_core,
-        sat_s,
-        r,
-        eq21,
-        k19: median(k19),
-        k16: median(k16),
-        accel_bias: sg.accel_bias,
-        accel_gain: sg.accel_gain,
-        hall_gain: sg.hall_gain,
-        hall_offset: sg.hall_offset,
-        gap_gain: sg.gap_gain,
-        amp_tau: sg.amp_tau,
-    }
+    Guesses { bias, l_core, sat_s, r, eq21, k19: median(k19), k16: median(k16), sensor }
 }
 
 /// The candidates for a record and base model (`n_fit`: samples of the fitting part).
@@ -461,30 +442,30 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
             "accel_bias",
             p("accel_bias", -2.0, 2.0, 1e-5),
             &["m/s2"],
-            vec![vec![fin(g.accel_bias, 0.0).clamp(-2.0, 2.0)], vec![base.get("accel_bias")]],
+            vec![vec![fin(g.sensor.accel_bias, 0.0).clamp(-2.0, 2.0)], vec![base.get("accel_bias")]],
             "none",
         ),
-        direct("accel_gain", gain_param("accel_gain"), &["1"], gain_starts(g.accel_gain, base.get("accel_gain")), "none"),
-        direct("hall_gain", gain_param("hall_gain"), &["1"], gain_starts(g.hall_gain, base.get("hall_gain")), "none"),
+        direct("accel_gain", gain_param("accel_gain"), &["1"], gain_starts(g.sensor.accel_gain, base.get("accel_gain")), "none"),
+        direct("hall_gain", gain_param("hall_gain"), &["1"], gain_starts(g.sensor.hall_gain, base.get("hall_gain")), "none"),
         direct(
             "hall_offset",
             p("hall_offset", -0.1, 0.1, 1e-7),
             &["T"],
-            vec![vec![fin(g.hall_offset, 0.0).clamp(-0.1, 0.1)], vec![base.get("hall_offset")]],
+            vec![vec![fin(g.sensor.hall_offset, 0.0).clamp(-0.1, 0.1)], vec![base.get("hall_offset")]],
             "none",
         ),
         direct(
             "gap_sensor_gain",
             gain_param("gap_sensor_gain"),
             &["1"],
-            gain_starts(g.gap_gain, base.get("gap_sensor_gain")),
+            gain_starts(g.sensor.gap_gain, base.get("gap_sensor_gain")),
             "none (the gap sensor's bias is kept)",
         ),
         direct(
             "amplifier_lag",
             p("amp_tau", 0.0, 5e-3, 1e-6),
             &["s"],
-            vec![vec![fin(g.amp_tau, 0.0).clamp(0.0, 5e-3)], vec![3e-4], vec![1e-3], vec![2.5e-3]],
+            vec![vec![fin(g.sensor.amp_tau, 0.0).clamp(0.0, 5e-3)], vec![3e-4], vec![1e-3], vec![2.5e-3]],
             "none",
         ),
     ]);

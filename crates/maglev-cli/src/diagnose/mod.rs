@@ -309,23 +309,11 @@ fn select_more(
             rest.iter().map(|c| Chain { head: c, before: chosen.iter().map(|(k, t)| (*k, t.clone())).collect() }).collect();
         let mut ranked = fit_round(&chains, base, d, &w, (cur_bic, cur_screen_bic), &pb);
         pb.finish_and_clear();
-        let (step, dbic) = if cur_rho > RHO_NONE { (RHO_STEP, DBIC_MIN) } else { (RHO_SMALL_STEP, DBIC_STRONG) };
-        let qualified: Vec<usize> = (0..ranked.len())
-            .filter(|&i| {
-                ranked[i].refined && ranked[i].error.is_none() && ranked[i].delta_bic < dbic && ranked[i].rho_holdout < step * cur_rho
-            })
-            .collect();
-        let Some(&best) = qualified.first() else {
+        let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], cur_rho <= RHO_NONE, cur_rho)).collect();
+        let Some(pick) = parsimonious(&ranked, &qualified) else {
             stopped = ranked;
             break;
         };
-        let best_rho = ranked[best].rho_holdout;
-        let pick = qualified
-            .iter()
-            .copied()
-            .filter(|&i| ranked[i].rho_holdout <= best_rho * RHO_TIE)
-            .min_by(|&a, &b| ranked[a].bic.partial_cmp(&ranked[b].bic).unwrap())
-            .unwrap_or(best);
         for r in ranked.iter_mut().filter(|r| r.refined).take(LEADERS_PREDICTED) {
             candidate_nrmse(r, d, n_fit, dom);
         }
@@ -344,6 +332,31 @@ fn select_more(
         steps.push(Step { rho_before: cur_rho, chosen: r, ranked });
     }
     (steps, stopped)
+}
+
+/// Whether a candidate (fitted in full, without error) may be named against a reference model
+/// with held-out normalized RMS `ref_rho`: decisively better on the fitting part (ΔBIC below
+/// [`DBIC_MIN`]) and better on the held-out part (by [`RHO_STEP`]); where the reference is
+/// already within the noise, far more decisive ([`DBIC_STRONG`], [`RHO_SMALL_STEP`]: the noise
+/// model estimated from its residuals absorbs part of any misfit, and a lag that only smooths
+/// a slow logger's input gains some hundreds). The same rule for the first effect and for
+/// every further one of the forward selection.
+fn qualifies(c: &CandidateResult, within_noise: bool, ref_rho: f64) -> bool {
+    let (dbic, step) = if within_noise { (DBIC_STRONG, RHO_SMALL_STEP) } else { (DBIC_MIN, RHO_STEP) };
+    c.refined && c.error.is_none() && c.rho_holdout.is_finite() && c.delta_bic < dbic && c.rho_holdout < step * ref_rho
+}
+
+/// Among the qualified candidates (indices into `ranked`, best held-out ρ first), the one with
+/// the lowest BIC of those within [`RHO_TIE`] of the best held-out ρ (parsimony).
+fn parsimonious(ranked: &[CandidateResult], qualified: &[usize]) -> Option<usize> {
+    let &best = qualified.first()?;
+    let best_rho = ranked[best].rho_holdout;
+    qualified
+        .iter()
+        .copied()
+        .filter(|&i| ranked[i].rho_holdout <= best_rho * RHO_TIE)
+        .min_by(|&a, &b| ranked[a].bic.partial_cmp(&ranked[b].bic).unwrap_or(std::cmp::Ordering::Equal))
+        .or(Some(best))
 }
 
 fn bic(cost: f64, n: usize, p: usize) -> f64 {
@@ -887,9 +900,8 @@ pub fn decide(
     // white residuals or not (the whiteness of a coloured noise's whitened residuals is itself
     // an estimate).
     let within = base_rho_fit <= RHO_NONE && base_rho_hold <= RHO_NONE;
-    let ok = |c: &CandidateResult| c.refined && c.error.is_none() && c.rho_holdout.is_finite();
-    let strong = |c: &CandidateResult| ok(c) && c.delta_bic < DBIC_STRONG && c.rho_holdout < RHO_SMALL_STEP * base_rho_hold;
-    if within && !ranked.iter().any(strong) {
+    let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], within, base_rho_hold)).collect();
+    if within && qualified.is_empty() {
         let white = if base_white {
             "the residuals are white, and".to_string()
         } else {
@@ -904,21 +916,9 @@ pub fn decide(
             None,
         );
     }
-    // Above the noise: decisively better on the fitting part and better on the held-out part
-    // (as a further effect of the forward selection must be).
-    let better = |c: &CandidateResult| ok(c) && c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_STEP * base_rho_hold;
-    let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| if within { strong(&ranked[i]) } else { better(&ranked[i]) }).collect();
-    let Some(&first) = qualified.first() else {
+    let Some(chosen) = parsimonious(ranked, &qualified) else {
         return ("unexplained".into(), None, format!("the base model misses the record (normalized RMS {base_rho_hold:.3} held out) and no candidate improves the fit decisively (ΔBIC < {DBIC_MIN}) and the held-out part (by {:.0} %)", 100.0 * (1.0 - RHO_STEP)), None);
     };
-    // Parsimony among equally good candidates: lowest BIC.
-    let best_rho = ranked[first].rho_holdout;
-    let chosen = qualified
-        .iter()
-        .copied()
-        .filter(|&i| ranked[i].rho_holdout <= best_rho * RHO_TIE)
-        .min_by(|&a, &b| ranked[a].bic.partial_cmp(&ranked[b].bic).unwrap())
-        .unwrap_or(first);
     let c = &ranked[chosen];
     if c.rho_holdout > RHO_UNEXPLAINED {
         return (
