@@ -198,6 +198,60 @@ fn records_without_the_channels_a_rig_does_not_log() {
     }
 }
 
+/// Two ways one-effect-at-a-time goes astray, each on a record of the random-conditions matrix
+/// (docs/diagnosis.md): a weight that stays on the track after its impact, on a record without
+/// `F_track` (a payload at 1 kHz under FL: the weight lands at 11.2/12 of the 25 s record and
+/// must be left out to the end, the payload found at its size), and effects that stood in for
+/// a missing one during the forward selection (a saturation + payload pair without the track
+/// states, first named gap-sensor gain + force law + saturation: the revision must end at the
+/// pair, with the payload swapped in, both within 3 %).
+#[test]
+fn a_weight_that_stays_and_effects_that_stood_in() {
+    use synth::Controller::{Fl, Pd};
+    let cases: [(&str, u64, synth::Controller, f64, &[&str], f64); 2] = [
+        ("mass_offset", 114, Fl, 1e3, &["F_track"], 25.0),
+        ("magnetic_saturation+mass_offset", 132, Pd, 5e3, &["z_track", "v_track"], 11.0),
+    ];
+    let out: Vec<_> = cases
+        .par_iter()
+        .map(|&(e, seed, controller, rate, drop, duration)| {
+            let logger = synth::DataLogger { rate, drop: drop.iter().map(|c| c.to_string()).collect() };
+            let o =
+                synth::Options { effect: e.into(), seed, duration, controller, noise_corner: Some(300.0), logger, ..Default::default() };
+            let s = synth::synth(&o).unwrap_or_else(|err| panic!("{e}: {err}"));
+            let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|err| panic!("{e}: {err}"));
+            (e, duration, s, dg)
+        })
+        .collect();
+    for (e, duration, s, dg) in &out {
+        let revised: Vec<String> = dg.revisions.iter().map(|r| r.describe()).collect();
+        println!("{e}: {} ({}); excluded {:?}; revised {revised:?}", dg.effects_label(), dg.reason, dg.excluded);
+        let mut named: Vec<&str> = dg.effects.iter().map(|x| x.effect).collect();
+        named.sort();
+        let mut hidden: Vec<&str> = e.split('+').collect();
+        hidden.sort();
+        assert_eq!(named, hidden, "{e}: {}", dg.reason);
+        for (name, t) in &s.effect_params {
+            let f = dg.effects.iter().flat_map(|x| &x.params).find(|p| &p.name == name).map(|p| p.value);
+            let f = f.unwrap_or_else(|| panic!("{e}: {name} not fitted"));
+            assert!(((f - t) / t).abs() < 0.03, "{e}: {name} fitted {f:e}, true {t:e}");
+        }
+        if s.record.f_track_applied().is_none() {
+            let t_drop = duration * 11.2 / 12.0;
+            let &(a, b) = dg.excluded.last().unwrap_or_else(|| panic!("{e}: nothing left out"));
+            assert!(
+                (a - t_drop).abs() < 0.05 && b >= duration - 0.01,
+                "{e}: left out {a:.3}-{b:.3} s, the weight lands at {t_drop:.2} s and stays"
+            );
+        } else {
+            assert!(
+                dg.revisions.iter().any(|r| r.into.as_deref() == Some("mass_offset")),
+                "{e}: the payload was not swapped in: {revised:?}"
+            );
+        }
+    }
+}
+
 /// The sensor and amplifier effects of issue 15 with the stated tolerance of the effect's
 /// size (the parameter's departure from ideal: the bias, offset or lag itself, gain − 1).
 const SENSOR_EFFECTS: [(&str, f64); 6] = [
@@ -651,10 +705,9 @@ fn updated_fmu_carries_the_fitted_parameters() {
 /// without the accelerometer. Asserted: every condition drawn at least once, no effect-free
 /// record named, the median held-out NRMSE after / before at most 1/3, and the records with
 /// effects answered with exactly the effects hidden (both where two are) in at least
-/// [`MATRIX_FLOOR`] of them. The issue's aim is 90 %: not met (measured 27/33; the misses, most
-/// of them the fast PD logged at 2 kHz and 1 kHz loggers, are in docs/diagnosis.md), so the
-/// floor guards what is reached while the gap stays open.
-const MATRIX_FLOOR: f64 = 0.7;
+/// [`MATRIX_FLOOR`] of them, the issue's aim (measured 32/33; the miss, an amplifier lag under
+/// the fast PD logged at 2 kHz, is in docs/diagnosis.md).
+const MATRIX_FLOOR: f64 = 0.9;
 
 #[test]
 fn acceptance_matrix_over_random_rig_conditions() {

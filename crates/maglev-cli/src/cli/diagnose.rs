@@ -87,15 +87,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         println!("{}", candidate_row(&format!("{:<32}", c.label()), c));
     }
     for (k, s) in diag.steps.iter().enumerate() {
-        println!(
-            "effect {} added to {} (held out {:.3} before):",
-            k + 2,
-            diag.effects[..=k].iter().map(|e| e.label()).collect::<Vec<_>>().join(" + "),
-            s.rho_before
-        );
+        println!("effect {} added to {} (held out {:.3} before):", k + 2, s.to, s.rho_before);
         for c in &s.ranked {
             println!("{}", candidate_row(&format!("  + {:<28}", c.label()), c));
         }
+    }
+    for r in &diag.revisions {
+        println!("revised: {} (dBIC {:.0}, held out {:.3} -> {:.3})", r.describe(), r.delta_bic, r.rho_before, r.rho_after);
     }
     for f in files {
         println!("wrote {}", f.display());

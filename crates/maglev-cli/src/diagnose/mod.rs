@@ -15,7 +15,9 @@
 //!    Decision: `none` when the base model already predicts the record within its noise and
 //!    no candidate is far more decisive; otherwise the best candidate fitted in full if it is
 //!    decisively better than the base (ΔBIC) and leaves held-out residuals near the noise;
-//!    `unexplained` when no candidate does. Then the forward selection ([`select_more`]).
+//!    `unexplained` when no candidate does. Then the forward selection ([`select_more`]) and,
+//!    with two effects or more, its revision ([`revise`]: effects that stood in for another
+//!    dropped or swapped).
 //! 4. **Update**: the base parameters with the effect switched on and its fitted values.
 
 pub mod candidates;
@@ -146,6 +148,8 @@ pub struct Diagnosis {
     pub steps: Vec<Step>,
     /// The round that added nothing (the selection's stop), its candidates ranked.
     pub stopped: Vec<CandidateResult>,
+    /// The changes made after the forward selection stopped ([`revise`]).
+    pub revisions: Vec<Revision>,
     /// Time ranges [s] left out of the comparison: windows that stand out where the record
     /// does not log the track force (an unlogged disturbance, not an effect of the plant).
     pub excluded: Vec<(f64, f64)>,
@@ -244,11 +248,49 @@ impl Selected {
 /// chosen before (jointly), and the one added.
 #[derive(Debug, Clone)]
 pub struct Step {
+    /// The model this round added to (its effects' labels joined by ` + `).
+    pub to: String,
     /// Held-out normalized RMS of the model before this round.
     pub rho_before: f64,
     pub chosen: CandidateResult,
     /// This round's candidates ranked by held-out normalized RMS (the chosen one among them).
     pub ranked: Vec<CandidateResult>,
+}
+
+/// A change of the forward selection's answer after it stopped: an effect swapped for one it
+/// had left out, or dropped (see [`revise`]).
+#[derive(Debug, Clone)]
+pub struct Revision {
+    /// The effect taken out (or the two, joined by ` + `).
+    pub out: String,
+    /// The effect put in its place (`None`: dropped).
+    pub into: Option<String>,
+    /// ΔBIC of the revised model against the one before.
+    pub delta_bic: f64,
+    pub rho_before: f64,
+    pub rho_after: f64,
+}
+
+impl Revision {
+    pub fn describe(&self) -> String {
+        match &self.into {
+            Some(c) => format!("{} replaced by {c}", self.out),
+            None => format!("{} dropped", self.out),
+        }
+    }
+}
+
+/// What the forward selection (and its revision) found after the first round's pick.
+pub struct Selection<'c> {
+    pub steps: Vec<Step>,
+    /// The round that added nothing, its candidates ranked.
+    pub stopped: Vec<CandidateResult>,
+    pub revisions: Vec<Revision>,
+    /// The effects in order of importance, with the values of the last joint fit.
+    pub effects: Vec<Selected>,
+    /// The last joint fit (the first round's pick where nothing changed it).
+    pub last: CandidateResult,
+    chosen: Vec<(&'c Candidate, Vec<f64>)>,
 }
 
 /// At most this many effects are named.
@@ -258,20 +300,87 @@ pub const MAX_EFFECTS: usize = 3;
 pub const RHO_STEP: f64 = 0.95;
 /// Where the model is already within the noise, a further effect (or a first one) must still
 /// lower the held-out normalized RMS by this factor.
-pub const RHO_SMALL_STEP: f64 = 0.99;
+pub const RHO_SMALL_STEP: f64 = 0.995;
 /// ... and be far more decisive than [`DBIC_MIN`]: below the noise the estimated noise model
 /// has absorbed part of any misfit, and small gains of the likelihood are no longer evidence
 /// (a lag candidate that only smooths the input of a slow logger gains some hundreds).
 pub const DBIC_STRONG: f64 = -1000.0;
+/// At most this many revisions ([`revise`]).
+pub const MAX_REVISIONS: usize = 3;
+
+/// The windows and reference values of a round against the model so far: the noise model
+/// anew from that model's residuals (what the base model missed and the noise model absorbed,
+/// the random walk of the unlogged input, is then no longer counted as noise), the fitting
+/// and held-out windows refined with it, its BIC there and on the screening windows, and its
+/// held-out normalized RMS.
+struct Round<'a> {
+    d: Data<'a>,
+    w: Windows,
+    bic: f64,
+    screen_bic: f64,
+    rho: f64,
+}
+
+impl<'a> Round<'a> {
+    fn new(m: &Model, d: &Data<'a>, fit_starts: &[usize], n_fit: usize, n_params: usize) -> Round<'a> {
+        let setup = d.setup;
+        let mut dn = d.clone();
+        dn.set_noise(noise_from_residuals(d, &shoot::predict_every(m, d, 0, d.rec.len(), &setup, NOISE_SAMPLE_EVERY)));
+        let fit = shoot::Frozen::new(m, &dn, fit_starts, &setup);
+        let hold = shoot::Frozen::new(m, &dn, &dn.windows(n_fit, dn.rec.len(), setup.len), &setup);
+        let w = Windows::new(fit, hold);
+        let e = w.eval(&w.fit, m, &dn);
+        let bic = bic(e.ss.iter().sum(), e.n_data, n_params + e.n_states);
+        let screen_bic = w.screen_bic(m, &dn, n_params);
+        let rho = w.eval(&w.hold, m, &dn).rho();
+        Round { d: dn, w, bic, screen_bic, rho }
+    }
+}
+
+/// The effects of a fitted chain with their values (the head's first, then the earlier ones').
+fn values_of<'c>(chain: &Chain<'c>, theta: &[f64]) -> Vec<(&'c Candidate, Vec<f64>)> {
+    let mut off = chain.head.params.len();
+    let mut out = vec![(chain.head, theta[..off].to_vec())];
+    for (k, _) in &chain.before {
+        let n = k.params.len();
+        out.push((*k, theta[off..off + n].to_vec()));
+        off += n;
+    }
+    out
+}
+
+/// The chosen effects (in order of importance) with the physical values of a chain's fit `r`.
+fn selected_of(chosen: &[(&Candidate, Vec<f64>)], chain: &Chain, r: &CandidateResult) -> Vec<Selected> {
+    chosen
+        .iter()
+        .map(|(c, _)| {
+            let params = if c.effect == chain.head.effect {
+                &r.params
+            } else {
+                let j = chain.before.iter().position(|(k, _)| k.effect == c.effect).expect("in the chain");
+                &r.before[j]
+            };
+            Selected::of(c.effect, c.variant, params)
+        })
+        .collect()
+}
+
+/// A chain of the chosen effects: the latest chosen as head, the earlier before it (latest
+/// first), each at its value.
+fn chain_of<'c>(chosen: &[(&'c Candidate, Vec<f64>)]) -> Option<Chain<'c>> {
+    let (head, rest) = chosen.split_last()?;
+    Some(Chain { head: head.0, before: rest.iter().rev().map(|(k, t)| (*k, t.clone())).collect() })
+}
 
 /// Forward selection from the first round's pick: fit every remaining effect of the library
 /// jointly with the chosen ones on windows refined with the model so far, and add the best if
 /// it is decisively better (ΔBIC < [`DBIC_MIN`] against that model) and predicts the held-out
 /// part better (by [`RHO_STEP`] while the model so far is above [`RHO_NONE`]; below it by
 /// [`RHO_SMALL_STEP`] with ΔBIC < [`DBIC_STRONG`]); stop otherwise, or at [`MAX_EFFECTS`].
+/// Then, with two effects or more, [`revise`].
 #[allow(clippy::too_many_arguments)]
-fn select_more(
-    lib: &[Candidate],
+fn select_more<'c>(
+    lib: &'c [Candidate],
     first: &CandidateResult,
     base: &PlantParams,
     d: &Data,
@@ -279,39 +388,32 @@ fn select_more(
     n_fit: usize,
     dom: Channel,
     progress: bool,
-) -> (Vec<Step>, Vec<CandidateResult>) {
+) -> Option<Selection<'c>> {
     let find = |r: &CandidateResult| lib.iter().find(|c| c.effect == r.effect && c.variant == r.variant);
-    let Some(c0) = find(first) else { return (Vec::new(), Vec::new()) };
-    // The chosen effects, latest first (the order of a chain's `before`), with their values.
+    let c0 = find(first)?;
+    // The chosen effects in the order they were chosen (their importance), with their values.
     let mut chosen: Vec<(&Candidate, Vec<f64>)> = vec![(c0, first.theta.clone())];
-    let mut current = first.clone();
-    let mut steps = Vec::new();
-    let mut stopped = Vec::new();
+    let mut sel = Selection {
+        steps: Vec::new(),
+        stopped: Vec::new(),
+        revisions: Vec::new(),
+        effects: vec![Selected::of(first.effect, first.variant, &first.params)],
+        last: first.clone(),
+        chosen: Vec::new(),
+    };
     while chosen.len() < MAX_EFFECTS {
-        let Ok(m) = model_of(&current.fitted) else { break };
-        let setup = d.setup;
-        // The noise model anew from the residuals of the model so far: what the base model
-        // missed and the noise model absorbed (the random walk of the unlogged input) is
-        // then no longer counted as noise.
-        let mut dn = d.clone();
-        dn.set_noise(noise_from_residuals(d, &shoot::predict_every(&m, d, 0, d.rec.len(), &setup, NOISE_SAMPLE_EVERY)));
-        let d = &dn;
-        let fit = shoot::Frozen::new(&m, d, fit_starts, &setup);
-        let hold = shoot::Frozen::new(&m, d, &d.windows(n_fit, d.rec.len(), setup.len), &setup);
-        let w = Windows::new(fit, hold);
-        let e = w.eval(&w.fit, &m, d);
-        let cur_bic = bic(e.ss.iter().sum(), e.n_data, current.n_params + e.n_states);
-        let cur_screen_bic = w.screen_bic(&m, d, current.n_params);
-        let cur_rho = w.eval(&w.hold, &m, d).rho();
+        let Ok(m) = model_of(&sel.last.fitted) else { break };
+        let round = Round::new(&m, d, fit_starts, n_fit, sel.last.n_params);
+        let d = &round.d;
         let rest: Vec<&Candidate> = lib.iter().filter(|c| chosen.iter().all(|(k, _)| k.effect != c.effect)).collect();
         let pb = progress_bar(rest.len(), progress, &format!("effect {}", chosen.len() + 1));
         let chains: Vec<Chain> =
-            rest.iter().map(|c| Chain { head: c, before: chosen.iter().map(|(k, t)| (*k, t.clone())).collect() }).collect();
-        let mut ranked = fit_round(&chains, base, d, &w, (cur_bic, cur_screen_bic), &pb);
+            rest.iter().map(|c| Chain { head: c, before: chosen.iter().rev().map(|(k, t)| (*k, t.clone())).collect() }).collect();
+        let mut ranked = fit_round(&chains, base, d, &round.w, (round.bic, round.screen_bic), &pb);
         pb.finish_and_clear();
-        let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], cur_rho <= RHO_NONE, cur_rho)).collect();
+        let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], round.rho <= RHO_NONE, round.rho)).collect();
         let Some(pick) = parsimonious(&ranked, &qualified) else {
-            stopped = ranked;
+            sel.stopped = ranked;
             break;
         };
         for r in ranked.iter_mut().filter(|r| r.refined).take(LEADERS_PREDICTED) {
@@ -319,19 +421,157 @@ fn select_more(
         }
         let r = ranked[pick].clone();
         let Some(head) = find(&r) else { break };
-        // The joint fit's values: the new effect's, then the earlier ones'.
-        let mut off = head.params.len();
-        let mut next = vec![(head, r.theta[..off].to_vec())];
-        for (k, _) in &chosen {
-            let n = k.params.len();
-            next.push((*k, r.theta[off..off + n].to_vec()));
-            off += n;
-        }
-        chosen = next;
-        current = r.clone();
-        steps.push(Step { rho_before: cur_rho, chosen: r, ranked });
+        let chain = Chain { head, before: chosen.iter().rev().map(|(k, t)| (*k, t.clone())).collect() };
+        let values = values_of(&chain, &r.theta);
+        chosen = values.into_iter().rev().collect();
+        let to = sel.effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ");
+        sel.effects = selected_of(&chosen, &chain, &r);
+        sel.last = r.clone();
+        sel.steps.push(Step { to, rho_before: round.rho, chosen: r, ranked });
     }
-    (steps, stopped)
+    sel.chosen = chosen;
+    if sel.chosen.len() >= 2 {
+        revise(lib, &mut sel, base, d, fit_starts, n_fit, dom, progress);
+    }
+    Some(sel)
+}
+
+/// The forward selection adds one effect at a time, and effects that stood in for a missing
+/// one early (a second track mode, or a force law and a core reluctance together, for a
+/// gap-sensor bias) stay once the others join. The revision takes each chosen effect out, and
+/// each pair of them, and refits the rest jointly: without them (a drop) and with every effect
+/// left out in their place (a swap: screened, the leaders fitted in full, as a round). It
+/// makes the best change by BIC where that is decisive (ΔBIC < [`DBIC_MIN`]), or where the
+/// change has fewer parameters and a lower BIC, and the held-out normalized RMS stays within
+/// [`RHO_TIE`] of the model before. Again until nothing changes (at most [`MAX_REVISIONS`]).
+#[allow(clippy::too_many_arguments)]
+fn revise<'c>(
+    lib: &'c [Candidate],
+    sel: &mut Selection<'c>,
+    base: &PlantParams,
+    d: &Data,
+    fit_starts: &[usize],
+    n_fit: usize,
+    dom: Channel,
+    progress: bool,
+) {
+    for _ in 0..MAX_REVISIONS {
+        let Ok(m) = model_of(&sel.last.fitted) else { return };
+        let round = Round::new(&m, d, fit_starts, n_fit, sel.last.n_params);
+        let d = &round.d;
+        let w = &round.w;
+        let k = sel.chosen.len();
+        // What may be taken out: each effect, and each pair where a third would be left
+        // or one put in.
+        let mut outs: Vec<Vec<usize>> = (0..k).map(|i| vec![i]).collect();
+        for i in 0..k {
+            for j in i + 1..k {
+                outs.push(vec![i, j]);
+            }
+        }
+        let kept = |out: &[usize]| -> Vec<(&'c Candidate, Vec<f64>)> {
+            sel.chosen.iter().enumerate().filter(|(j, _)| !out.contains(j)).map(|(_, c)| (c.0, c.1.clone())).collect()
+        };
+        // Drops: the rest refitted from their values.
+        let drops: Vec<(usize, Option<CandidateResult>)> = (0..outs.len())
+            .into_par_iter()
+            .filter(|&o| outs[o].len() < k)
+            .map(|o| {
+                let fit = || {
+                    let rest = kept(&outs[o]);
+                    let chain = chain_of(&rest)?;
+                    let theta: Vec<f64> =
+                        std::iter::once(rest.last()?.1.clone()).chain(chain.before.iter().map(|(_, t)| t.clone())).flatten().collect();
+                    let s1 = refine_on_screen(&chain, base, d, w, &theta)?;
+                    refine_in_full(&chain, base, d, w, round.bic, s1)
+                };
+                (o, fit())
+            })
+            .collect();
+        // Swaps: every effect left out in their place.
+        let mut swaps: Vec<(usize, Chain)> = Vec::new();
+        for (o, out) in outs.iter().enumerate() {
+            let before: Vec<(&Candidate, Vec<f64>)> = kept(out).into_iter().rev().collect();
+            for c in lib.iter().filter(|c| sel.chosen.iter().all(|(s, _)| s.effect != c.effect)) {
+                swaps.push((o, Chain { head: c, before: before.clone() }));
+            }
+        }
+        // Each swap is screened on windows refined with the effects it keeps (as a round of
+        // the forward selection on those with the model so far): windows refined with the
+        // effects taken out favour the effects that imitate them.
+        let screens: Vec<(shoot::Frozen, shoot::Frozen)> = outs
+            .par_iter()
+            .map(|out| {
+                let kept = kept(out).iter().fold(base.clone(), |p, (c, t)| c.apply(&p, t));
+                match model_of(&kept) {
+                    Ok(m) => (w.screen.warm(&m, d, &d.setup), w.hold_screen.warm(&m, d, &d.setup)),
+                    Err(_) => (w.screen.subset(1), w.hold_screen.subset(1)),
+                }
+            })
+            .collect();
+        let pb = progress_bar(swaps.len(), progress, "revising");
+        let chains: Vec<Chain> = swaps.iter().map(|(_, c)| Chain { head: c.head, before: c.before.clone() }).collect();
+        let screen_of = |i: usize| (&screens[swaps[i].0].0, &screens[swaps[i].0].1);
+        let group = |i: usize| swaps[i].0;
+        let ranked = fit_round_indexed(&chains, base, d, w, &screen_of, (round.bic, round.screen_bic), Some(&group), &pb);
+        pb.finish_and_clear();
+        // A change to fewer parameters where the BIC is lower and the held-out part stays as
+        // well predicted (within [`RHO_TIE`]); any other only where decisive and no worse
+        // held out.
+        let accepts = |r: &CandidateResult| {
+            let ok = if r.n_params < sel.last.n_params {
+                r.delta_bic < 0.0 && r.rho_holdout <= RHO_TIE * round.rho
+            } else {
+                r.delta_bic < DBIC_MIN && r.rho_holdout <= round.rho
+            };
+            r.refined && r.error.is_none() && ok
+        };
+        // The best change: (BIC, what is taken out, the swap's index or none, its fit).
+        let mut best: Option<(f64, usize, Option<usize>, CandidateResult)> = None;
+        let candidates =
+            drops.into_iter().filter_map(|(o, r)| Some((o, None, r?))).chain(ranked.into_iter().map(|(s, r)| (swaps[s].0, Some(s), r)));
+        for (o, s, r) in candidates {
+            if accepts(&r) && best.as_ref().is_none_or(|b| r.bic < b.0) {
+                best = Some((r.bic, o, s, r));
+            }
+        }
+        let Some((_, o, swap, mut r)) = best else { return };
+        let out = &outs[o];
+        let chain = match swap {
+            Some(s) => Chain { head: swaps[s].1.head, before: swaps[s].1.before.clone() },
+            None => match chain_of(&kept(out)) {
+                Some(c) => c,
+                None => return,
+            },
+        };
+        // The new effect takes the place of the first taken out (in order of importance).
+        let values = values_of(&chain, &r.theta);
+        let mut next: Vec<(&Candidate, Vec<f64>)> = Vec::new();
+        for (j, c) in sel.chosen.iter().enumerate() {
+            if !out.contains(&j) {
+                next.push((c.0, Vec::new()));
+            } else if j == out[0] && swap.is_some() {
+                next.push((chain.head, Vec::new()));
+            }
+        }
+        for (c, t) in next.iter_mut() {
+            *t = values.iter().find(|(v, _)| v.effect == c.effect).expect("in the chain").1.clone();
+        }
+        candidate_nrmse(&mut r, d, n_fit, dom);
+        sel.revisions.push(Revision {
+            out: out.iter().map(|&j| label(sel.chosen[j].0.effect, sel.chosen[j].0.variant)).collect::<Vec<_>>().join(" + "),
+            into: swap.map(|s| label(swaps[s].1.head.effect, swaps[s].1.head.variant)),
+            delta_bic: r.delta_bic,
+            rho_before: round.rho,
+            rho_after: r.rho_holdout,
+        });
+        sel.effects = selected_of(&next, &chain, &r);
+        sel.chosen = next;
+        sel.last = r;
+        if sel.chosen.len() < 2 {
+            return;
+        }
+    }
 }
 
 /// Whether a candidate (fitted in full, without error) may be named against a reference model
@@ -357,6 +597,15 @@ fn parsimonious(ranked: &[CandidateResult], qualified: &[usize]) -> Option<usize
         .filter(|&i| ranked[i].rho_holdout <= best_rho * RHO_TIE)
         .min_by(|&a, &b| ranked[a].bic.partial_cmp(&ranked[b].bic).unwrap_or(std::cmp::Ordering::Equal))
         .or(Some(best))
+}
+
+/// A value to sort by, NaN last (a failed evaluation ranks behind every other).
+fn nan_last(x: f64) -> f64 {
+    if x.is_nan() {
+        f64::INFINITY
+    } else {
+        x
+    }
 }
 
 fn bic(cost: f64, n: usize, p: usize) -> f64 {
@@ -548,20 +797,40 @@ fn fit_round(
     reference: (f64, f64),
     pb: &indicatif::ProgressBar,
 ) -> Vec<CandidateResult> {
+    fit_round_indexed(chains, base, d, w, &|_| (&w.screen, &w.hold_screen), reference, None, pb).into_iter().map(|(_, r)| r).collect()
+}
+
+/// [`fit_round`] with each result's index into `chains`; `screens`: each chain's screening
+/// windows (fitting, held out). `groups` (a revision, [`revise`]): the screening fits every
+/// parameter of a chain (else the head's only), and the best of each group of chains by the
+/// screening's ΔBIC is fitted in full too, better than the model so far or not (the
+/// screening is rough where a chain changes the model much, and the changes that imitate
+/// each other crowd the leaders).
+#[allow(clippy::too_many_arguments)]
+fn fit_round_indexed<'w>(
+    chains: &[Chain],
+    base: &PlantParams,
+    d: &Data,
+    w: &Windows,
+    screens: &(dyn Fn(usize) -> (&'w shoot::Frozen, &'w shoot::Frozen) + Sync),
+    reference: (f64, f64),
+    groups: Option<&(dyn Fn(usize) -> usize + Sync)>,
+    pb: &indicatif::ProgressBar,
+) -> Vec<(usize, CandidateResult)> {
+    let joint = groups.is_some();
     // The candidates side by side (each one's windows in parallel too).
     let mut ranked: Vec<(usize, CandidateResult)> = chains
         .par_iter()
         .enumerate()
         .map(|(i, chain)| {
             pb.set_message(format!("screening {}", chain.label()));
-            let r = screen_chain(chain, base, d, w, reference.1);
+            let r = screen_chain(chain, base, d, screens(i), reference.1, joint);
             pb.inc(1);
             (i, r)
         })
         .collect();
-    let by_rho = |a: &(usize, CandidateResult), b: &(usize, CandidateResult)| {
-        a.1.rho_holdout.partial_cmp(&b.1.rho_holdout).unwrap_or(std::cmp::Ordering::Equal)
-    };
+    let by_rho =
+        |a: &(usize, CandidateResult), b: &(usize, CandidateResult)| nan_last(a.1.rho_holdout).total_cmp(&nan_last(b.1.rho_holdout));
     ranked.sort_by(by_rho);
     // The screening's values are rough where a candidate moves the model far from the one the
     // windows were refined with (its ρ then too high): the leaders are compared again after
@@ -572,10 +841,24 @@ fn fit_round(
     let eligible: Vec<usize> = (0..ranked.len()).filter(|&k| ranked[k].1.error.is_none() && ranked[k].1.delta_bic < 0.0).collect();
     let mut leaders: Vec<usize> = eligible.iter().copied().take(LEADERS_REFINED).collect();
     let mut by_bic = eligible.clone();
-    by_bic.sort_by(|&a, &b| ranked[a].1.delta_bic.partial_cmp(&ranked[b].1.delta_bic).unwrap_or(std::cmp::Ordering::Equal));
+    by_bic.sort_by(|&a, &b| nan_last(ranked[a].1.delta_bic).total_cmp(&nan_last(ranked[b].1.delta_bic)));
     for k in by_bic.into_iter().take(LEADERS_BY_BIC) {
         if !leaders.contains(&k) {
             leaders.push(k);
+        }
+    }
+    if let Some(group) = groups {
+        let mut best: std::collections::BTreeMap<usize, usize> = std::collections::BTreeMap::new();
+        for k in (0..ranked.len()).filter(|&k| ranked[k].1.error.is_none() && ranked[k].1.delta_bic.is_finite()) {
+            let g = group(ranked[k].0);
+            if best.get(&g).is_none_or(|&b| ranked[k].1.delta_bic < ranked[b].1.delta_bic) {
+                best.insert(g, k);
+            }
+        }
+        for k in best.into_values() {
+            if !leaders.contains(&k) {
+                leaders.push(k);
+            }
         }
     }
     // The leaders on the screening windows refined around their own fits; those that settle
@@ -603,13 +886,20 @@ fn fit_round(
         let Some(s1) = s1 else { continue };
         let (i, r) = &mut ranked[k];
         *r = if !s1.converged || s1.rho <= REFINE_WITHIN * best1 {
-            refine_in_full(&chains[*i], base, d, w, reference.0, r, s1)
+            match refine_in_full(&chains[*i], base, d, w, reference.0, s1) {
+                Some(mut full) => {
+                    full.seconds += r.seconds;
+                    full.start = r.start.clone();
+                    full
+                }
+                None => r.clone(),
+            }
         } else {
             screened_at(&chains[*i], base, d, w, reference.1, r, s1)
         };
     }
     ranked.sort_by(by_rho);
-    ranked.into_iter().map(|(_, r)| r).collect()
+    ranked
 }
 
 /// Candidates of a round fitted in full after the screening: the best by the screening's
@@ -626,7 +916,14 @@ const SCREEN_LM_ITER: usize = 6;
 /// The screening fit of a chain on the screening windows as the model so far refined them
 /// (refined with the candidate's own model where it refines other initial-state entries):
 /// its starting points compared and the best ones fitted; judged on the screening windows.
-fn screen_chain(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, ref_screen_bic: f64) -> CandidateResult {
+fn screen_chain(
+    chain: &Chain,
+    base: &PlantParams,
+    d: &Data,
+    (w_screen, w_hold): (&shoot::Frozen, &shoot::Frozen),
+    ref_screen_bic: f64,
+    joint: bool,
+) -> CandidateResult {
     let t0 = Instant::now();
     let setup = d.setup;
     // Only the head's parameters are fitted here, the effects chosen before kept at their values.
@@ -646,8 +943,8 @@ fn screen_chain(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, ref_sc
         }
     };
     let first = clamp(&all_starts[0]);
-    let own_screen = own(&w.screen, &first);
-    let screen = own_screen.as_ref().unwrap_or(&w.screen);
+    let own_screen = own(w_screen, &first);
+    let screen = own_screen.as_ref().unwrap_or(w_screen);
     // Many starting points are compared on a third of the screening windows.
     let sparse = (all_starts.len() > MANY_STARTS).then(|| screen.subset(SCREEN_EVERY));
     let compare = sparse.as_ref().unwrap_or(screen);
@@ -659,22 +956,30 @@ fn screen_chain(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, ref_sc
             (cost, s)
         })
         .collect();
-    starts.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
+    starts.sort_by(|a, b| nan_last(a.0).total_cmp(&nan_last(b.0)));
     let tries: Vec<Vec<f64>> = starts.iter().take(chain.head.lm_runs.max(1)).map(|(_, s)| s.clone()).collect();
     // ... and fitted there too.
     let residual = residual_on(compare, d, &model, &tries[0]);
     let opts = lm::Options { max_iter: SCREEN_LM_ITER, ..lm::Options::default() };
-    let fit = tries
-        .iter()
-        .map(|s| lm::minimize(&residual, s, lo, hi, step, &opts))
-        .min_by(|a, b| a.cost.partial_cmp(&b.cost).unwrap_or(std::cmp::Ordering::Equal))
-        .expect("at least one start");
-    let hold_own = own(&w.hold_screen, &fit.theta);
-    let mut se = fit.std_errors();
-    se.resize(nh + tail.len(), f64::NAN);
-    let theta = full(&fit.theta);
-    let mut out =
-        finish_chain(chain, base, d, &fit, theta, se, screen, hold_own.as_ref().unwrap_or(&w.hold_screen), ref_screen_bic, false, t0);
+    let best = |a: &lm::Fit, b: &lm::Fit| nan_last(a.cost).total_cmp(&nan_last(b.cost));
+    let (fit, theta, se) = if joint {
+        // Every parameter of the chain free (a revision: the effects kept were fitted with
+        // those taken out).
+        let (lo, hi, step) = chain.bounds();
+        let model_all = |theta: &[f64]| model_of(&chain.apply(base, theta));
+        let residual = residual_on(compare, d, &model_all, &full(&tries[0]));
+        let fit = tries.iter().map(|s| lm::minimize(&residual, &full(s), &lo, &hi, &step, &opts)).min_by(best).expect("at least one start");
+        let (theta, se) = (fit.theta.clone(), fit.std_errors());
+        (fit, theta, se)
+    } else {
+        let fit = tries.iter().map(|s| lm::minimize(&residual, s, lo, hi, step, &opts)).min_by(best).expect("at least one start");
+        let mut se = fit.std_errors();
+        se.resize(nh + tail.len(), f64::NAN);
+        let theta = full(&fit.theta);
+        (fit, theta, se)
+    };
+    let hold_own = own(w_hold, &theta[..nh]);
+    let mut out = finish_chain(chain, base, d, &fit, theta, se, screen, hold_own.as_ref().unwrap_or(w_hold), ref_screen_bic, false, t0);
     out.start = full(&starts[0].1);
     out
 }
@@ -734,19 +1039,11 @@ fn refine_on_screen(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, fr
 /// The second stage: every fitting window refined around the first stage's values, the fit
 /// there (refined once more if it moved the cost by more than [`REFREEZE_CHANGE`]); judged on
 /// every held-out window refined around the result.
-fn refine_in_full(
-    chain: &Chain,
-    base: &PlantParams,
-    d: &Data,
-    w: &Windows,
-    ref_bic: f64,
-    screened: &CandidateResult,
-    s1: Stage1,
-) -> CandidateResult {
+fn refine_in_full(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, ref_bic: f64, s1: Stage1) -> Option<CandidateResult> {
     let t0 = Instant::now();
     let setup = d.setup;
     let model = |theta: &[f64]| model_of(&chain.apply(base, theta));
-    let Ok(m) = model(&s1.theta) else { return screened.clone() };
+    let m = model(&s1.theta).ok()?;
     let mut fit_w = w.fit.warm(&m, d, &setup);
     let (mut fit, moved) = fit_on(chain, base, d, &fit_w, &s1.theta);
     if moved >= REFREEZE_CHANGE {
@@ -755,13 +1052,10 @@ fn refine_in_full(
             fit = fit_on(chain, base, d, &fit_w, &fit.theta).0;
         }
     }
-    let Ok(m) = model(&fit.theta) else { return screened.clone() };
+    let m = model(&fit.theta).ok()?;
     let hold_w = w.hold.warm(&m, d, &setup);
     let se = fit.std_errors();
-    let mut out = finish_chain(chain, base, d, &fit, fit.theta.clone(), se, &fit_w, &hold_w, ref_bic, true, t0);
-    out.seconds += screened.seconds;
-    out.start = screened.start.clone();
-    out
+    Some(finish_chain(chain, base, d, &fit, fit.theta.clone(), se, &fit_w, &hold_w, ref_bic, true, t0))
 }
 
 /// A leader left behind after the first stage: screened, with the first stage's values
@@ -979,8 +1273,13 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     if first.effect != "unexplained" || rec.f_track_applied().is_some() {
         return Ok(first);
     }
-    // The best candidate that fits better than the base (else the first pass looked already).
-    let Some(best) = first.candidates.iter().find(|c| c.error.is_none() && c.delta_bic < 0.0) else { return Ok(first) };
+    // The candidate that fits the fitting part best, by BIC, among those fitted in full that
+    // fit better than the base (else the first pass looked already): not the best held out,
+    // which is the part an unlogged disturbance that stays spoils.
+    let better = |c: &&CandidateResult| c.error.is_none() && c.delta_bic < 0.0;
+    let by_bic = |a: &&CandidateResult, b: &&CandidateResult| nan_last(a.delta_bic).total_cmp(&nan_last(b.delta_bic));
+    let best = first.candidates.iter().filter(better).filter(|c| c.refined).min_by(by_bic);
+    let Some(best) = best.or_else(|| first.candidates.iter().filter(better).min_by(by_bic)) else { return Ok(first) };
     let Ok(m) = model_of(&best.fitted) else { return Ok(first) };
     let mut d = Data::new(rec);
     let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
@@ -999,11 +1298,26 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
         }
     }
     let ranges = merged;
+    // A disturbance that stays (a weight left on the track), judged by the candidate's
+    // prediction under the first pass's noise models (those it was fitted under; the base
+    // model's misfit varies with the operating point, the candidate's does not where it is
+    // the effect).
+    let d1 = first.data(rec);
+    let mut extended = ranges.clone();
+    d1.extend_sustained(&shoot::predict(&m, &d1, 0, rec.len(), &d1.setup), &mut extended);
     let before: Vec<(usize, usize)> = first.excluded.iter().map(|&(a, b)| ((a / dt).round() as usize, (b / dt).round() as usize)).collect();
-    if ranges.is_empty() || ranges == before {
+    if extended.is_empty() || extended == before {
         return Ok(first);
     }
-    let mut again = diagnose_excluding(rec, base, opts, Some(ranges))?;
+    let again = match diagnose_excluding(rec, base, opts, Some(extended.clone())) {
+        // Too little left after the extension: the ranges as they stood out.
+        Err(DiagnoseError::TooShort { .. }) if extended != ranges && !ranges.is_empty() && ranges != before => {
+            diagnose_excluding(rec, base, opts, Some(ranges))
+        }
+        Err(DiagnoseError::TooShort { .. }) if extended != ranges => return Ok(first),
+        r => r,
+    };
+    let mut again = again?;
     for (k, v) in first.seconds {
         if k == "total" {
             again.seconds.push(("first pass", v));
@@ -1101,23 +1415,15 @@ fn diagnose_excluding(
 
     // 3b. Forward selection: more effects while the model chosen so far misses the record.
     let t = Instant::now();
-    let (steps, stopped) = match pick {
-        Some(i) => select_more(&lib, &results[i], base, &d, &fit_starts, n_fit, dom, opts.progress),
-        None => (Vec::new(), Vec::new()),
-    };
+    let sel = pick.and_then(|i| select_more(&lib, &results[i], base, &d, &fit_starts, n_fit, dom, opts.progress));
     seconds.push(("forward selection", t.elapsed().as_secs_f64()));
-    let last = steps.last().map(|s| &s.chosen).or(pick.map(|i| &results[i]));
-    // The effects in the order they were chosen (their importance), with the values of the
-    // last joint fit: `last.before` holds the earlier ones, latest first.
-    let mut effects: Vec<Selected> = Vec::new();
-    if let (Some(last), Some(i)) = (last, pick) {
-        let order =
-            std::iter::once((results[i].effect, results[i].variant)).chain(steps.iter().map(|s| (s.chosen.effect, s.chosen.variant)));
-        let values = last.before.iter().rev().chain(std::iter::once(&last.params));
-        effects = order.zip(values).map(|((e, v), p)| Selected::of(e, v, p)).collect();
-    }
+    let (steps, stopped, revisions, mut effects, last) = match sel {
+        Some(s) => (s.steps, s.stopped, s.revisions, s.effects, Some(s.last)),
+        None => (Vec::new(), Vec::new(), Vec::new(), Vec::new(), None),
+    };
+    let last = last.as_ref();
     let (after_fit, after_hold) = last.map_or((base_fit.rho(), base_hold_eval.rho()), |c| (c.rho_fit, c.rho_holdout));
-    if !steps.is_empty() {
+    if !steps.is_empty() || !revisions.is_empty() {
         let names = effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ");
         if after_hold > RHO_UNEXPLAINED {
             effect = "unexplained".into();
@@ -1128,20 +1434,23 @@ fn diagnose_excluding(
             effects.clear();
         } else {
             effect = effects[0].effect.to_string();
+            let added = steps.iter().map(|s| {
+                format!(
+                    "adding {} to the model before it: ΔBIC = {:.0}, held-out {:.2} -> {:.2}",
+                    s.chosen.label(),
+                    s.chosen.delta_bic,
+                    s.rho_before,
+                    s.chosen.rho_holdout
+                )
+            });
+            let revised = revisions
+                .iter()
+                .map(|r| format!("then {}: ΔBIC = {:.0}, held-out {:.2} -> {:.2}", r.describe(), r.delta_bic, r.rho_before, r.rho_after));
             reason = format!(
-                "{names} together predict the held-out part: residuals at {after_hold:.2} times the noise (base {:.2}); {}",
+                "{names} {} the held-out part: residuals at {after_hold:.2} times the noise (base {:.2}); {}",
+                if effects.len() > 1 { "together predict" } else { "predicts" },
                 base_hold_eval.rho(),
-                steps
-                    .iter()
-                    .map(|s| format!(
-                        "adding {} to the model before it: ΔBIC = {:.0}, held-out {:.2} -> {:.2}",
-                        s.chosen.label(),
-                        s.chosen.delta_bic,
-                        s.rho_before,
-                        s.chosen.rho_holdout
-                    ))
-                    .collect::<Vec<_>>()
-                    .join("; ")
+                added.chain(revised).collect::<Vec<_>>().join("; ")
             );
         }
     } else if chosen.is_none() {
@@ -1173,6 +1482,7 @@ fn diagnose_excluding(
         effects,
         steps,
         stopped,
+        revisions,
         excluded: excluded.iter().map(|&(a, b)| (a as f64 * rec.dt, b as f64 * rec.dt)).collect(),
         rho_after,
         candidates: results,

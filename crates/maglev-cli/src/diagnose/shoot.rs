@@ -261,6 +261,37 @@ impl<'a> Data<'a> {
         out
     }
 
+    /// A disturbance that stays (the weight's gravity after its impact) leaves the windows
+    /// after it above the level before ([`SUSTAINED_FACTOR`] over [`SUSTAIN_SPAN`], in the
+    /// prediction `p`'s windows): the first such range of `out` is extended to the end of the
+    /// record (and those after it dropped).
+    pub fn extend_sustained(&self, p: &Prediction, out: &mut Vec<(usize, usize)>) {
+        let span = (SUSTAIN_SPAN / self.rec.dt).round() as usize;
+        let level = |from: usize, to: usize, least: usize| -> Option<f64> {
+            let mut v: Vec<f64> = p
+                .starts
+                .iter()
+                .zip(&p.eval.window_rho)
+                .filter(|&(&k, r)| k >= from && k + self.setup.len <= to && r.is_finite())
+                .map(|(_, &r)| r)
+                .collect();
+            (!v.is_empty() && v.len() >= least).then(|| {
+                let mid = v.len() / 2;
+                *v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
+            })
+        };
+        let n = self.rec.len();
+        if let Some(k) = out.iter().position(|&(a, b)| {
+            // The level before from five windows at least; after, what the record has left.
+            let before = level(a.saturating_sub(span), a, 5);
+            let after = level(b + self.bridge(), (b + self.bridge() + span).min(n), 1);
+            matches!((before, after), (Some(x), Some(y)) if y > SUSTAINED_FACTOR * x)
+        }) {
+            out.truncate(k + 1);
+            out[k].1 = n;
+        }
+    }
+
     /// Excluded ranges closer than this [samples] are one ([`OUTLIER_BRIDGE`]).
     pub fn bridge(&self) -> usize {
         (OUTLIER_BRIDGE / self.rec.dt).round() as usize
@@ -357,6 +388,11 @@ pub const OUTLIER_RHO: f64 = 4.0;
 pub const OUTLIER_FACTOR: f64 = 4.0;
 /// Windows that stand out this close [s] belong to one disturbance: excluded together.
 pub const OUTLIER_BRIDGE: f64 = 0.1;
+/// A disturbance stays where the median normalized RMS of the windows over this span [s]
+/// after it (from [`OUTLIER_BRIDGE`] on) is above [`SUSTAINED_FACTOR`] times that of the span
+/// before it.
+pub const SUSTAIN_SPAN: f64 = 0.5;
+pub const SUSTAINED_FACTOR: f64 = 1.5;
 
 /// Window start indices: from `from` to `to` (exclusive end of the last window) every `spacing`.
 pub fn windows(from: usize, to: usize, setup: &Setup, spacing: usize) -> Vec<usize> {

@@ -39,6 +39,8 @@ pub struct Report<'a> {
     pub excluded_s: &'a [(f64, f64)],
     /// The round that added nothing: its candidates, fitted jointly with the effects named.
     pub selection_stopped: Vec<CandidateReport<'a>>,
+    /// The changes after the forward selection stopped: an effect replaced or dropped.
+    pub revisions: Vec<RevisionReport<'a>>,
     pub candidates: Vec<CandidateReport<'a>>,
     pub nrmse_before: f64,
     pub nrmse_after: f64,
@@ -105,6 +107,18 @@ pub struct EffectReport {
     pub variant: &'static str,
     pub label: String,
     pub parameters: Parameters,
+}
+
+#[derive(Debug, Serialize)]
+pub struct RevisionReport<'a> {
+    /// The effect taken out.
+    pub removed: &'a str,
+    /// The effect put in its place (null: dropped).
+    pub replaced_by: Option<&'a str>,
+    /// ΔBIC of the revised model against the one before.
+    pub delta_bic: f64,
+    pub rho_holdout_before: f64,
+    pub rho_holdout_after: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -409,6 +423,17 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
         channels_missing: crate::diagnose::record::OPTIONAL.iter().copied().filter(|c| !rec.columns().contains(c)).collect(),
         excluded_s: &diag.excluded,
         selection_stopped: diag.stopped.iter().enumerate().map(|(k, c)| candidate_report(k + 1, c)).collect(),
+        revisions: diag
+            .revisions
+            .iter()
+            .map(|r| RevisionReport {
+                removed: &r.out,
+                replaced_by: r.into.as_deref(),
+                delta_bic: r.delta_bic,
+                rho_holdout_before: r.rho_before,
+                rho_holdout_after: r.rho_after,
+            })
+            .collect(),
         rho_after: diag.rho_after.map(|(fit, holdout)| Rho { fit, holdout }),
         base_lag1_autocorrelation: by_channel(&diag.base_lag1),
         noise_sigma,

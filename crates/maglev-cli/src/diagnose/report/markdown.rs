@@ -151,7 +151,7 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         s.push_str(&format!(
             "\nForward selection, effect {}: each remaining candidate fitted jointly with {} (held-out ρ {:.3} before; ΔBIC against that model):\n\n| rank | candidate | fit | held-out ρ | ΔBIC | fit ρ | white |\n|---|---|---|---|---|---|---|\n",
             k + 2,
-            diag.effects[..=k].iter().map(|e| e.label()).collect::<Vec<_>>().join(" + "),
+            st.to,
             st.rho_before
         ));
         for (r, c) in st.ranked.iter().enumerate() {
@@ -168,6 +168,12 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             ));
         }
     }
+    if !diag.revisions.is_empty() {
+        s.push_str("\nRevision after the forward selection (each chosen effect and each pair taken out in turn, the rest refitted without them and with every effect left out in their place; the best change by BIC):\n\n| change | ΔBIC | held-out ρ before | after |\n|---|---|---|---|\n");
+        for r in &diag.revisions {
+            s.push_str(&format!("| {} | {:.0} | {:.3} | {:.3} |\n", r.describe(), r.delta_bic, r.rho_before, r.rho_after));
+        }
+    }
     if !diag.stopped.is_empty() {
         s.push_str(&format!(
             "\nForward selection stopped: no remaining candidate, fitted jointly with {}, has ΔBIC < {} and a lower held-out ρ. Best three:\n\n| candidate | held-out ρ | ΔBIC | fit ρ |\n|---|---|---|---|\n",
@@ -179,7 +185,7 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         }
     }
     s.push_str(&format!(
-        "\nDecision rule (among the candidates fitted in full): `none` when the base model's ρ is at most {} on both parts and no candidate has ΔBIC < {} and a held-out ρ below {} times the base's; otherwise the candidate with the lowest held-out ρ among those with ΔBIC < {} and a held-out ρ at most {} times the base's (within a factor {} of the best ρ, the lowest BIC). Then each remaining candidate is fitted jointly with the effects chosen (forward selection, at most {} effects) and the best is added if ΔBIC < {} against the model before it and it lowers the held-out ρ below {} times that model's (where that model is within the noise: ΔBIC < {} and {} times). `unexplained` when the final model leaves held-out ρ above {}.\n\n",
+        "\nDecision rule (among the candidates fitted in full): `none` when the base model's ρ is at most {} on both parts and no candidate has ΔBIC < {} and a held-out ρ below {} times the base's; otherwise the candidate with the lowest held-out ρ among those with ΔBIC < {} and a held-out ρ at most {} times the base's (within a factor {} of the best ρ, the lowest BIC). Then each remaining candidate is fitted jointly with the effects chosen (forward selection, at most {} effects) and the best is added if ΔBIC < {} against the model before it and it lowers the held-out ρ below {} times that model's (where that model is within the noise: ΔBIC < {} and {} times); with two effects or more, each effect and each pair is then taken out and the rest refitted without them and with every other effect in their place, and the best change by BIC made where it has fewer parameters and a lower BIC (held-out ρ within a factor {} of the model before), or ΔBIC < {} at no higher held-out ρ (at most {} changes). `unexplained` when the final model leaves held-out ρ above {}.\n\n",
         RHO_NONE,
         crate::diagnose::DBIC_STRONG,
         crate::diagnose::RHO_SMALL_STEP,
@@ -191,6 +197,9 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         crate::diagnose::RHO_STEP,
         crate::diagnose::DBIC_STRONG,
         crate::diagnose::RHO_SMALL_STEP,
+        RHO_TIE,
+        DBIC_MIN,
+        crate::diagnose::MAX_REVISIONS,
         RHO_UNEXPLAINED
     ));
     s.push_str("## Files\n\n- `report.json`: everything above, machine-readable.\n- `params.toml`: the updated model's MaglevPlant parameters (`maglev diagnose --base params.toml` reads it).\n");
