@@ -208,7 +208,9 @@ fn records_without_the_channels_a_rig_does_not_log() {
 #[test]
 fn a_weight_that_stays_and_effects_that_stood_in() {
     use synth::Controller::{Fl, Pd};
-    let cases: [(&str, u64, synth::Controller, f64, &[&str], f64); 2] = [
+    // (effect, seed, firmware, logger rate, channels left out, duration)
+    type Case = (&'static str, u64, synth::Controller, f64, &'static [&'static str], f64);
+    let cases: [Case; 2] = [
         ("mass_offset", 114, Fl, 1e3, &["F_track"], 25.0),
         ("magnetic_saturation+mass_offset", 132, Pd, 5e3, &["z_track", "v_track"], 11.0),
     ];
