@@ -732,6 +732,9 @@ fn acceptance_matrix_over_random_rig_conditions() {
     effects.extend(PAIRS.iter().map(|p| p.to_string()));
     effects.extend(std::iter::repeat_n("none".to_string(), 8));
     let pick = |rng: &mut Rng, n: usize| ((rng.uniform() * n as f64) as usize).min(n - 1);
+    // The draw (2026: the one asserted); another with MAGLEV_MATRIX_DRAW=N (N > 2000) checks that
+    // the rules were not tuned to it (docs/diagnosis.md gives three).
+    let draw: u64 = std::env::var("MAGLEV_MATRIX_DRAW").ok().and_then(|v| v.parse().ok()).filter(|&d| d > 2000).unwrap_or(2026);
     // Each record draws its conditions from its own generator (seeded by its index), again
     // where the combination is a listed limit or the drawn effect leaves the firmware no
     // stable closed loop (a 1.5 ms amplifier lag under the fast PD).
@@ -739,12 +742,12 @@ fn acceptance_matrix_over_random_rig_conditions() {
         .into_par_iter()
         .enumerate()
         .map(|(k, effect)| {
-            let mut rng = Rng::new(2026 + k as u64);
+            let mut rng = Rng::new(draw + k as u64);
             let track = effect.contains("track_flexibility");
             let accel = effect.contains("accel_");
             for _ in 0..50 {
                 let c = Case {
-                    seed: 100 + k as u64,
+                    seed: draw - 1926 + k as u64,
                     controller: controllers[pick(&mut rng, 4)],
                     rate: rates[pick(&mut rng, 4)],
                     corner: corners[pick(&mut rng, 3)],

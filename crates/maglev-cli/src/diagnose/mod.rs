@@ -587,16 +587,22 @@ fn qualifies(c: &CandidateResult, within_noise: bool, ref_rho: f64) -> bool {
 }
 
 /// Among the qualified candidates (indices into `ranked`, best held-out ρ first), the one with
-/// the lowest BIC of those within [`RHO_TIE`] of the best held-out ρ (parsimony).
+/// the lowest BIC of those within [`RHO_TIE`] of the best held-out ρ (parsimony) — unless one of
+/// them with fewer parameters is within [`DBIC_MIN`] of that BIC: a candidate with more
+/// parameters must be decisively better than a simpler one that predicts as well (a free force
+/// law against a payload, which scales the magnet's equation as a smaller `k1` does).
 fn parsimonious(ranked: &[CandidateResult], qualified: &[usize]) -> Option<usize> {
     let &best = qualified.first()?;
     let best_rho = ranked[best].rho_holdout;
-    qualified
+    let tied: Vec<usize> = qualified.iter().copied().filter(|&i| ranked[i].rho_holdout <= best_rho * RHO_TIE).collect();
+    let by_bic = |&a: &usize, &b: &usize| nan_last(ranked[a].bic).total_cmp(&nan_last(ranked[b].bic));
+    let Some(pick) = tied.iter().copied().min_by(by_bic) else { return Some(best) };
+    let simpler = tied
         .iter()
         .copied()
-        .filter(|&i| ranked[i].rho_holdout <= best_rho * RHO_TIE)
-        .min_by(|&a, &b| ranked[a].bic.partial_cmp(&ranked[b].bic).unwrap_or(std::cmp::Ordering::Equal))
-        .or(Some(best))
+        .filter(|&i| ranked[i].n_params < ranked[pick].n_params && ranked[i].bic < ranked[pick].bic - DBIC_MIN)
+        .min_by(|a, b| ranked[*a].n_params.cmp(&ranked[*b].n_params).then(by_bic(a, b)));
+    Some(simpler.unwrap_or(pick))
 }
 
 /// A value to sort by, NaN last (a failed evaluation ranks behind every other).
