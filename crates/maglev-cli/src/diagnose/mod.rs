@@ -1270,13 +1270,18 @@ pub fn noise_from_residuals(d: &Data, p: &Prediction) -> [noise::ChannelNoise; 6
 /// Run the whole workflow on a record against a base model.
 ///
 /// Where the record does not log the track force and the answer is `unexplained`, the windows
-/// that stand out are looked for once more in the residuals of the best candidate (an effect
-/// of the plant raises every window's residuals with the base model, and can hide the ones an
-/// unlogged disturbance spoils); if there are such windows, the diagnosis is run again without
-/// them.
+/// that stand out are looked for once more in the residuals of the candidate that fits the
+/// fitting part best (an effect of the plant raises every window's residuals with the base
+/// model, and can hide the ones an unlogged disturbance spoils); whatever the answer, where
+/// windows stood out, the candidate's residuals after them tell whether the disturbance stays
+/// (a weight left on the track: [`Data::extend_sustained`], excluded to the record's end: a
+/// second track mode otherwise takes up the weight's aftermath). If the ranges change, the
+/// diagnosis is run again without them.
 pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diagnosis, DiagnoseError> {
     let first = diagnose_excluding(rec, base, opts, None)?;
-    if first.effect != "unexplained" || rec.f_track_applied().is_some() {
+    // With an answer, only a disturbance that stays is looked for (below), where one stood out.
+    let answered = first.effect != "unexplained";
+    if rec.f_track_applied().is_some() || (answered && first.excluded.is_empty()) {
         return Ok(first);
     }
     // The candidate that fits the fitting part best, by BIC, among those fitted in full that
@@ -1288,10 +1293,13 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     let Some(best) = best.or_else(|| first.candidates.iter().filter(better).min_by(by_bic)) else { return Ok(first) };
     let Ok(m) = model_of(&best.fitted) else { return Ok(first) };
     let mut d = Data::new(rec);
-    let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
-    d.set_noise(noise_from_residuals(&d, &p));
-    let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
-    let mut ranges = d.exclude_unlogged(&p);
+    let mut ranges = Vec::new();
+    if !answered {
+        let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
+        d.set_noise(noise_from_residuals(&d, &p));
+        let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
+        ranges = d.exclude_unlogged(&p);
+    }
     // Keep what the first pass excluded too.
     let dt = rec.dt;
     ranges.extend(first.excluded.iter().map(|&(a, b)| ((a / dt).round() as usize, (b / dt).round() as usize)));
