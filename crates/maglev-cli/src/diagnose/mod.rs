@@ -579,11 +579,14 @@ fn revise<'c>(
 /// [`DBIC_MIN`]) and better on the held-out part (by [`RHO_STEP`]); where the reference is
 /// already within the noise, far more decisive ([`DBIC_STRONG`], [`RHO_SMALL_STEP`]: the noise
 /// model estimated from its residuals absorbs part of any misfit, and a lag that only smooths
-/// a slow logger's input gains some hundreds). The same rule for the first effect and for
-/// every further one of the forward selection.
+/// a slow logger's input gains some hundreds) — or as above the noise where the held-out part
+/// says so as clearly ([`RHO_STEP`]: an accelerometer gain of 1.074 under the shipped FL with
+/// ΔBIC −881 lowered the held-out ρ from 1.061 to 0.980). The same rule for the first effect
+/// and for every further one of the forward selection.
 fn qualifies(c: &CandidateResult, within_noise: bool, ref_rho: f64) -> bool {
-    let (dbic, step) = if within_noise { (DBIC_STRONG, RHO_SMALL_STEP) } else { (DBIC_MIN, RHO_STEP) };
-    c.refined && c.error.is_none() && c.rho_holdout.is_finite() && c.delta_bic < dbic && c.rho_holdout < step * ref_rho
+    let above = c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_STEP * ref_rho;
+    let strong = c.delta_bic < DBIC_STRONG && c.rho_holdout < RHO_SMALL_STEP * ref_rho;
+    c.refined && c.error.is_none() && c.rho_holdout.is_finite() && if within_noise { above || strong } else { above }
 }
 
 /// Among the qualified candidates (indices into `ranked`, best held-out ρ first), the one with
