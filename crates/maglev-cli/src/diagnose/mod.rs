@@ -1214,7 +1214,7 @@ pub fn decide(
             "none".into(),
             None,
             format!(
-                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, {white} no candidate is decisively better (ΔBIC < {DBIC_STRONG} and held out {RHO_SMALL_STEP} times the base's)"
+                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, {white} no candidate is decisively better (ΔBIC < {DBIC_STRONG} and held out {RHO_SMALL_STEP} times the base's, or ΔBIC < {DBIC_MIN} and {RHO_STEP} times)"
             ),
             None,
         );

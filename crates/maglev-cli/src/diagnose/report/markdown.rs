@@ -185,10 +185,12 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         }
     }
     s.push_str(&format!(
-        "\nDecision rule (among the candidates fitted in full): `none` when the base model's ρ is at most {} on both parts and no candidate has ΔBIC < {} and a held-out ρ below {} times the base's; otherwise the candidate with the lowest held-out ρ among those with ΔBIC < {} and a held-out ρ at most {} times the base's (within a factor {} of the best ρ, the lowest BIC). Then each remaining candidate is fitted jointly with the effects chosen (forward selection, at most {} effects) and the best is added if ΔBIC < {} against the model before it and it lowers the held-out ρ below {} times that model's (where that model is within the noise: ΔBIC < {} and {} times); with two effects or more, each effect and each pair is then taken out and the rest refitted without them and with every other effect in their place, and the best change by BIC made where it has fewer parameters and a lower BIC (held-out ρ within a factor {} of the model before), or ΔBIC < {} at no higher held-out ρ (at most {} changes). `unexplained` when the final model leaves held-out ρ above {}.\n\n",
+        "\nDecision rule (among the candidates fitted in full): `none` when the base model's ρ is at most {} on both parts and no candidate has ΔBIC < {} and a held-out ρ below {} times the base's (or ΔBIC < {} and {} times); otherwise the candidate with the lowest held-out ρ among those with ΔBIC < {} and a held-out ρ at most {} times the base's (within a factor {} of the best ρ, the lowest BIC, unless one with fewer parameters has a BIC at most 50 above it). Then each remaining candidate is fitted jointly with the effects chosen (forward selection, at most {} effects) and the best is added if ΔBIC < {} against the model before it and it lowers the held-out ρ below {} times that model's (where that model is within the noise: ΔBIC < {} and {} times); with two effects or more, each effect and each pair is then taken out and the rest refitted without them and with every other effect in their place, and the best change by BIC made where it has fewer parameters and a lower BIC (held-out ρ within a factor {} of the model before), or ΔBIC < {} at no higher held-out ρ (at most {} changes). `unexplained` when the final model leaves held-out ρ above {}.\n\n",
         RHO_NONE,
         crate::diagnose::DBIC_STRONG,
         crate::diagnose::RHO_SMALL_STEP,
+        DBIC_MIN,
+        crate::diagnose::RHO_STEP,
         DBIC_MIN,
         crate::diagnose::RHO_STEP,
         RHO_TIE,
