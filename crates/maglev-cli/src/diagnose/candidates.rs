@@ -4,6 +4,7 @@
 
 use super::model::PlantParams;
 use super::record::Record;
+use super::signal::median;
 use maglev_fmu::physics::force::ForceLaw;
 use maglev_fmu::physics::{G, MU0};
 
@@ -149,15 +150,6 @@ impl Candidate {
             }
         }
     }
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.retain(|x| x.is_finite());
-    if v.is_empty() {
-        return 0.0;
-    }
-    let m = v.len() / 2;
-    *v.select_nth_unstable_by(m, |a, b| a.partial_cmp(b).unwrap()).1
 }
 
 /// Equation-error estimates used as starting values (fitting part only, samples `[0, n)`).

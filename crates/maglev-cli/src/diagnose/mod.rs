@@ -15,8 +15,8 @@
 //!    Decision: `none` when the base model already predicts the record within its noise and
 //!    no candidate is far more decisive; otherwise the best candidate fitted in full if it is
 //!    decisively better than the base (ΔBIC) and leaves held-out residuals near the noise;
-//!    `unexplained` when no candidate does. Then the forward selection ([`select_more`]) and,
-//!    with two effects or more, its revision ([`revise`]: effects that stood in for another
+//!    `unexplained` when no candidate does. Then the forward selection ([`Search::select_more`]) and,
+//!    with two effects or more, its revision ([`Search::revise`]: effects that stood in for another
 //!    dropped or swapped).
 //! 4. **Update**: the base parameters with the effect switched on and its fitted values.
 
@@ -148,7 +148,7 @@ pub struct Diagnosis {
     pub steps: Vec<Step>,
     /// The round that added nothing (the selection's stop), its candidates ranked.
     pub stopped: Vec<CandidateResult>,
-    /// The changes made after the forward selection stopped ([`revise`]).
+    /// The changes made after the forward selection stopped ([`Search::revise`]).
     pub revisions: Vec<Revision>,
     /// Time ranges [s] left out of the comparison: windows that stand out where the record
     /// does not log the track force (an unlogged disturbance, not an effect of the plant).
@@ -258,7 +258,7 @@ pub struct Step {
 }
 
 /// A change of the forward selection's answer after it stopped: an effect swapped for one it
-/// had left out, or dropped (see [`revise`]).
+/// had left out, or dropped (see [`Search::revise`]).
 #[derive(Debug, Clone)]
 pub struct Revision {
     /// The effect taken out (or the two, joined by ` + `).
@@ -305,7 +305,7 @@ pub const RHO_SMALL_STEP: f64 = 0.995;
 /// has absorbed part of any misfit, and small gains of the likelihood are no longer evidence
 /// (a lag candidate that only smooths the input of a slow logger gains some hundreds).
 pub const DBIC_STRONG: f64 = -1000.0;
-/// At most this many revisions ([`revise`]).
+/// At most this many revisions ([`Search::revise`]).
 pub const MAX_REVISIONS: usize = 3;
 
 /// The windows and reference values of a round against the model so far: the noise model
@@ -365,211 +365,217 @@ fn selected_of(chosen: &[(&Candidate, Vec<f64>)], chain: &Chain, r: &CandidateRe
         .collect()
 }
 
-/// A chain of the chosen effects: the latest chosen as head, the earlier before it (latest
-/// first), each at its value.
-fn chain_of<'c>(chosen: &[(&'c Candidate, Vec<f64>)]) -> Option<Chain<'c>> {
+/// A chain with `head` fitted after the `chosen` effects (the earlier before it, latest
+/// first, each at its value).
+fn chain_after<'c>(head: &'c Candidate, chosen: &[(&'c Candidate, Vec<f64>)]) -> Chain<'c> {
+    Chain { head, before: chosen.iter().rev().map(|(k, t)| (*k, t.clone())).collect() }
+}
+
+/// A chain of the chosen effects (the latest chosen as head) and its values in the chain's
+/// order.
+fn chain_of<'c>(chosen: &[(&'c Candidate, Vec<f64>)]) -> Option<(Chain<'c>, Vec<f64>)> {
     let (head, rest) = chosen.split_last()?;
-    Some(Chain { head: head.0, before: rest.iter().rev().map(|(k, t)| (*k, t.clone())).collect() })
+    let chain = chain_after(head.0, rest);
+    let theta = head.1.iter().chain(chain.before.iter().flat_map(|(_, t)| t)).copied().collect();
+    Some((chain, theta))
 }
 
-/// Forward selection from the first round's pick: fit every remaining effect of the library
-/// jointly with the chosen ones on windows refined with the model so far, and add the best if
-/// it is decisively better (ΔBIC < [`DBIC_MIN`] against that model) and predicts the held-out
-/// part better (by [`RHO_STEP`] while the model so far is above [`RHO_NONE`]; below it by
-/// [`RHO_SMALL_STEP`] with ΔBIC < [`DBIC_STRONG`]); stop otherwise, or at [`MAX_EFFECTS`].
-/// Then, with two effects or more, [`revise`].
-#[allow(clippy::too_many_arguments)]
-fn select_more<'c>(
+/// What the forward selection and its revision work with: the library, the base model, the
+/// record and its fitting windows.
+struct Search<'c, 'd> {
     lib: &'c [Candidate],
-    first: &CandidateResult,
-    base: &PlantParams,
-    d: &Data,
-    fit_starts: &[usize],
+    base: &'c PlantParams,
+    d: &'c Data<'d>,
+    fit_starts: &'c [usize],
     n_fit: usize,
+    /// The headline channel.
     dom: Channel,
     progress: bool,
-) -> Option<Selection<'c>> {
-    let find = |r: &CandidateResult| lib.iter().find(|c| c.effect == r.effect && c.variant == r.variant);
-    let c0 = find(first)?;
-    // The chosen effects in the order they were chosen (their importance), with their values.
-    let mut chosen: Vec<(&Candidate, Vec<f64>)> = vec![(c0, first.theta.clone())];
-    let mut sel = Selection {
-        steps: Vec::new(),
-        stopped: Vec::new(),
-        revisions: Vec::new(),
-        effects: vec![Selected::of(first.effect, first.variant, &first.params)],
-        last: first.clone(),
-        chosen: Vec::new(),
-    };
-    while chosen.len() < MAX_EFFECTS {
-        let Ok(m) = model_of(&sel.last.fitted) else { break };
-        let round = Round::new(&m, d, fit_starts, n_fit, sel.last.n_params);
-        let d = &round.d;
-        let rest: Vec<&Candidate> = lib.iter().filter(|c| chosen.iter().all(|(k, _)| k.effect != c.effect)).collect();
-        let pb = progress_bar(rest.len(), progress, &format!("effect {}", chosen.len() + 1));
-        let chains: Vec<Chain> =
-            rest.iter().map(|c| Chain { head: c, before: chosen.iter().rev().map(|(k, t)| (*k, t.clone())).collect() }).collect();
-        let mut ranked = fit_round(&chains, base, d, &round.w, (round.bic, round.screen_bic), &pb);
-        pb.finish_and_clear();
-        let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], round.rho <= RHO_NONE, round.rho)).collect();
-        let Some(pick) = parsimonious(&ranked, &qualified) else {
-            sel.stopped = ranked;
-            break;
-        };
-        for r in ranked.iter_mut().filter(|r| r.refined).take(LEADERS_PREDICTED) {
-            candidate_nrmse(r, d, n_fit, dom);
-        }
-        let r = ranked[pick].clone();
-        let Some(head) = find(&r) else { break };
-        let chain = Chain { head, before: chosen.iter().rev().map(|(k, t)| (*k, t.clone())).collect() };
-        let values = values_of(&chain, &r.theta);
-        chosen = values.into_iter().rev().collect();
-        let to = sel.effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ");
-        sel.effects = selected_of(&chosen, &chain, &r);
-        sel.last = r.clone();
-        sel.steps.push(Step { to, rho_before: round.rho, chosen: r, ranked });
-    }
-    sel.chosen = chosen;
-    if sel.chosen.len() >= 2 {
-        revise(lib, &mut sel, base, d, fit_starts, n_fit, dom, progress);
-    }
-    Some(sel)
 }
 
-/// The forward selection adds one effect at a time, and effects that stood in for a missing
-/// one early (a second track mode, or a force law and a core reluctance together, for a
-/// gap-sensor bias) stay once the others join. The revision takes each chosen effect out, and
-/// each pair of them, and refits the rest jointly: without them (a drop) and with every effect
-/// left out in their place (a swap: screened, the leaders fitted in full, as a round). It
-/// makes the best change by BIC where that is decisive (ΔBIC < [`DBIC_MIN`]), or where the
-/// change has fewer parameters and a lower BIC, and the held-out normalized RMS stays within
-/// [`RHO_TIE`] of the model before. Again until nothing changes (at most [`MAX_REVISIONS`]).
-#[allow(clippy::too_many_arguments)]
-fn revise<'c>(
-    lib: &'c [Candidate],
-    sel: &mut Selection<'c>,
-    base: &PlantParams,
-    d: &Data,
-    fit_starts: &[usize],
-    n_fit: usize,
-    dom: Channel,
-    progress: bool,
-) {
-    for _ in 0..MAX_REVISIONS {
-        let Ok(m) = model_of(&sel.last.fitted) else { return };
-        let round = Round::new(&m, d, fit_starts, n_fit, sel.last.n_params);
-        let d = &round.d;
-        let w = &round.w;
-        let k = sel.chosen.len();
-        // What may be taken out: each effect, and each pair where a third would be left
-        // or one put in.
-        let mut outs: Vec<Vec<usize>> = (0..k).map(|i| vec![i]).collect();
-        for i in 0..k {
-            for j in i + 1..k {
-                outs.push(vec![i, j]);
-            }
-        }
-        let kept = |out: &[usize]| -> Vec<(&'c Candidate, Vec<f64>)> {
-            sel.chosen.iter().enumerate().filter(|(j, _)| !out.contains(j)).map(|(_, c)| (c.0, c.1.clone())).collect()
+impl<'c> Search<'c, '_> {
+    /// A round's windows and references against the model of `r`.
+    fn round(&self, r: &CandidateResult) -> Option<Round<'c>> {
+        let m = model_of(&r.fitted).ok()?;
+        Some(Round::new(&m, self.d, self.fit_starts, self.n_fit, r.n_params))
+    }
+
+    /// Forward selection from the first round's pick: fit every remaining effect of the
+    /// library jointly with the chosen ones on windows refined with the model so far, and add
+    /// the best if it is decisively better (ΔBIC < [`DBIC_MIN`] against that model) and
+    /// predicts the held-out part better (by [`RHO_STEP`] while the model so far is above
+    /// [`RHO_NONE`]; below it by [`RHO_SMALL_STEP`] with ΔBIC < [`DBIC_STRONG`]); stop
+    /// otherwise, or at [`MAX_EFFECTS`]. Then, with two effects or more, [`Search::revise`].
+    fn select_more(&self, first: &CandidateResult) -> Option<Selection<'c>> {
+        let c0 = self.lib.iter().find(|c| c.effect == first.effect && c.variant == first.variant)?;
+        let mut sel = Selection {
+            steps: Vec::new(),
+            stopped: Vec::new(),
+            revisions: Vec::new(),
+            effects: vec![Selected::of(first.effect, first.variant, &first.params)],
+            last: first.clone(),
+            chosen: vec![(c0, first.theta.clone())],
         };
-        // Drops: the rest refitted from their values.
-        let drops: Vec<(usize, Option<CandidateResult>)> = (0..outs.len())
-            .into_par_iter()
-            .filter(|&o| outs[o].len() < k)
-            .map(|o| {
-                let fit = || {
-                    let rest = kept(&outs[o]);
-                    let chain = chain_of(&rest)?;
-                    let theta: Vec<f64> =
-                        std::iter::once(rest.last()?.1.clone()).chain(chain.before.iter().map(|(_, t)| t.clone())).flatten().collect();
-                    let s1 = refine_on_screen(&chain, base, d, w, &theta)?;
-                    refine_in_full(&chain, base, d, w, round.bic, s1)
-                };
-                (o, fit())
-            })
-            .collect();
-        // Swaps: every effect left out in their place.
-        let mut swaps: Vec<(usize, Chain)> = Vec::new();
-        for (o, out) in outs.iter().enumerate() {
-            let before: Vec<(&Candidate, Vec<f64>)> = kept(out).into_iter().rev().collect();
-            for c in lib.iter().filter(|c| sel.chosen.iter().all(|(s, _)| s.effect != c.effect)) {
-                swaps.push((o, Chain { head: c, before: before.clone() }));
-            }
-        }
-        // Each swap is screened on windows refined with the effects it keeps (as a round of
-        // the forward selection on those with the model so far): windows refined with the
-        // effects taken out favour the effects that imitate them.
-        let screens: Vec<(shoot::Frozen, shoot::Frozen)> = outs
-            .par_iter()
-            .map(|out| {
-                let kept = kept(out).iter().fold(base.clone(), |p, (c, t)| c.apply(&p, t));
-                match model_of(&kept) {
-                    Ok(m) => (w.screen.warm(&m, d, &d.setup), w.hold_screen.warm(&m, d, &d.setup)),
-                    Err(_) => (w.screen.subset(1), w.hold_screen.subset(1)),
-                }
-            })
-            .collect();
-        let pb = progress_bar(swaps.len(), progress, "revising");
-        let chains: Vec<Chain> = swaps.iter().map(|(_, c)| Chain { head: c.head, before: c.before.clone() }).collect();
-        let screen_of = |i: usize| (&screens[swaps[i].0].0, &screens[swaps[i].0].1);
-        let group = |i: usize| swaps[i].0;
-        let ranked = fit_round_indexed(&chains, base, d, w, &screen_of, (round.bic, round.screen_bic), Some(&group), &pb);
-        pb.finish_and_clear();
-        // A change to fewer parameters where the BIC is lower and the held-out part stays as
-        // well predicted (within [`RHO_TIE`]); any other only where decisive and no worse
-        // held out.
-        let accepts = |r: &CandidateResult| {
-            let ok = if r.n_params < sel.last.n_params {
-                r.delta_bic < 0.0 && r.rho_holdout <= RHO_TIE * round.rho
-            } else {
-                r.delta_bic < DBIC_MIN && r.rho_holdout <= round.rho
+        while sel.chosen.len() < MAX_EFFECTS {
+            let Some(round) = self.round(&sel.last) else { break };
+            let d = &round.d;
+            let chains: Vec<Chain> = self
+                .lib
+                .iter()
+                .filter(|c| sel.chosen.iter().all(|(k, _)| k.effect != c.effect))
+                .map(|c| chain_after(c, &sel.chosen))
+                .collect();
+            let pb = progress_bar(chains.len(), self.progress, &format!("effect {}", sel.chosen.len() + 1));
+            let (index, mut ranked): (Vec<usize>, Vec<CandidateResult>) = fit_round_indexed(
+                &chains,
+                self.base,
+                d,
+                &round.w,
+                &|_| (&round.w.screen, &round.w.hold_screen),
+                (round.bic, round.screen_bic),
+                None,
+                &pb,
+            )
+            .into_iter()
+            .unzip();
+            pb.finish_and_clear();
+            let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], round.rho <= RHO_NONE, round.rho)).collect();
+            let Some(pick) = parsimonious(&ranked, &qualified) else {
+                sel.stopped = ranked;
+                break;
             };
-            r.refined && r.error.is_none() && ok
-        };
-        // The best change: (BIC, what is taken out, the swap's index or none, its fit).
-        let mut best: Option<(f64, usize, Option<usize>, CandidateResult)> = None;
-        let candidates =
-            drops.into_iter().filter_map(|(o, r)| Some((o, None, r?))).chain(ranked.into_iter().map(|(s, r)| (swaps[s].0, Some(s), r)));
-        for (o, s, r) in candidates {
-            if accepts(&r) && best.as_ref().is_none_or(|b| r.bic < b.0) {
-                best = Some((r.bic, o, s, r));
+            for r in ranked.iter_mut().filter(|r| r.refined).take(LEADERS_PREDICTED) {
+                candidate_nrmse(r, d, self.n_fit, self.dom);
             }
+            let chain = &chains[index[pick]];
+            let r = ranked[pick].clone();
+            sel.chosen = values_of(chain, &r.theta).into_iter().rev().collect();
+            let to = sel.effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ");
+            sel.effects = selected_of(&sel.chosen, chain, &r);
+            sel.last = r.clone();
+            sel.steps.push(Step { to, rho_before: round.rho, chosen: r, ranked });
         }
-        let Some((_, o, swap, mut r)) = best else { return };
-        let out = &outs[o];
-        let chain = match swap {
-            Some(s) => Chain { head: swaps[s].1.head, before: swaps[s].1.before.clone() },
-            None => match chain_of(&kept(out)) {
-                Some(c) => c,
-                None => return,
-            },
-        };
-        // The new effect takes the place of the first taken out (in order of importance).
-        let values = values_of(&chain, &r.theta);
-        let mut next: Vec<(&Candidate, Vec<f64>)> = Vec::new();
-        for (j, c) in sel.chosen.iter().enumerate() {
-            if !out.contains(&j) {
-                next.push((c.0, Vec::new()));
-            } else if j == out[0] && swap.is_some() {
-                next.push((chain.head, Vec::new()));
+        if sel.chosen.len() >= 2 {
+            self.revise(&mut sel);
+        }
+        Some(sel)
+    }
+
+    /// The forward selection adds one effect at a time, and effects that stood in for a
+    /// missing one early (a second track mode, or a force law and a core reluctance together,
+    /// for a gap-sensor bias) stay once the others join. The revision takes each chosen effect
+    /// out, and each pair of them, and refits the rest jointly: without them (a drop) and with
+    /// every effect left out in their place (a swap: screened, the leaders fitted in full, as
+    /// a round). It makes the best change by BIC where that is decisive (ΔBIC < [`DBIC_MIN`])
+    /// at a held-out normalized RMS no higher, or where the change has fewer parameters and a
+    /// lower BIC and the held-out normalized RMS stays within [`RHO_TIE`] of the model before.
+    /// Again until nothing changes (at most [`MAX_REVISIONS`]).
+    fn revise(&self, sel: &mut Selection<'c>) {
+        let base = self.base;
+        for _ in 0..MAX_REVISIONS {
+            let Some(round) = self.round(&sel.last) else { return };
+            let d = &round.d;
+            let w = &round.w;
+            let k = sel.chosen.len();
+            // What may be taken out: each effect, and each pair.
+            let mut outs: Vec<Vec<usize>> = (0..k).map(|i| vec![i]).collect();
+            for i in 0..k {
+                for j in i + 1..k {
+                    outs.push(vec![i, j]);
+                }
             }
-        }
-        for (c, t) in next.iter_mut() {
-            *t = values.iter().find(|(v, _)| v.effect == c.effect).expect("in the chain").1.clone();
-        }
-        candidate_nrmse(&mut r, d, n_fit, dom);
-        sel.revisions.push(Revision {
-            out: out.iter().map(|&j| label(sel.chosen[j].0.effect, sel.chosen[j].0.variant)).collect::<Vec<_>>().join(" + "),
-            into: swap.map(|s| label(swaps[s].1.head.effect, swaps[s].1.head.variant)),
-            delta_bic: r.delta_bic,
-            rho_before: round.rho,
-            rho_after: r.rho_holdout,
-        });
-        sel.effects = selected_of(&next, &chain, &r);
-        sel.chosen = next;
-        sel.last = r;
-        if sel.chosen.len() < 2 {
-            return;
+            let kept = |out: &[usize]| -> Vec<(&'c Candidate, Vec<f64>)> {
+                sel.chosen.iter().enumerate().filter(|(j, _)| !out.contains(j)).map(|(_, c)| c.clone()).collect()
+            };
+            // Drops: the rest refitted from their values (where something is left).
+            let drops: Vec<(usize, Option<CandidateResult>)> = (0..outs.len())
+                .into_par_iter()
+                .filter(|&o| outs[o].len() < k)
+                .map(|o| {
+                    let fit = || {
+                        let (chain, theta) = chain_of(&kept(&outs[o]))?;
+                        let s1 = refine_on_screen(&chain, base, d, w, &theta)?;
+                        refine_in_full(&chain, base, d, w, round.bic, s1)
+                    };
+                    (o, fit())
+                })
+                .collect();
+            // Swaps: every effect left out in their place (`swap_out[s]`: what chain `s` takes out).
+            let (mut swap_out, mut chains) = (Vec::new(), Vec::new());
+            for (o, out) in outs.iter().enumerate() {
+                let rest = kept(out);
+                for c in self.lib.iter().filter(|c| sel.chosen.iter().all(|(s, _)| s.effect != c.effect)) {
+                    swap_out.push(o);
+                    chains.push(chain_after(c, &rest));
+                }
+            }
+            // Each swap is screened on windows refined with the effects it keeps (as a round
+            // of the forward selection on those with the model so far): windows refined with
+            // the effects taken out favour the effects that imitate them.
+            let screens: Vec<(shoot::Frozen, shoot::Frozen)> = outs
+                .par_iter()
+                .map(|out| {
+                    let kept = kept(out).iter().fold(base.clone(), |p, (c, t)| c.apply(&p, t));
+                    match model_of(&kept) {
+                        Ok(m) => (w.screen.warm(&m, d, &d.setup), w.hold_screen.warm(&m, d, &d.setup)),
+                        Err(_) => (w.screen.subset(1), w.hold_screen.subset(1)),
+                    }
+                })
+                .collect();
+            let pb = progress_bar(chains.len(), self.progress, "revising");
+            let screen_of = |i: usize| (&screens[swap_out[i]].0, &screens[swap_out[i]].1);
+            let group = |i: usize| swap_out[i];
+            let ranked = fit_round_indexed(&chains, base, d, w, &screen_of, (round.bic, round.screen_bic), Some(&group), &pb);
+            pb.finish_and_clear();
+            let accepts = |r: &CandidateResult| {
+                let ok = if r.n_params < sel.last.n_params {
+                    r.delta_bic < 0.0 && r.rho_holdout <= RHO_TIE * round.rho
+                } else {
+                    r.delta_bic < DBIC_MIN && r.rho_holdout <= round.rho
+                };
+                r.refined && r.error.is_none() && ok
+            };
+            // The best change: (what is taken out, the swap's chain or none, its fit).
+            let changes = drops
+                .into_iter()
+                .filter_map(|(o, r)| Some((o, None, r?)))
+                .chain(ranked.into_iter().map(|(s, r)| (swap_out[s], Some(s), r)));
+            let best = changes.filter(|(_, _, r)| accepts(r)).min_by(|a, b| nan_last(a.2.bic).total_cmp(&nan_last(b.2.bic)));
+            let Some((o, swap, mut r)) = best else { return };
+            let out = &outs[o];
+            let chain = match swap {
+                Some(s) => chains[s].clone(),
+                None => match chain_of(&kept(out)) {
+                    Some((c, _)) => c,
+                    None => return,
+                },
+            };
+            // The new effect takes the place of the first taken out (in order of importance),
+            // every effect with the values of the joint fit.
+            let values = values_of(&chain, &r.theta);
+            let value = |c: &Candidate| values.iter().find(|(v, _)| v.effect == c.effect).expect("in the chain").1.clone();
+            let mut next: Vec<(&Candidate, Vec<f64>)> = Vec::new();
+            for (j, (c, _)) in sel.chosen.iter().enumerate() {
+                if !out.contains(&j) {
+                    next.push((c, value(c)));
+                } else if j == out[0] && swap.is_some() {
+                    next.push((chain.head, value(chain.head)));
+                }
+            }
+            candidate_nrmse(&mut r, d, self.n_fit, self.dom);
+            sel.revisions.push(Revision {
+                out: out.iter().map(|&j| label(sel.chosen[j].0.effect, sel.chosen[j].0.variant)).collect::<Vec<_>>().join(" + "),
+                into: swap.map(|_| label(chain.head.effect, chain.head.variant)),
+                delta_bic: r.delta_bic,
+                rho_before: round.rho,
+                rho_after: r.rho_holdout,
+            });
+            sel.effects = selected_of(&next, &chain, &r);
+            sel.chosen = next;
+            sel.last = r;
+            if sel.chosen.len() < 2 {
+                return;
+            }
         }
     }
 }
@@ -740,6 +746,7 @@ const REFREEZE_CHANGE: f64 = 0.05;
 
 /// A candidate fitted together with the effects chosen before it (forward selection): its
 /// own parameters first, then each earlier effect's, all adjusted jointly.
+#[derive(Clone)]
 pub struct Chain<'c> {
     pub head: &'c Candidate,
     /// The effects chosen before, with their fitted values (starting values here).
@@ -810,7 +817,7 @@ fn fit_round(
 }
 
 /// [`fit_round`] with each result's index into `chains`; `screens`: each chain's screening
-/// windows (fitting, held out). `groups` (a revision, [`revise`]): the screening fits every
+/// windows (fitting, held out). `groups` (a revision, [`Search::revise`]): the screening fits every
 /// parameter of a chain (else the head's only), and the best of each group of chains by the
 /// screening's ΔBIC is fitted in full too, better than the model so far or not (the
 /// screening is rough where a chain changes the model much, and the changes that imitate
@@ -1295,43 +1302,44 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     let best = first.candidates.iter().filter(better).filter(|c| c.refined).min_by(by_bic);
     let Some(best) = best.or_else(|| first.candidates.iter().filter(better).min_by(by_bic)) else { return Ok(first) };
     let Ok(m) = model_of(&best.fitted) else { return Ok(first) };
-    let mut d = Data::new(rec);
-    let mut ranges = Vec::new();
+    // The record as the first pass compared it (its noise models and excluded ranges).
+    let d1 = first.data(rec);
+    let before = d1.excluded.clone();
+    let mut ranges = before.clone();
     if !answered {
+        // Windows that stand out in the candidate's residuals (under their own noise model).
+        let mut d = Data::new(rec);
         let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
         d.set_noise(noise_from_residuals(&d, &p));
         let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
-        ranges = d.exclude_unlogged(&p);
-    }
-    // Keep what the first pass excluded too.
-    let dt = rec.dt;
-    ranges.extend(first.excluded.iter().map(|&(a, b)| ((a / dt).round() as usize, (b / dt).round() as usize)));
-    ranges.sort();
-    let mut merged: Vec<(usize, usize)> = Vec::new();
-    for (a, b) in ranges {
-        match merged.last_mut() {
-            Some(last) if a <= last.1 + d.bridge() => last.1 = last.1.max(b),
-            _ => merged.push((a, b)),
+        ranges.extend(d.exclude_unlogged(&p));
+        ranges.sort();
+        let mut merged: Vec<(usize, usize)> = Vec::new();
+        for (a, b) in ranges {
+            match merged.last_mut() {
+                Some(last) if a <= last.1 + d1.bridge() => last.1 = last.1.max(b),
+                _ => merged.push((a, b)),
+            }
         }
+        ranges = merged;
     }
-    let ranges = merged;
     // A disturbance that stays (a weight left on the track), judged by the candidate's
     // prediction under the first pass's noise models (those it was fitted under; the base
     // model's misfit varies with the operating point, the candidate's does not where it is
     // the effect).
-    let d1 = first.data(rec);
     let mut extended = ranges.clone();
     d1.extend_sustained(&shoot::predict(&m, &d1, 0, rec.len(), &d1.setup), &mut extended);
-    let before: Vec<(usize, usize)> = first.excluded.iter().map(|&(a, b)| ((a / dt).round() as usize, (b / dt).round() as usize)).collect();
     if extended.is_empty() || extended == before {
         return Ok(first);
     }
     let again = match diagnose_excluding(rec, base, opts, Some(extended.clone())) {
-        // Too little left after the extension: the ranges as they stood out.
-        Err(DiagnoseError::TooShort { .. }) if extended != ranges && !ranges.is_empty() && ranges != before => {
+        // Too little left after the extension: the ranges as they stood out, if they are new.
+        Err(DiagnoseError::TooShort { .. }) if extended != ranges => {
+            if ranges == before {
+                return Ok(first);
+            }
             diagnose_excluding(rec, base, opts, Some(ranges))
         }
-        Err(DiagnoseError::TooShort { .. }) if extended != ranges => return Ok(first),
         r => r,
     };
     let mut again = again?;
@@ -1432,7 +1440,8 @@ fn diagnose_excluding(
 
     // 3b. Forward selection: more effects while the model chosen so far misses the record.
     let t = Instant::now();
-    let sel = pick.and_then(|i| select_more(&lib, &results[i], base, &d, &fit_starts, n_fit, dom, opts.progress));
+    let search = Search { lib: &lib, base, d: &d, fit_starts: &fit_starts, n_fit, dom, progress: opts.progress };
+    let sel = pick.and_then(|i| search.select_more(&results[i]));
     seconds.push(("forward selection", t.elapsed().as_secs_f64()));
     let (steps, stopped, revisions, mut effects, last) = match sel {
         Some(s) => (s.steps, s.stopped, s.revisions, s.effects, Some(s.last)),

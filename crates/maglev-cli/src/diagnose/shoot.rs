@@ -20,6 +20,7 @@
 
 use super::noise::{self, ChannelNoise};
 use super::record::Record;
+use super::signal::median;
 use maglev_fmu::physics::integrate::{rk4_step, rk4_step_forced};
 use maglev_fmu::physics::rig::{Contact, RigInputs, RigParams, B, NX, V_M, W, W2, W2_DOT, W_DOT, Z_M};
 use maglev_fmu::physics::sensor::{Accelerometer, GapSensor, HallSensor};
@@ -237,12 +238,11 @@ impl<'a> Data<'a> {
         if self.rec.f_track_applied().is_some() {
             return Vec::new();
         }
-        let mut rho: Vec<f64> = p.eval.window_rho.iter().copied().filter(|r| r.is_finite()).collect();
+        let rho: Vec<f64> = p.eval.window_rho.iter().copied().filter(|r| r.is_finite()).collect();
         if rho.len() < 10 {
             return Vec::new();
         }
-        let mid = rho.len() / 2;
-        let median = *rho.select_nth_unstable_by(mid, |a, b| a.partial_cmp(b).unwrap()).1;
+        let median = median(rho);
         let limit = OUTLIER_RHO.max(OUTLIER_FACTOR * median);
         let mut out: Vec<(usize, usize)> = Vec::new();
         for (&k, &r) in p.starts.iter().zip(&p.eval.window_rho) {
@@ -268,17 +268,14 @@ impl<'a> Data<'a> {
     pub fn extend_sustained(&self, p: &Prediction, out: &mut Vec<(usize, usize)>) {
         let span = (SUSTAIN_SPAN / self.rec.dt).round() as usize;
         let level = |from: usize, to: usize, least: usize| -> Option<f64> {
-            let mut v: Vec<f64> = p
+            let v: Vec<f64> = p
                 .starts
                 .iter()
                 .zip(&p.eval.window_rho)
                 .filter(|&(&k, r)| k >= from && k + self.setup.len <= to && r.is_finite())
                 .map(|(_, &r)| r)
                 .collect();
-            (!v.is_empty() && v.len() >= least).then(|| {
-                let mid = v.len() / 2;
-                *v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
-            })
+            (!v.is_empty() && v.len() >= least).then(|| median(v))
         };
         let n = self.rec.len();
         if let Some(k) = out.iter().position(|&(a, b)| {

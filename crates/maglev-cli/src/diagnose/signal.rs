@@ -170,6 +170,16 @@ pub fn xcorr(x: &[f64], y: &[f64], max: usize, step: usize) -> Vec<(isize, f64)>
         .collect()
 }
 
+/// The median of the finite values (the upper one of an even count; 0 when there are none).
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return 0.0;
+    }
+    let m = v.len() / 2;
+    *v.select_nth_unstable_by(m, |a, b| a.total_cmp(b)).1
+}
+
 pub fn mean_finite(x: &[f64]) -> f64 {
     let (mut s, mut n) = (0.0, 0usize);
     for v in x.iter().filter(|v| v.is_finite()) {
