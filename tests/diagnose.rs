@@ -163,12 +163,18 @@ fn several_effects_are_named_with_their_parameters() {
 /// named as an effect of the plant (the effect-free record is `none`, the sensor bias is named
 /// at its size, and the report lists the windows left out around the drop). Without the track
 /// states and the accelerometer (only gap, flux, current and voltage) the track model stands
-/// in for them and a core-reluctance change is found at its size. (A track-stiffness change
-/// without the track states is not found: a known limit, docs/diagnosis.md.)
+/// in for them and a core-reluctance change is found at its size. Without the track states a
+/// stiffer track (seed 9: k_t × 1.33) is found at its size from the gap and the accelerometer,
+/// the windows tied to the track model driven by the measured force (at 10 kHz; below, a
+/// known limit, docs/diagnosis.md).
 #[test]
 fn records_without_the_channels_a_rig_does_not_log() {
-    let cases: [(&str, u64, &[&str]); 3] =
-        [("none", 2, &["F_track"]), ("sensor_bias", 2, &["F_track"]), ("core_reluctance", 2, &["z_track", "v_track", "a_magnet"])];
+    let cases: [(&str, u64, &[&str]); 4] = [
+        ("none", 2, &["F_track"]),
+        ("sensor_bias", 2, &["F_track"]),
+        ("core_reluctance", 2, &["z_track", "v_track", "a_magnet"]),
+        ("track_flexibility", 9, &["z_track", "v_track"]),
+    ];
     let out: Vec<_> = cases
         .par_iter()
         .map(|&(e, seed, drop)| {
@@ -703,7 +709,7 @@ fn updated_fmu_carries_the_fitted_parameters() {
 /// a channel left out (none, the track states, the impact force, the accelerometer); 8 s at
 /// 10 kHz, longer at a slower logger (8 s × √(10 kHz / rate): 25 s at 1 kHz). Left out of the
 /// draw are the combinations docs/diagnosis.md lists as limits: the shipped FL below 10 kHz,
-/// the fast PD at 1 kHz, a track effect without the track states, an accelerometer effect
+/// the fast PD at 1 kHz, a track effect without the track states below 10 kHz, an accelerometer effect
 /// without the accelerometer. Asserted: every condition drawn at least once, no effect-free
 /// record named, the median held-out NRMSE after / before at most 1/3, and the records with
 /// effects answered with exactly the effects hidden (both where two are) in at least
@@ -756,7 +762,7 @@ fn acceptance_matrix_over_random_rig_conditions() {
                 };
                 let limit = (c.controller == FlShipped && c.rate < 1e4)
                     || (c.controller == PdFast && c.rate < 2e3)
-                    || (track && c.drop.contains(&"z_track"))
+                    || (track && c.drop.contains(&"z_track") && c.rate < 1e4)
                     || (accel && c.drop.contains(&"a_magnet"));
                 if limit {
                     continue;

@@ -76,6 +76,12 @@ pub struct Candidate {
 }
 
 impl Candidate {
+    /// Does the effect change the track model (and so, without track channels, the track
+    /// estimate every window starts from)?
+    pub fn moves_track(&self) -> bool {
+        self.effect == "track_flexibility"
+    }
+
     /// The plant with this effect at parameters `theta`.
     pub fn apply(&self, base: &PlantParams, theta: &[f64]) -> PlantParams {
         let mut p = base.clone();

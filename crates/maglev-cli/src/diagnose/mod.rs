@@ -958,6 +958,10 @@ fn screen_chain(
             _ => None,
         }
     };
+    // Without track channels a track effect moves the track estimate of every window: the
+    // screening windows are refined anew with the model judged (the frozen correction uses
+    // the sensitivities of the first start's track, wrong for another mode frequency).
+    let own_track = shoot::track_tied(d) && chain.head.moves_track();
     let first = clamp(&all_starts[0]);
     let own_screen = own(w_screen, &first);
     let screen = own_screen.as_ref().unwrap_or(w_screen);
@@ -968,13 +972,28 @@ fn screen_chain(
         .iter()
         .map(|s| {
             let s = clamp(s);
-            let cost = model(&s).map_or(f64::INFINITY, |m| eval_on(compare, &m, d).cost());
+            let cost = model(&s).map_or(f64::INFINITY, |m| {
+                if own_track && compare.fits(&m.rig) {
+                    // Without track channels each start has its own track estimate, far
+                    // from the first start's: refined anew from there.
+                    eval_on(&compare.warm(&m, d, &setup), &m, d).cost()
+                } else {
+                    eval_on(compare, &m, d).cost()
+                }
+            });
             (cost, s)
         })
         .collect();
     starts.sort_by(|a, b| nan_last(a.0).total_cmp(&nan_last(b.0)));
     let tries: Vec<Vec<f64>> = starts.iter().take(chain.head.lm_runs.max(1)).map(|(_, s)| s.clone()).collect();
-    // ... and fitted there too.
+    // ... and fitted there too (without track channels on windows refined with the best
+    // start's model: its track estimate is its own).
+    let rewarm = |f: &shoot::Frozen, theta: &[f64]| -> Option<shoot::Frozen> {
+        let m = model(theta).ok().filter(|m| own_track && f.fits(&m.rig))?;
+        Some(f.warm(&m, d, &setup))
+    };
+    let rewarmed = rewarm(compare, &tries[0]);
+    let compare = rewarmed.as_ref().unwrap_or(compare);
     let residual = residual_on(compare, d, &model, &tries[0]);
     let opts = lm::Options { max_iter: SCREEN_LM_ITER, ..lm::Options::default() };
     let best = |a: &lm::Fit, b: &lm::Fit| nan_last(a.cost).total_cmp(&nan_last(b.cost));
@@ -994,7 +1013,9 @@ fn screen_chain(
         let theta = full(&fit.theta);
         (fit, theta, se)
     };
-    let hold_own = own(w_hold, &theta[..nh]);
+    let hold_own = own(w_hold, &theta[..nh]).or_else(|| rewarm(w_hold, &theta[..nh]));
+    let screen_own = rewarm(screen, &theta[..nh]);
+    let screen = screen_own.as_ref().unwrap_or(screen);
     let mut out = finish_chain(chain, base, d, &fit, theta, se, screen, hold_own.as_ref().unwrap_or(w_hold), ref_screen_bic, false, t0);
     out.start = full(&starts[0].1);
     out

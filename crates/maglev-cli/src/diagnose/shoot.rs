@@ -577,29 +577,46 @@ fn local_fit(y: &[f64], k0: usize, q: usize, at: f64) -> (f64, f64) {
     (coef[0] + coef[1] * s + coef[2] * s * s, coef[1] + 2.0 * coef[2] * s)
 }
 
-/// Track displacement and velocity estimated without track sensors: the track model driven
-/// by the force from the measured flux and gap (the track is stable, so this runs open loop
-/// over the whole record).
-pub fn track_estimate(m: &Model, d: &Data) -> Vec<(f64, f64)> {
+/// The track's modal states (displacement and velocity of the first mode, then of the second
+/// mode where the model has one) estimated without track sensors: the track model driven by
+/// the force from the measured flux and gap and the logged track force (the track is stable and
+/// loaded only by the magnet and `F_track`, so this runs open loop over the whole record, from
+/// the static deflection under the first sample's force).
+pub fn track_estimate(m: &Model, d: &Data) -> Vec<TrackState> {
     let rec = d.rec;
     let rig = &m.rig;
     let n = rec.len();
     let mut out = Vec::with_capacity(n);
     let force = |k: usize| rig.force.force(m.true_b(rec.b[k]), m.true_gap(rec.gap[k]).max(1e-6)) + rec.f_track_at(k);
-    let (mut w, mut v) = (rig.track.static_deflection(force(0)), 0.0);
+    let f0 = force(0);
+    let mut s = [rig.track.static_deflection(f0), 0.0, rig.mode2.map_or(0.0, |m2| m2.static_deflection(f0)), 0.0];
+    let mut f = f0;
     for k in 0..n {
-        out.push((w, v));
-        let f = force(k);
-        let mut s = [w, v];
-        rk4_step(&mut s, rec.dt, |s| [s[1], rig.track.acceleration(s[0], s[1], f)]);
-        w = s[0];
-        v = s[1];
+        out.push(s);
+        // The force linear between the samples (held, it would lag by half a sample: a
+        // stiffer track's phase at a 1 kHz logger).
+        let f_next = if k + 1 < n { force(k + 1) } else { f };
+        rk4_step_forced(&mut s, rec.dt, [f, 0.5 * (f + f_next), f_next], |s, f| {
+            let a2 = rig.mode2.map_or(0.0, |m2| m2.acceleration(s[2], s[3], f));
+            [s[1], rig.track.acceleration(s[0], s[1], f), s[3], a2]
+        });
+        f = f_next;
     }
     out
 }
 
+/// Displacement and velocity of the first track mode, then of the second [m, m/s].
+pub type TrackState = [f64; 4];
+
+/// The prior σ of a track mode's state where it comes from [`track_estimate`] (no track
+/// channels): the estimate's spread from the flux noise that drives it (about 0.4 µm on the
+/// rig: 0.7 % force noise per sample through a 16 Hz mode of 3.8 mm static deflection), with
+/// room for what a model close to the record's leaves. The velocity's σ is this times the
+/// mode's angular frequency.
+pub const TRACK_ESTIMATE_SIGMA: f64 = 1e-6;
+
 /// The measured initial state of a window (before refinement).
-fn initial_guess(m: &Model, d: &Data, k0: usize, track: Option<&[(f64, f64)]>) -> [f64; NX] {
+fn initial_guess(m: &Model, d: &Data, k0: usize, track: Option<&[TrackState]>) -> [f64; NX] {
     let rec = d.rec;
     let rig = &m.rig;
     let q = d.setup.fit_q;
@@ -610,35 +627,45 @@ fn initial_guess(m: &Model, d: &Data, k0: usize, track: Option<&[(f64, f64)]>) -
     let gap = m.true_gap(g);
     let gap_rate = gs / dt / m.sensor.gain;
     let b = m.true_b(local_fit(&rec.b, k0, q, 0.0).0);
-    let (mut w, mut wd) = match (rec.z_track.as_ref(), rec.v_track.as_ref()) {
-        (Some(z), Some(v)) => (local_fit(z, k0, q, 0.0).0, local_fit(v, k0, q, 0.0).0),
+    let mut x = [0.0; NX];
+    let measured = match (rec.z_track.as_ref(), rec.v_track.as_ref()) {
+        (Some(z), Some(v)) => Some((local_fit(z, k0, q, 0.0).0, local_fit(v, k0, q, 0.0).0)),
         (Some(z), None) => {
             let (z0, zs) = local_fit(z, k0, q, 0.0);
-            (z0, zs / dt)
+            Some((z0, zs / dt))
         }
-        _ => track.map_or((0.0, 0.0), |t| t[k0]),
+        _ => None,
     };
-    if rig.track == Track::Rigid && rig.mode2.is_none() {
-        w = 0.0;
-        wd = 0.0;
+    match (measured, track) {
+        (Some((w, wd)), _) => {
+            if let Some(m2) = rig.mode2 {
+                // Split the measured track motion between the modes in proportion to their
+                // static compliance (the refinement sorts out the dynamics).
+                let c1 = rig.track.static_deflection(1.0);
+                let c2 = m2.static_deflection(1.0);
+                let share2 = c2 / (c1 + c2);
+                x[W2] = w * share2;
+                x[W2_DOT] = wd * share2;
+                x[W] = w - x[W2];
+                x[W_DOT] = wd - x[W2_DOT];
+            } else {
+                x[W] = w;
+                x[W_DOT] = wd;
+            }
+        }
+        (None, Some(t)) => [x[W], x[W_DOT], x[W2], x[W2_DOT]] = t[k0],
+        (None, None) => {}
     }
-    let mut x = [0.0; NX];
-    if let Some(m2) = rig.mode2 {
-        // Split the measured track motion between the modes in proportion to their static
-        // compliance (the refinement sorts out the dynamics).
-        let c1 = rig.track.static_deflection(1.0);
-        let c2 = m2.static_deflection(1.0);
-        let share2 = c2 / (c1 + c2);
-        x[W2] = w * share2;
-        x[W2_DOT] = wd * share2;
-        x[W] = w - x[W2];
-        x[W_DOT] = wd - x[W2_DOT];
-    } else {
-        x[W] = w;
-        x[W_DOT] = wd;
+    if rig.track == Track::Rigid {
+        x[W] = 0.0;
+        x[W_DOT] = 0.0;
     }
-    x[Z_M] = gap + w;
-    x[V_M] = gap_rate + wd;
+    if rig.mode2.is_none() {
+        x[W2] = 0.0;
+        x[W2_DOT] = 0.0;
+    }
+    x[Z_M] = gap + x[W] + x[W2];
+    x[V_M] = gap_rate + x[W_DOT] + x[W2_DOT];
     x[B] = b;
     x
 }
@@ -653,6 +680,25 @@ fn free_states(rig: &RigParams) -> Vec<usize> {
         s.extend([W2, W2_DOT]);
     }
     s
+}
+
+/// The initial-state entries of a window that count as parameters (for the BIC): the free
+/// ones, less the track's where they are tied to the track estimate (no track channels; the
+/// track model determines them, within [`TRACK_ESTIMATE_SIGMA`], and a second mode's states
+/// then add no freedom to the window).
+fn counted_states(rig: &RigParams, d: &Data) -> usize {
+    let track = [W, W_DOT, W2, W2_DOT];
+    free_states(rig).into_iter().filter(|s| !(track_tied(d) && track.contains(s))).count()
+}
+
+/// Are the windows' track states tied to the track estimate? Without track channels, from a
+/// logger at the control rate. From a slower logger the voltage between the logged samples
+/// is not known and each window's free track state takes up part of what that leaves (tied,
+/// effect-free slow-PD records at 1 kHz were 1.12 times the noise, and a second track mode
+/// took it up: a track effect named on records without one); there the track states stay
+/// free per window, and a track effect is not found without the track channels.
+pub fn track_tied(d: &Data) -> bool {
+    needs_track_estimate(d) && !noise::random_walk_possible(d.rec.dt)
 }
 
 /// One window: residuals at its points after the initial state is refined, the prior terms,
@@ -670,12 +716,25 @@ const GN_MAX: usize = 4;
 const GN_MAX_WARM: usize = 2;
 const GN_AGAIN_RHO: f64 = 1.5;
 
-/// The prior σ of the initial-state entries: with a second mode the split of the measured
-/// track motion between the modes is unknown, both modes get the wide prior (their sum is
-/// measured).
-fn prior_sigma(rig: &RigParams) -> [f64; NX] {
+/// The prior σ of the initial-state entries: with measured track states and a second mode
+/// the split of the measured track motion between the modes is unknown, both modes get the
+/// wide prior (their sum is measured); without track channels each mode's state is the
+/// track estimate's, within [`TRACK_ESTIMATE_SIGMA`].
+fn prior_sigma(rig: &RigParams, d: &Data) -> [f64; NX] {
     let mut sigma = PRIOR_SIGMA;
-    if rig.mode2.is_some() {
+    if track_tied(d) {
+        // The track states come from the track model driven by the measured force: the
+        // windows are tied to it (a free track state per 20 ms window would take up what a
+        // wrong track model does to the gap, a 16 Hz mode being slower than a window).
+        if let Track::OneMode { omega, .. } = rig.track {
+            sigma[W] = TRACK_ESTIMATE_SIGMA;
+            sigma[W_DOT] = TRACK_ESTIMATE_SIGMA * omega;
+        }
+        if let Some(m2) = rig.mode2 {
+            sigma[W2] = TRACK_ESTIMATE_SIGMA;
+            sigma[W2_DOT] = TRACK_ESTIMATE_SIGMA * m2.omega;
+        }
+    } else if rig.mode2.is_some() {
         sigma[W] = PRIOR_SIGMA[W2];
         sigma[W_DOT] = PRIOR_SIGMA[W2_DOT];
     }
@@ -728,7 +787,7 @@ fn fit_window_full(
     let mut traj = Traj::new(setup, false);
     let mut r0 = Vec::new();
     let mut rs = Vec::new();
-    let sigma = prior_sigma(&m.rig);
+    let sigma = prior_sigma(&m.rig, d);
     let prior_cost = |x: &[f64; NX]| free.iter().map(|&s| ((x[s] - x0g[s]) / sigma[s]).powi(2)).sum::<f64>();
     let mut x = x0g;
     simulate(m, d, k0, setup, &x, pre.uc.as_deref(), &mut traj);
@@ -797,6 +856,8 @@ pub struct Frozen {
     /// The reference model's gap and Hall sensors (its reading of the measured state).
     sensor: GapSensor,
     hall: HallSensor,
+    /// The reference model's track estimate (without track channels).
+    track: Option<Vec<TrackState>>,
 }
 
 #[derive(Clone)]
@@ -833,7 +894,7 @@ impl FrozenWindow {
         sens: Option<nalgebra::DMatrix<f64>>,
     ) -> FrozenWindow {
         let free = free_states(&m.rig);
-        let sigma = prior_sigma(&m.rig);
+        let sigma = prior_sigma(&m.rig, d);
         let sens = sens.unwrap_or_else(|| {
             let mut traj = Traj::new(setup, false);
             sensitivity(m, d, k0, setup, &x0, &free, r, pre.uc.as_deref(), &mut traj)
@@ -852,11 +913,19 @@ impl Frozen {
     pub fn new(m: &Model, d: &Data, starts: &[usize], setup: &Setup) -> Frozen {
         let pre = prepare(m, d, setup);
         let windows = starts.par_iter().map(|&k0| FrozenWindow::refine(m, d, k0, setup, &pre, None)).collect();
-        Frozen::of(m, starts.to_vec(), windows)
+        Frozen::of(m, d, &pre, starts.to_vec(), windows)
     }
 
-    fn of(m: &Model, starts: Vec<usize>, windows: Vec<FrozenWindow>) -> Frozen {
-        Frozen { starts, free: free_states(&m.rig), sigma: prior_sigma(&m.rig), windows, sensor: m.sensor, hall: m.hall }
+    fn of(m: &Model, d: &Data, pre: &Pre, starts: Vec<usize>, windows: Vec<FrozenWindow>) -> Frozen {
+        Frozen {
+            starts,
+            free: free_states(&m.rig),
+            sigma: prior_sigma(&m.rig, d),
+            windows,
+            sensor: m.sensor,
+            hall: m.hall,
+            track: pre.track.clone(),
+        }
     }
 
     /// The same windows refined anew with `m`, each from its refined state here (moved by the
@@ -871,7 +940,7 @@ impl Frozen {
             .zip(&self.windows)
             .map(|(&k0, w)| FrozenWindow::refine(m, d, k0, setup, &pre, Some(self.moved_start(m, d, k0, w.x0, &pre))))
             .collect();
-        Frozen::of(m, self.starts.clone(), windows)
+        Frozen::of(m, d, &pre, self.starts.clone(), windows)
     }
 
     /// A window's refined state `x0` here, moved for `m`'s sensors: by the difference of the
@@ -882,6 +951,14 @@ impl Frozen {
             let reference = Model { sensor: GapSensor { delay: m.sensor.delay, ..self.sensor }, hall: self.hall, ..*m };
             let x_ref = initial_guess(&reference, d, k0, pre.track.as_deref());
             let x0g = initial_guess(m, d, k0, pre.track.as_deref());
+            for s in free_states(&m.rig) {
+                x[s] += x0g[s] - x_ref[s];
+            }
+        }
+        // Without track channels: by the difference of the two track estimates.
+        if let (Some(t_ref), Some(t)) = (self.track.as_deref(), pre.track.as_deref()) {
+            let x_ref = initial_guess(m, d, k0, Some(t_ref));
+            let x0g = initial_guess(m, d, k0, Some(t));
             for s in free_states(&m.rig) {
                 x[s] += x0g[s] - x_ref[s];
             }
@@ -900,7 +977,7 @@ impl Frozen {
                 Err(_) => FrozenWindow::refine(m, d, k0, setup, &pre, None),
             })
             .collect();
-        Frozen::of(m, starts.to_vec(), windows)
+        Frozen::of(m, d, &pre, starts.to_vec(), windows)
     }
 
     /// Every `step`-th window (for screening many starting points).
@@ -913,6 +990,7 @@ impl Frozen {
             windows: self.windows.iter().step_by(step).cloned().collect(),
             sensor: self.sensor,
             hall: self.hall,
+            track: self.track.clone(),
         }
     }
 
@@ -971,8 +1049,9 @@ pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
     let mut e =
         Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0 };
     e.vector.reserve(fits.iter().map(|f| f.r.len() + f.prior.len()).sum());
+    let counted = counted_states(&m.rig, d);
     for w in &fits {
-        e.add_window(w, &d.channels);
+        e.add_window(w, &d.channels, counted);
     }
     e
 }
@@ -1012,7 +1091,7 @@ fn needs_track_estimate(d: &Data) -> bool {
 /// What a model's windows share, computed once per evaluation over the whole record: the
 /// track estimate (without track channels) and the coil voltage (with an amplifier lag).
 struct Pre {
-    track: Option<Vec<(f64, f64)>>,
+    track: Option<Vec<TrackState>>,
     uc: Option<Vec<f64>>,
 }
 
@@ -1027,15 +1106,16 @@ pub fn evaluate(m: &Model, d: &Data, starts: &[usize], setup: &Setup) -> Eval {
     let mut e =
         Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0 };
     e.vector.reserve(fits.iter().map(|f| f.r.len() + f.prior.len()).sum());
+    let counted = counted_states(&m.rig, d);
     for f in &fits {
-        e.add_window(f, &d.channels);
+        e.add_window(f, &d.channels, counted);
     }
     e
 }
 
 impl Eval {
     /// Accumulate one window's residuals (per channel, interleaved as `channels`) and prior terms.
-    fn add_window(&mut self, f: &WindowFit, channels: &[Channel]) {
+    fn add_window(&mut self, f: &WindowFit, channels: &[Channel], counted: usize) {
         let nch = channels.len();
         let mut s = 0.0;
         for (i, r) in f.r.iter().enumerate() {
@@ -1045,7 +1125,7 @@ impl Eval {
             s += r * r;
         }
         self.n_data += f.r.len();
-        self.n_states += f.prior.len();
+        self.n_states += counted;
         self.window_rho.push((s / f.r.len().max(1) as f64).sqrt());
         self.vector.extend_from_slice(&f.r);
         self.vector.extend_from_slice(&f.prior);
@@ -1104,13 +1184,14 @@ pub fn predict_every(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup,
     let mut y: [Vec<f64>; 6] = std::array::from_fn(|_| vec![f64::NAN; n]);
     let mut e = Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::new(), n_data: 0, n_states: 0 };
     let mut fits = Vec::with_capacity(per.len());
+    let counted = counted_states(&m.rig, d);
     for (&k0, ((f, sens), ys)) in starts.iter().zip(per) {
         for (j, row) in ys.iter().enumerate() {
             for c in 0..6 {
                 y[c][k0 + j] = row[c];
             }
         }
-        e.add_window(&f, &d.channels);
+        e.add_window(&f, &d.channels, counted);
         fits.push(PredictedWindow { x0: f.x0, r: f.r, sens });
     }
     Prediction { y, starts, fits, eval: e }
