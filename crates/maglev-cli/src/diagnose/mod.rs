@@ -330,7 +330,7 @@ impl<'a> Round<'a> {
         let hold = shoot::Frozen::new(m, &dn, &dn.windows(n_fit, dn.rec.len(), setup.len), &setup);
         let w = Windows::new(fit, hold);
         let e = w.eval(&w.fit, m, &dn);
-        let bic = bic(e.ss.iter().sum(), e.n_data, n_params + e.n_states);
+        let bic = bic(e.ss.iter().sum(), e.n_data, n_params as f64 + e.n_states);
         let screen_bic = w.screen_bic(m, &dn, n_params);
         let rho = w.eval(&w.hold, m, &dn).rho();
         Round { d: dn, w, bic, screen_bic, rho }
@@ -623,9 +623,9 @@ fn nan_last(x: f64) -> f64 {
     }
 }
 
-fn bic(cost: f64, n: usize, p: usize) -> f64 {
+fn bic(cost: f64, n: usize, p: f64) -> f64 {
     let n = n as f64;
-    n * (cost / n).max(1e-300).ln() + p as f64 * n.ln()
+    n * (cost / n).max(1e-300).ln() + p * n.ln()
 }
 
 /// Lag-1 autocorrelation of each channel's residuals between consecutive points of a window.
@@ -723,7 +723,7 @@ impl Windows {
     /// BIC of a model with `p` parameters on the screening windows.
     fn screen_bic(&self, m: &Model, d: &Data, p: usize) -> f64 {
         let e = eval_on(&self.screen, m, d);
-        bic(e.ss.iter().sum(), e.n_data, p + e.n_states)
+        bic(e.ss.iter().sum(), e.n_data, p as f64 + e.n_states)
     }
 }
 
@@ -1192,7 +1192,7 @@ fn finish_chain(
             let e_fit = eval_on(fit_w, &m, d);
             out.rho_fit = e_fit.rho();
             // BIC on the data residuals (the prior terms of the window states are nuisance).
-            out.bic = bic(e_fit.ss.iter().sum(), e_fit.n_data, p + e_fit.n_states);
+            out.bic = bic(e_fit.ss.iter().sum(), e_fit.n_data, p as f64 + e_fit.n_states);
             out.delta_bic = out.bic - ref_bic;
             let e_hold = eval_on(hold_w, &m, d);
             out.rho_holdout = e_hold.rho();

@@ -583,6 +583,10 @@ fn local_fit(y: &[f64], k0: usize, q: usize, at: f64) -> (f64, f64) {
 /// loaded only by the magnet and `F_track`, so this runs open loop over the whole record, from
 /// the static deflection under the first sample's force).
 pub fn track_estimate(m: &Model, d: &Data) -> Vec<TrackState> {
+    track_response(m, d)
+}
+
+fn track_response(m: &Model, d: &Data) -> Vec<TrackState> {
     let rec = d.rec;
     let rig = &m.rig;
     let n = rec.len();
@@ -593,8 +597,7 @@ pub fn track_estimate(m: &Model, d: &Data) -> Vec<TrackState> {
     let mut f = f0;
     for k in 0..n {
         out.push(s);
-        // The force linear between the samples (held, it would lag by half a sample: a
-        // stiffer track's phase at a 1 kHz logger).
+        // The force linear between the samples (held, it would lag by half a sample).
         let f_next = if k + 1 < n { force(k + 1) } else { f };
         rk4_step_forced(&mut s, rec.dt, [f, 0.5 * (f + f_next), f_next], |s, f| {
             let a2 = rig.mode2.map_or(0.0, |m2| m2.acceleration(s[2], s[3], f));
@@ -605,14 +608,79 @@ pub fn track_estimate(m: &Model, d: &Data) -> Vec<TrackState> {
     out
 }
 
+/// The spread of the track estimate [m] from the noise of the readings that drive it: the
+/// stationary standard deviation of the track displacement (both modes) driven by the force
+/// error `∂F/∂B·e_B + ∂F/∂δ·e_δ` of the flux and gap readings' noise (each AR(1) at its
+/// estimated σ and corner, held over a sample; the sensitivities RMS over the record), from the
+/// discrete Lyapunov equation `P = A P Aᵀ + Q` of the sampled system (solved by doubling).
+/// Coloured noise puts more of its power near the track mode: about 8 µm on the rig with
+/// white noise at 10 kHz, 28 µm low-passed at 300 Hz.
+fn track_estimate_spread(m: &Model, d: &Data) -> f64 {
+    use nalgebra::{DMatrix, Matrix6};
+    let rec = d.rec;
+    let rig = &m.rig;
+    let dt = rec.dt;
+    // RMS force sensitivities to the flux and gap readings over the record.
+    let (mut sb, mut sg, mut cnt) = (0.0, 0.0, 0.0_f64);
+    for k in (0..rec.len()).step_by(50) {
+        let (b, g) = (m.true_b(rec.b[k]), m.true_gap(rec.gap[k]).max(1e-6));
+        let (hb, hg) = (1e-5, 1e-8);
+        let fb = (rig.force.force(b + hb, g) - rig.force.force(b - hb, g)) / (2.0 * hb) / m.hall.gain;
+        let fg = (rig.force.force(b, g + hg) - rig.force.force(b, (g - hg).max(1e-7))) / (2.0 * hg) / m.sensor.gain;
+        sb += fb * fb;
+        sg += fg * fg;
+        cnt += 1.0;
+    }
+    let (fb, fg) = ((sb / cnt.max(1.0)).sqrt(), (sg / cnt.max(1.0)).sqrt());
+    // Continuous modal dynamics [w1, v1, w2, v2] driven by a force, sampled with the force held.
+    let mut ac = DMatrix::<f64>::zeros(5, 5);
+    let mut mode = |i: usize, mass: f64, omega: f64, zeta: f64| {
+        ac[(i, i + 1)] = 1.0;
+        ac[(i + 1, i)] = -omega * omega;
+        ac[(i + 1, i + 1)] = -2.0 * zeta * omega;
+        ac[(i + 1, 4)] = 1.0 / mass;
+    };
+    if let Track::OneMode { modal_mass, omega, zeta } = rig.track {
+        mode(0, modal_mass, omega, zeta);
+    }
+    if let Some(m2) = rig.mode2 {
+        mode(2, m2.modal_mass, m2.omega, m2.zeta);
+    }
+    let ad = (ac * dt).exp();
+    let (nb, ng) = (d.noise[Channel::B.index()], d.noise[Channel::Gap.index()]);
+    let (ab, ag) = (nb.a.clamp(0.0, 0.9999), ng.a.clamp(0.0, 0.9999));
+    let mut a = Matrix6::<f64>::zeros();
+    for i in 0..4 {
+        for j in 0..4 {
+            a[(i, j)] = ad[(i, j)];
+        }
+        a[(i, 4)] = ad[(i, 4)] * fb;
+        a[(i, 5)] = ad[(i, 4)] * fg;
+    }
+    a[(4, 4)] = ab;
+    a[(5, 5)] = ag;
+    let mut q = Matrix6::<f64>::zeros();
+    q[(4, 4)] = (1.0 - ab * ab) * nb.sigma * nb.sigma;
+    q[(5, 5)] = (1.0 - ag * ag) * ng.sigma * ng.sigma;
+    // P = Σ Aᵏ Q Aᵏᵀ by doubling: 2⁴⁰ samples, far beyond the modes' decay.
+    let mut p = q;
+    for _ in 0..40 {
+        p += a * p * a.transpose();
+        a *= a;
+        if !p.iter().all(|v| v.is_finite()) {
+            return f64::INFINITY;
+        }
+    }
+    (p[(0, 0)] + 2.0 * p[(0, 2)] + p[(2, 2)]).max(0.0).sqrt()
+}
+
 /// Displacement and velocity of the first track mode, then of the second [m, m/s].
 pub type TrackState = [f64; 4];
 
-/// The prior σ of a track mode's state where it comes from [`track_estimate`] (no track
-/// channels): the estimate's spread from the flux noise that drives it (about 0.4 µm on the
-/// rig: 0.7 % force noise per sample through a 16 Hz mode of 3.8 mm static deflection), with
-/// room for what a model close to the record's leaves. The velocity's σ is this times the
-/// mode's angular frequency.
+/// The smallest prior σ of a track mode's displacement where it comes from
+/// [`track_estimate`] (no track channels); the prior is the estimate's spread from the noise
+/// of the readings that drive it ([`track_estimate_spread`]) where that is larger. The
+/// velocity's σ is this times the mode's angular frequency.
 pub const TRACK_ESTIMATE_SIGMA: f64 = 1e-6;
 
 /// The measured initial state of a window (before refinement).
@@ -682,13 +750,21 @@ fn free_states(rig: &RigParams) -> Vec<usize> {
     s
 }
 
-/// The initial-state entries of a window that count as parameters (for the BIC): the free
-/// ones, less the track's where they are tied to the track estimate (no track channels; the
-/// track model determines them, within [`TRACK_ESTIMATE_SIGMA`], and a second mode's states
-/// then add no freedom to the window).
-fn counted_states(rig: &RigParams, d: &Data) -> usize {
-    let track = [W, W_DOT, W2, W2_DOT];
-    free_states(rig).into_iter().filter(|s| !(track_tied(d) && track.contains(s))).count()
+/// The initial-state entries of a window as parameters (for the BIC): one for each entry
+/// refined, less for the track's where they are tied to the track estimate (no track
+/// channels): an entry with prior weight `1/σ²` counts `1 − [H⁻¹]ᵢᵢ/σ²` (`H = SᵀS + P`, the
+/// Gauss–Newton matrix: the effective number of parameters, the trace of the hat matrix),
+/// near 0 where the track model determines it and the window's data add little, near 1
+/// where the data decide. `h_inv`: `H⁻¹` at the refined state.
+fn effective_states(h_inv: Option<&nalgebra::DMatrix<f64>>, free: &[usize], sigma: &[f64; NX], d: &Data) -> f64 {
+    let tied = track_tied(d);
+    free.iter()
+        .enumerate()
+        .map(|(col, s)| match h_inv {
+            Some(hi) if tied && [W, W_DOT, W2, W2_DOT].contains(s) => (1.0 - hi[(col, col)] / (sigma[*s] * sigma[*s])).clamp(0.0, 1.0),
+            _ => 1.0,
+        })
+        .sum()
 }
 
 /// Are the windows' track states tied to the track estimate? Without track channels, from a
@@ -707,6 +783,8 @@ pub struct WindowFit {
     pub r: Vec<f64>,
     pub prior: Vec<f64>,
     pub x0: [f64; NX],
+    /// The initial-state entries it refined, as parameters ([`effective_states`]).
+    pub edf: f64,
 }
 
 /// Gauss–Newton iterations of the initial-state refinement (more only where one step leaves
@@ -718,21 +796,22 @@ const GN_AGAIN_RHO: f64 = 1.5;
 
 /// The prior σ of the initial-state entries: with measured track states and a second mode
 /// the split of the measured track motion between the modes is unknown, both modes get the
-/// wide prior (their sum is measured); without track channels each mode's state is the
-/// track estimate's, within [`TRACK_ESTIMATE_SIGMA`].
-fn prior_sigma(rig: &RigParams, d: &Data) -> [f64; NX] {
+/// wide prior (their sum is measured); without track channels (at the control rate, see
+/// [`track_tied`]) each mode's state is the track estimate's, within its spread.
+fn prior_sigma(rig: &RigParams, d: &Data, pre: &Pre) -> [f64; NX] {
     let mut sigma = PRIOR_SIGMA;
     if track_tied(d) {
         // The track states come from the track model driven by the measured force: the
         // windows are tied to it (a free track state per 20 ms window would take up what a
         // wrong track model does to the gap, a 16 Hz mode being slower than a window).
+        let sw = pre.track_spread.max(TRACK_ESTIMATE_SIGMA);
         if let Track::OneMode { omega, .. } = rig.track {
-            sigma[W] = TRACK_ESTIMATE_SIGMA;
-            sigma[W_DOT] = TRACK_ESTIMATE_SIGMA * omega;
+            sigma[W] = sw;
+            sigma[W_DOT] = sw * omega;
         }
         if let Some(m2) = rig.mode2 {
-            sigma[W2] = TRACK_ESTIMATE_SIGMA;
-            sigma[W2_DOT] = TRACK_ESTIMATE_SIGMA * m2.omega;
+            sigma[W2] = sw;
+            sigma[W2_DOT] = sw * m2.omega;
         }
     } else if rig.mode2.is_some() {
         sigma[W] = PRIOR_SIGMA[W2];
@@ -787,7 +866,7 @@ fn fit_window_full(
     let mut traj = Traj::new(setup, false);
     let mut r0 = Vec::new();
     let mut rs = Vec::new();
-    let sigma = prior_sigma(&m.rig, d);
+    let sigma = prior_sigma(&m.rig, d, pre);
     let prior_cost = |x: &[f64; NX]| free.iter().map(|&s| ((x[s] - x0g[s]) / sigma[s]).powi(2)).sum::<f64>();
     let mut x = x0g;
     simulate(m, d, k0, setup, &x, pre.uc.as_deref(), &mut traj);
@@ -806,6 +885,7 @@ fn fit_window_full(
         }
     }
     let mut last_sens = None;
+    let mut h_inv = None;
     for _ in 0..if start.is_some() { GN_MAX_WARM } else { GN_MAX } {
         let sens = sensitivity(m, d, k0, setup, &x, &free, &r0, pre.uc.as_deref(), &mut traj);
         // Minimize |r0 + S δ|² + Σ ((x + δ − x0g)/σ)².
@@ -816,7 +896,9 @@ fn fit_window_full(
             h[(col, col)] += w;
             g[col] += w * (x[s] - x0g[s]);
         }
-        let Some(delta) = h.cholesky().map(|c| -c.solve(&g)) else { break };
+        let Some(chol) = h.cholesky() else { break };
+        let delta = -chol.solve(&g);
+        h_inv = Some(chol.inverse());
         let mut xn = x;
         for (col, &s) in free.iter().enumerate() {
             xn[s] += delta[col];
@@ -838,7 +920,8 @@ fn fit_window_full(
         }
     }
     let prior = free.iter().map(|&s| (x[s] - x0g[s]) / sigma[s]).collect();
-    (WindowFit { r: r0, prior, x0: x }, x0g, last_sens)
+    let edf = effective_states(h_inv.as_ref(), &free, &sigma, d);
+    (WindowFit { r: r0, prior, x0: x, edf }, x0g, last_sens)
 }
 
 /// The windows of a set, refined once with a reference model: each window's refined initial
@@ -867,6 +950,8 @@ struct FrozenWindow {
     sens: nalgebra::DMatrix<f64>,
     /// Cholesky factor of `SᵀS + P` (P: the prior's weights).
     chol: Option<nalgebra::Cholesky<f64, nalgebra::Dyn>>,
+    /// Its initial-state entries as parameters ([`effective_states`]).
+    edf: f64,
 }
 
 impl FrozenWindow {
@@ -894,7 +979,7 @@ impl FrozenWindow {
         sens: Option<nalgebra::DMatrix<f64>>,
     ) -> FrozenWindow {
         let free = free_states(&m.rig);
-        let sigma = prior_sigma(&m.rig, d);
+        let sigma = prior_sigma(&m.rig, d, pre);
         let sens = sens.unwrap_or_else(|| {
             let mut traj = Traj::new(setup, false);
             sensitivity(m, d, k0, setup, &x0, &free, r, pre.uc.as_deref(), &mut traj)
@@ -903,7 +988,9 @@ impl FrozenWindow {
         for (col, &s) in free.iter().enumerate() {
             h[(col, col)] += 1.0 / (sigma[s] * sigma[s]);
         }
-        FrozenWindow { x0, sens, chol: h.cholesky() }
+        let chol = h.cholesky();
+        let edf = effective_states(chol.as_ref().map(|c| c.inverse()).as_ref(), &free, &sigma, d);
+        FrozenWindow { x0, sens, chol, edf }
     }
 }
 
@@ -920,7 +1007,7 @@ impl Frozen {
         Frozen {
             starts,
             free: free_states(&m.rig),
-            sigma: prior_sigma(&m.rig, d),
+            sigma: prior_sigma(&m.rig, d, pre),
             windows,
             sensor: m.sensor,
             hall: m.hall,
@@ -1042,16 +1129,15 @@ pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
                     }
                 }
                 let prior = f.free.iter().map(|&s| (x[s] - x0g[s]) / f.sigma[s]).collect();
-                WindowFit { r, prior, x0: x }
+                WindowFit { r, prior, x0: x, edf: w.edf }
             },
         )
         .collect();
     let mut e =
-        Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0 };
+        Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0.0 };
     e.vector.reserve(fits.iter().map(|f| f.r.len() + f.prior.len()).sum());
-    let counted = counted_states(&m.rig, d);
     for w in &fits {
-        e.add_window(w, &d.channels, counted);
+        e.add_window(w, &d.channels);
     }
     e
 }
@@ -1066,8 +1152,9 @@ pub struct Eval {
     /// Normalized RMS of each window's data residuals.
     pub window_rho: Vec<f64>,
     pub n_data: usize,
-    /// Initial-state entries refined over all windows (nuisance parameters, for the BIC).
-    pub n_states: usize,
+    /// Initial-state entries refined over all windows (nuisance parameters, for the BIC; tied
+    /// track states count in part, [`effective_states`]).
+    pub n_states: f64,
 }
 
 impl Eval {
@@ -1092,11 +1179,18 @@ fn needs_track_estimate(d: &Data) -> bool {
 /// track estimate (without track channels) and the coil voltage (with an amplifier lag).
 struct Pre {
     track: Option<Vec<TrackState>>,
+    /// [`track_estimate_spread`] where the windows are tied to the track estimate, else 0.
+    track_spread: f64,
     uc: Option<Vec<f64>>,
 }
 
 fn prepare(m: &Model, d: &Data, setup: &Setup) -> Pre {
-    Pre { track: if needs_track_estimate(d) { Some(track_estimate(m, d)) } else { None }, uc: coil_voltage(m, d.rec, setup.u_linear) }
+    let track = needs_track_estimate(d).then(|| track_estimate(m, d));
+    let track_spread = match &track {
+        Some(_) if track_tied(d) => track_estimate_spread(m, d),
+        _ => 0.0,
+    };
+    Pre { track, track_spread, uc: coil_voltage(m, d.rec, setup.u_linear) }
 }
 
 /// Evaluate the model over windows starting at `starts`.
@@ -1104,18 +1198,17 @@ pub fn evaluate(m: &Model, d: &Data, starts: &[usize], setup: &Setup) -> Eval {
     let pre = prepare(m, d, setup);
     let fits: Vec<WindowFit> = starts.par_iter().map(|&k0| fit_window_full(m, d, k0, setup, &pre, None).0).collect();
     let mut e =
-        Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0 };
+        Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0.0 };
     e.vector.reserve(fits.iter().map(|f| f.r.len() + f.prior.len()).sum());
-    let counted = counted_states(&m.rig, d);
     for f in &fits {
-        e.add_window(f, &d.channels, counted);
+        e.add_window(f, &d.channels);
     }
     e
 }
 
 impl Eval {
     /// Accumulate one window's residuals (per channel, interleaved as `channels`) and prior terms.
-    fn add_window(&mut self, f: &WindowFit, channels: &[Channel], counted: usize) {
+    fn add_window(&mut self, f: &WindowFit, channels: &[Channel]) {
         let nch = channels.len();
         let mut s = 0.0;
         for (i, r) in f.r.iter().enumerate() {
@@ -1125,7 +1218,7 @@ impl Eval {
             s += r * r;
         }
         self.n_data += f.r.len();
-        self.n_states += counted;
+        self.n_states += f.edf;
         self.window_rho.push((s / f.r.len().max(1) as f64).sqrt());
         self.vector.extend_from_slice(&f.r);
         self.vector.extend_from_slice(&f.prior);
@@ -1182,16 +1275,15 @@ pub fn predict_every(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup,
         })
         .collect();
     let mut y: [Vec<f64>; 6] = std::array::from_fn(|_| vec![f64::NAN; n]);
-    let mut e = Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::new(), n_data: 0, n_states: 0 };
+    let mut e = Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::new(), n_data: 0, n_states: 0.0 };
     let mut fits = Vec::with_capacity(per.len());
-    let counted = counted_states(&m.rig, d);
     for (&k0, ((f, sens), ys)) in starts.iter().zip(per) {
         for (j, row) in ys.iter().enumerate() {
             for c in 0..6 {
                 y[c][k0 + j] = row[c];
             }
         }
-        e.add_window(&f, &d.channels, counted);
+        e.add_window(&f, &d.channels);
         fits.push(PredictedWindow { x0: f.x0, r: f.r, sens });
     }
     Prediction { y, starts, fits, eval: e }
@@ -1237,5 +1329,66 @@ impl Prediction {
     pub fn normalized(&self, d: &Data, c: Channel) -> Vec<f64> {
         let s = d.sigma(c);
         (0..d.rec.len()).map(|k| self.residual(d, c, k) / s).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnose::model::PlantParams;
+
+    /// A steady record at the rig's operating point without track channels, at 10 kHz.
+    fn steady(n: usize) -> Record {
+        let dt = 1e-4;
+        Record {
+            source: "steady.csv".into(),
+            dt,
+            time: (0..n).map(|k| k as f64 * dt).collect(),
+            gap_ref: vec![5e-3; n],
+            u: vec![4.8; n],
+            gap: vec![5e-3; n],
+            b: vec![0.152; n],
+            i: vec![1.46; n],
+            f_track: None,
+            a_magnet: None,
+            z_track: None,
+            v_track: None,
+        }
+    }
+
+    /// The track estimate's spread is the stationary σ of a one-mode oscillator driven by the
+    /// force error of the flux noise: `σ_w² = S₀ / (4 ζ ω³ m²)` for a white force of two-sided
+    /// density `S₀ = σ_F² Δt` (σ_F = ∂F/∂B σ_B, the sample held), and for an AR(1) flux noise
+    /// of coefficient `a` the density near the mode times `(1 + a) / (1 − a)` (its value at low
+    /// frequency; the mode at 14 Hz is far below the corner).
+    #[test]
+    fn track_estimate_spread_is_the_oscillators_variance() {
+        let m = PlantParams::base("rig-fitted").unwrap().model().unwrap();
+        let Track::OneMode { modal_mass, omega, zeta } = m.rig.track else { panic!("rig-fitted has a one-mode track") };
+        let rec = steady(1000);
+        let setup = Setup::for_dt(rec.dt);
+        let (sb, sg) = (5e-4, 1e-9);
+        let at = |a: f64| {
+            let mut noise = [ChannelNoise::white(1.0); 6];
+            noise[Channel::B.index()] = ChannelNoise { sigma: sb, a, q: 0.0 };
+            noise[Channel::Gap.index()] = ChannelNoise { sigma: sg, a: 0.0, q: 0.0 };
+            let d = Data::with_noise(&rec, setup, noise);
+            assert!(track_tied(&d), "a 10 kHz record without track channels is tied");
+            (track_estimate_spread(&m, &d), d.sigma(Channel::Gap))
+        };
+        let (b, g) = (0.152, 5e-3);
+        let f_b = (m.rig.force.force(b + 1e-6, g) - m.rig.force.force(b - 1e-6, g)) / 2e-6;
+        let f_g = (m.rig.force.force(b, g + 1e-9) - m.rig.force.force(b, g - 1e-9)) / 2e-9;
+        let (white, sg_floor) = at(0.0);
+        let s0 = ((f_b * sb).powi(2) + (f_g * sg_floor).powi(2)) * rec.dt;
+        let expected = (s0 / (4.0 * zeta * omega.powi(3) * modal_mass * modal_mass)).sqrt();
+        assert!((white / expected - 1.0).abs() < 0.02, "white: spread {white:e} m, oscillator {expected:e} m");
+        // Low-passed at 300 Hz (first order at 10 kHz).
+        let a = (-2.0 * std::f64::consts::PI * 300.0 * rec.dt).exp();
+        let (coloured, _) = at(a);
+        let gain = ((1.0 + a) / (1.0 - a)).sqrt();
+        let share = (f_b * sb).powi(2) / ((f_b * sb).powi(2) + (f_g * sg_floor).powi(2));
+        let expected = white * (share * gain * gain + (1.0 - share)).sqrt();
+        assert!((coloured / expected - 1.0).abs() < 0.03, "coloured: spread {coloured:e} m, expected {expected:e} m");
     }
 }
