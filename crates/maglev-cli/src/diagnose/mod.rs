@@ -962,6 +962,7 @@ fn screen_chain(
     // screening windows are refined anew with the model judged (the frozen correction uses
     // the sensitivities of the first start's track, wrong for another mode frequency).
     let own_track = shoot::track_tied(d) && chain.head.moves_track();
+    let own_track_windows = |f: &shoot::Frozen, m: &Model| (own_track && f.fits(&m.rig)).then(|| f.warm(m, d, &setup));
     let first = clamp(&all_starts[0]);
     let own_screen = own(w_screen, &first);
     let screen = own_screen.as_ref().unwrap_or(w_screen);
@@ -972,15 +973,10 @@ fn screen_chain(
         .iter()
         .map(|s| {
             let s = clamp(s);
-            let cost = model(&s).map_or(f64::INFINITY, |m| {
-                if own_track && compare.fits(&m.rig) {
-                    // Without track channels each start has its own track estimate, far
-                    // from the first start's: refined anew from there.
-                    eval_on(&compare.warm(&m, d, &setup), &m, d).cost()
-                } else {
-                    eval_on(compare, &m, d).cost()
-                }
-            });
+            // Without track channels each start of a track effect has its own track
+            // estimate, far from the first start's: refined anew from there.
+            let cost =
+                model(&s).map_or(f64::INFINITY, |m| eval_on(own_track_windows(compare, &m).as_ref().unwrap_or(compare), &m, d).cost());
             (cost, s)
         })
         .collect();
@@ -988,10 +984,7 @@ fn screen_chain(
     let tries: Vec<Vec<f64>> = starts.iter().take(chain.head.lm_runs.max(1)).map(|(_, s)| s.clone()).collect();
     // ... and fitted there too (without track channels on windows refined with the best
     // start's model: its track estimate is its own).
-    let rewarm = |f: &shoot::Frozen, theta: &[f64]| -> Option<shoot::Frozen> {
-        let m = model(theta).ok().filter(|m| own_track && f.fits(&m.rig))?;
-        Some(f.warm(&m, d, &setup))
-    };
+    let rewarm = |f: &shoot::Frozen, theta: &[f64]| model(theta).ok().and_then(|m| own_track_windows(f, &m));
     let rewarmed = rewarm(compare, &tries[0]);
     let compare = rewarmed.as_ref().unwrap_or(compare);
     let residual = residual_on(compare, d, &model, &tries[0]);

@@ -26,6 +26,7 @@ use maglev_fmu::physics::rig::{Contact, RigInputs, RigParams, B, NX, V_M, W, W2,
 use maglev_fmu::physics::sensor::{Accelerometer, GapSensor, HallSensor};
 use maglev_fmu::physics::track::Track;
 use rayon::prelude::*;
+use std::sync::Arc;
 
 /// A measured channel the model predicts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -583,10 +584,6 @@ fn local_fit(y: &[f64], k0: usize, q: usize, at: f64) -> (f64, f64) {
 /// loaded only by the magnet and `F_track`, so this runs open loop over the whole record, from
 /// the static deflection under the first sample's force).
 pub fn track_estimate(m: &Model, d: &Data) -> Vec<TrackState> {
-    track_response(m, d)
-}
-
-fn track_response(m: &Model, d: &Data) -> Vec<TrackState> {
     let rec = d.rec;
     let rig = &m.rig;
     let n = rec.len();
@@ -755,13 +752,13 @@ fn free_states(rig: &RigParams) -> Vec<usize> {
 /// channels): an entry with prior weight `1/σ²` counts `1 − [H⁻¹]ᵢᵢ/σ²` (`H = SᵀS + P`, the
 /// Gauss–Newton matrix: the effective number of parameters, the trace of the hat matrix),
 /// near 0 where the track model determines it and the window's data add little, near 1
-/// where the data decide. `h_inv`: `H⁻¹` at the refined state.
-fn effective_states(h_inv: Option<&nalgebra::DMatrix<f64>>, free: &[usize], sigma: &[f64; NX], d: &Data) -> f64 {
-    let tied = track_tied(d);
+/// where the data decide. `h`: the Cholesky factor of `H` at the refined state.
+fn effective_states(h: Option<&nalgebra::Cholesky<f64, nalgebra::Dyn>>, free: &[usize], sigma: &[f64; NX], d: &Data) -> f64 {
+    let h_inv = h.filter(|_| track_tied(d)).map(|c| c.inverse());
     free.iter()
         .enumerate()
-        .map(|(col, s)| match h_inv {
-            Some(hi) if tied && [W, W_DOT, W2, W2_DOT].contains(s) => (1.0 - hi[(col, col)] / (sigma[*s] * sigma[*s])).clamp(0.0, 1.0),
+        .map(|(col, s)| match &h_inv {
+            Some(hi) if [W, W_DOT, W2, W2_DOT].contains(s) => (1.0 - hi[(col, col)] / (sigma[*s] * sigma[*s])).clamp(0.0, 1.0),
             _ => 1.0,
         })
         .sum()
@@ -861,7 +858,7 @@ fn fit_window_full(
     pre: &Pre,
     start: Option<[f64; NX]>,
 ) -> (WindowFit, [f64; NX], Option<nalgebra::DMatrix<f64>>) {
-    let x0g = initial_guess(m, d, k0, pre.track.as_deref());
+    let x0g = initial_guess(m, d, k0, pre.track());
     let free = free_states(&m.rig);
     let mut traj = Traj::new(setup, false);
     let mut r0 = Vec::new();
@@ -885,7 +882,7 @@ fn fit_window_full(
         }
     }
     let mut last_sens = None;
-    let mut h_inv = None;
+    let mut h_last = None;
     for _ in 0..if start.is_some() { GN_MAX_WARM } else { GN_MAX } {
         let sens = sensitivity(m, d, k0, setup, &x, &free, &r0, pre.uc.as_deref(), &mut traj);
         // Minimize |r0 + S δ|² + Σ ((x + δ − x0g)/σ)².
@@ -898,7 +895,7 @@ fn fit_window_full(
         }
         let Some(chol) = h.cholesky() else { break };
         let delta = -chol.solve(&g);
-        h_inv = Some(chol.inverse());
+        h_last = Some(chol);
         let mut xn = x;
         for (col, &s) in free.iter().enumerate() {
             xn[s] += delta[col];
@@ -920,7 +917,7 @@ fn fit_window_full(
         }
     }
     let prior = free.iter().map(|&s| (x[s] - x0g[s]) / sigma[s]).collect();
-    let edf = effective_states(h_inv.as_ref(), &free, &sigma, d);
+    let edf = effective_states(h_last.as_ref(), &free, &sigma, d);
     (WindowFit { r: r0, prior, x0: x, edf }, x0g, last_sens)
 }
 
@@ -940,7 +937,7 @@ pub struct Frozen {
     sensor: GapSensor,
     hall: HallSensor,
     /// The reference model's track estimate (without track channels).
-    track: Option<Vec<TrackState>>,
+    track: Option<Arc<Vec<TrackState>>>,
 }
 
 #[derive(Clone)]
@@ -989,7 +986,7 @@ impl FrozenWindow {
             h[(col, col)] += 1.0 / (sigma[s] * sigma[s]);
         }
         let chol = h.cholesky();
-        let edf = effective_states(chol.as_ref().map(|c| c.inverse()).as_ref(), &free, &sigma, d);
+        let edf = effective_states(chol.as_ref(), &free, &sigma, d);
         FrozenWindow { x0, sens, chol, edf }
     }
 }
@@ -1030,22 +1027,18 @@ impl Frozen {
         Frozen::of(m, d, &pre, self.starts.clone(), windows)
     }
 
-    /// A window's refined state `x0` here, moved for `m`'s sensors: by the difference of the
-    /// two sensors' readings of the measured state (zero for the same sensors).
+    /// A window's refined state `x0` here, moved for `m`: by the difference of the two
+    /// models' measured initial states, which differ where the sensors read the data
+    /// differently and, without track channels, by the difference of their track estimates
+    /// (zero for the same sensors and track).
     fn moved_start(&self, m: &Model, d: &Data, k0: usize, x0: [f64; NX], pre: &Pre) -> [f64; NX] {
         let mut x = x0;
-        if (m.sensor.bias, m.sensor.gain, m.hall) != (self.sensor.bias, self.sensor.gain, self.hall) {
+        let sensors_differ = (m.sensor.bias, m.sensor.gain, m.hall) != (self.sensor.bias, self.sensor.gain, self.hall);
+        if sensors_differ || pre.track.is_some() {
+            // The reference's sensors with `m`'s delay: the delay is left to the correction.
             let reference = Model { sensor: GapSensor { delay: m.sensor.delay, ..self.sensor }, hall: self.hall, ..*m };
-            let x_ref = initial_guess(&reference, d, k0, pre.track.as_deref());
-            let x0g = initial_guess(m, d, k0, pre.track.as_deref());
-            for s in free_states(&m.rig) {
-                x[s] += x0g[s] - x_ref[s];
-            }
-        }
-        // Without track channels: by the difference of the two track estimates.
-        if let (Some(t_ref), Some(t)) = (self.track.as_deref(), pre.track.as_deref()) {
-            let x_ref = initial_guess(m, d, k0, Some(t_ref));
-            let x0g = initial_guess(m, d, k0, Some(t));
+            let x_ref = initial_guess(&reference, d, k0, self.track.as_deref().map(Vec::as_slice));
+            let x0g = initial_guess(m, d, k0, pre.track());
             for s in free_states(&m.rig) {
                 x[s] += x0g[s] - x_ref[s];
             }
@@ -1104,7 +1097,7 @@ pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
         .map_init(
             || Traj::new(setup, false),
             |traj, (&k0, w)| {
-                let x0g = initial_guess(m, d, k0, pre.track.as_deref());
+                let x0g = initial_guess(m, d, k0, pre.track());
                 let mut r = Vec::with_capacity(setup.points() * d.channels.len());
                 // A model whose gap sensor (bias, gain) or Hall sensor reads the data differently
                 // starts from the reference's refined state moved by the difference of the two
@@ -1178,19 +1171,25 @@ fn needs_track_estimate(d: &Data) -> bool {
 /// What a model's windows share, computed once per evaluation over the whole record: the
 /// track estimate (without track channels) and the coil voltage (with an amplifier lag).
 struct Pre {
-    track: Option<Vec<TrackState>>,
+    track: Option<Arc<Vec<TrackState>>>,
     /// [`track_estimate_spread`] where the windows are tied to the track estimate, else 0.
     track_spread: f64,
     uc: Option<Vec<f64>>,
 }
 
 fn prepare(m: &Model, d: &Data, setup: &Setup) -> Pre {
-    let track = needs_track_estimate(d).then(|| track_estimate(m, d));
+    let track = needs_track_estimate(d).then(|| Arc::new(track_estimate(m, d)));
     let track_spread = match &track {
         Some(_) if track_tied(d) => track_estimate_spread(m, d),
         _ => 0.0,
     };
     Pre { track, track_spread, uc: coil_voltage(m, d.rec, setup.u_linear) }
+}
+
+impl Pre {
+    fn track(&self) -> Option<&[TrackState]> {
+        self.track.as_deref().map(Vec::as_slice)
+    }
 }
 
 /// Evaluate the model over windows starting at `starts`.

@@ -72,10 +72,10 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             missing.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", "),
             if !missing.contains(&"z_track") {
                 ""
-            } else if crate::diagnose::noise::random_walk_possible(rec.dt) {
-                ": the track states come from the track model driven by the measured force, each window's refined freely (a logger below 10 kHz: a track effect is not resolved without the track channels)"
-            } else {
+            } else if crate::diagnose::shoot::track_tied(d) {
                 ": the track states come from the track model driven by the measured force, every window tied to it"
+            } else {
+                ": the track states come from the track model driven by the measured force, each window's refined freely (a logger below 10 kHz: a track effect is not resolved without the track channels)"
             }
         ));
     }
