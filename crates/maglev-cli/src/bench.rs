@@ -406,7 +406,7 @@ fn time_command(maglev: &Path, args: &[String]) -> anyhow::Result<Duration> {
 
 /// A rig record of `seconds` at 10 kHz in the measured-data format with a hidden effect
 /// (`maglev synth-record`, not timed), and the `maglev diagnose` command that analyses it.
-fn diagnose_run(maglev: &Path, dir: &Path, seconds: f64) -> anyhow::Result<Duration> {
+fn diagnose_run(maglev: &Path, dir: &Path, seconds: f64) -> anyhow::Result<(Duration, Option<u64>)> {
     let record = dir.join("record.csv");
     let duration = seconds.to_string();
     let synth: Vec<String> =
@@ -427,7 +427,10 @@ fn diagnose_run(maglev: &Path, dir: &Path, seconds: f64) -> anyhow::Result<Durat
     for _ in 0..runs {
         best = best.min(time_command(maglev, &diagnose)?);
     }
-    Ok(best)
+    // The work done, from the report (the same in every run).
+    let report: Option<serde_json::Value> =
+        std::fs::read_to_string(dir.join("out").join("report.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
+    Ok((best, report.and_then(|r| r["window_predictions"].as_u64())))
 }
 
 fn fmt_ns(ns: f64) -> String {
@@ -726,9 +729,14 @@ fn command_rows(t: &mut Table, o: &Options) -> anyhow::Result<()> {
             // faster than the record).
             for seconds in [12.0, 600.0] {
                 match diagnose_run(m, &tmp, seconds) {
-                    Ok(d) => t.ours(
-                        &format!("`maglev diagnose --base rig-fitted`, {seconds} s record at 10 kHz (synth-record, flux leakage): wall time (with the report, plots and FMU), and per second of record (aim: at most 0.1)"),
-                        format!("{:.2} s, {:.3} s/s", d.as_secs_f64(), d.as_secs_f64() / seconds),
+                    Ok((d, predictions)) => t.ours(
+                        &format!("`maglev diagnose --base rig-fitted`, {seconds} s record at 10 kHz (synth-record, flux leakage): wall time (with the report, plots and FMU), and per second of record (aim: at most 0.1); window predictions run (20 ms each), per second of record"),
+                        format!(
+                            "{:.2} s, {:.3} s/s; {}",
+                            d.as_secs_f64(),
+                            d.as_secs_f64() / seconds,
+                            predictions.map_or("-".into(), |p| format!("{p} predictions, {:.0}/s", p as f64 / seconds))
+                        ),
                     ),
                     Err(e) => t.ours(&format!("`maglev diagnose`, {seconds} s record at 10 kHz"), format!("failed: {e:#}")),
                 }

@@ -98,7 +98,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     for f in files {
         println!("wrote {}", f.display());
     }
-    println!("run time {:.1} s", t0.elapsed().as_secs_f64());
+    println!("run time {:.1} s ({} window predictions)", t0.elapsed().as_secs_f64(), diag.predictions);
     Ok(())
 }
 

@@ -184,6 +184,8 @@ pub struct Diagnosis {
     pub updated_pred: Prediction,
     pub localization: localize::Localization,
     pub seconds: Vec<(&'static str, f64)>,
+    /// Window predictions run (every pass), each `setup.len` samples: the work done.
+    pub predictions: usize,
     pub options: Options,
 }
 
@@ -1327,6 +1329,8 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
         d.set_noise(noise_from_residuals(&d, &p));
         let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
         ranges.extend(d.exclude_unlogged(&p));
+        // Counted with the first pass's work.
+        d1.predictions.fetch_add(d.predictions.load(std::sync::atomic::Ordering::Relaxed), std::sync::atomic::Ordering::Relaxed);
         ranges.sort();
         let mut merged: Vec<(usize, usize)> = Vec::new();
         for (a, b) in ranges {
@@ -1357,6 +1361,8 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
         r => r,
     };
     let mut again = again?;
+    let run = |d: &Data| d.predictions.load(std::sync::atomic::Ordering::Relaxed);
+    again.predictions += first.predictions + run(&d1);
     for (k, v) in first.seconds {
         if k == "total" {
             again.seconds.push(("first pass", v));
@@ -1418,7 +1424,10 @@ fn diagnose_excluding(
     }
     // The base model's prediction, and the fitting and held-out windows refined with it (the
     // prediction's windows where they are the same).
-    let base_pred = join(shoot::predict(&base_model, &d, 0, n_fit, &setup), shoot::predict(&base_model, &d, n_fit, n, &setup));
+    let base_pred = join(
+        shoot::predict_from(&base_model, &d, 0, n_fit, &setup, &first),
+        shoot::predict_from(&base_model, &d, n_fit, n, &setup, &first),
+    );
     let frozen_fit = shoot::Frozen::from_prediction(&base_model, &d, &fit_starts, &setup, &base_pred);
     let frozen_hold = shoot::Frozen::from_prediction(&base_model, &d, &d.windows(n_fit, n, setup.len), &setup, &base_pred);
     let windows = Windows::new(frozen_fit, frozen_hold);
@@ -1548,6 +1557,7 @@ fn diagnose_excluding(
         updated_pred,
         localization,
         seconds,
+        predictions: d.predictions.load(std::sync::atomic::Ordering::Relaxed),
         options: opts.clone(),
     })
 }

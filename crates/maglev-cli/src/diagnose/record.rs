@@ -347,6 +347,10 @@ impl<'a> Rows<'a> {
 /// on consecutive lines: an empty line inside the data is an error).
 fn columns(rdr: &mut Rows, names: &[String], at: &Location) -> Result<(Vec<Vec<f64>>, u64), RecordError> {
     let ncol = names.len();
+    let rest = &rdr.text[rdr.csv.position().byte() as usize..];
+    if let Some(cols) = columns_clean(rest, ncol, at) {
+        return Ok((cols, rdr.csv.position().line()));
+    }
     let capacity = rdr.text.iter().filter(|&&b| b == b'\n').count();
     let mut cols: Vec<Vec<f64>> = (0..ncol).map(|_| Vec::with_capacity(capacity)).collect();
     let (mut first_line, mut prev_line, mut blank) = (None, 1, None);
@@ -387,6 +391,57 @@ fn columns(rdr: &mut Rows, names: &[String], at: &Location) -> Result<(Vec<Vec<f
         Some(l) => Ok((cols, l)),
         None => Err(at.clone().error(Problem::NoDataRows)),
     }
+}
+
+/// Pieces of a large record read in parallel (about this many bytes each).
+const PIECE_BYTES: usize = 1 << 20;
+
+/// The data rows (`text`, after the header) as columns, read in pieces of whole lines in
+/// parallel: `None` unless every line is a row of `ncol` finite numbers (no blank line, not
+/// even at the end) — then [`columns`] reads the text row by row and names what is wrong.
+fn columns_clean(text: &[u8], ncol: usize, at: &Location) -> Option<Vec<Vec<f64>>> {
+    use rayon::prelude::*;
+    let mut pieces = Vec::new();
+    let mut start = 0;
+    while start < text.len() {
+        let end = match text[(start + PIECE_BYTES).min(text.len())..].iter().position(|&b| b == b'\n') {
+            Some(i) => (start + PIECE_BYTES).min(text.len()) + i + 1,
+            None => text.len(),
+        };
+        pieces.push(&text[start..end]);
+        start = end;
+    }
+    let parts: Vec<Option<Vec<Vec<f64>>>> = pieces
+        .par_iter()
+        .map(|piece| {
+            let lines = piece.iter().filter(|&&b| b == b'\n').count() + usize::from(piece.last() != Some(&b'\n'));
+            let mut cols: Vec<Vec<f64>> = (0..ncol).map(|_| Vec::with_capacity(lines)).collect();
+            let mut rows = Rows::new(std::str::from_utf8(piece).ok()?, at);
+            while rows.csv.read_record(&mut rows.row).ok()? {
+                if rows.row.len() != ncol {
+                    return None;
+                }
+                for (j, col) in cols.iter_mut().enumerate() {
+                    let v: f64 = rows.field(j).parse().ok()?;
+                    v.is_finite().then_some(())?;
+                    col.push(v);
+                }
+            }
+            // The csv reader skips empty lines: one row per line, or not clean.
+            (cols[0].len() == lines).then_some(cols)
+        })
+        .collect();
+    let mut parts = parts.into_iter().collect::<Option<Vec<_>>>()?.into_iter();
+    let mut cols = parts.next()?;
+    if cols[0].is_empty() {
+        return None;
+    }
+    for part in parts {
+        for (c, p) in cols.iter_mut().zip(part) {
+            c.extend_from_slice(&p);
+        }
+    }
+    Some(cols)
 }
 
 /// The sample period: constant (to 0.1 %) and short enough, from the whole record (the
@@ -516,6 +571,23 @@ mod tests {
         assert!(e.contains("rec.csv: line 2: 7 fields, the header has 6 (column 7 has no name)"), "{e}");
         let e = p(&rows(6000).replacen("0.0003,", "0.00031,", 1)).unwrap_err();
         assert!(e.contains("rec.csv: line 5, column 1 ('time'): the sample period changes from 0.0001 s (lines 2-3)"), "{e}");
+    }
+
+    #[test]
+    fn a_record_of_many_pieces_reads_as_row_by_row() {
+        // 4 MB of rows: read in pieces in parallel; the same rows read one by one (a blank
+        // line at the end sends the whole text the row-by-row way).
+        let text = rows(120_000);
+        assert!(text.len() > 2 * PIECE_BYTES);
+        let fast = p(&text).unwrap();
+        let slow = p(&format!("{text}\n")).unwrap();
+        assert_eq!(fast, slow);
+        assert_eq!(fast.len(), 120_000);
+        assert_eq!(fast.time[119_999], 11.9999);
+        // An error in a later piece is named with its line.
+        let bad = text.replacen("5.0000,0.005,4.8,0.005", "5.0000,0.005,4.8,0.00x", 1);
+        let e = p(&bad).unwrap_err();
+        assert!(e.contains("line 50002, column 4 ('gap'): '0.00x' is not a number"), "{e}");
     }
 
     #[test]

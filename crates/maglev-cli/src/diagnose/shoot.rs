@@ -21,11 +21,12 @@
 use super::noise::{self, ChannelNoise};
 use super::record::Record;
 use super::signal::median;
-use maglev_fmu::physics::integrate::{rk4_step, rk4_step_forced};
+use maglev_fmu::physics::integrate::rk4_step_forced;
 use maglev_fmu::physics::rig::{Contact, RigInputs, RigParams, B, NX, V_M, W, W2, W2_DOT, W_DOT, Z_M};
 use maglev_fmu::physics::sensor::{Accelerometer, GapSensor, HallSensor};
 use maglev_fmu::physics::track::Track;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 /// A measured channel the model predicts.
@@ -177,6 +178,9 @@ pub struct Data<'a> {
     /// Sample ranges `[from, to)` left out of every comparison (windows overlapping them are
     /// not used): where a disturbance the record does not log acts ([`Data::exclude_unlogged`]).
     pub excluded: Vec<(usize, usize)>,
+    /// Window predictions run on this record so far, by this data and its clones: the
+    /// diagnosis's work in a unit the machine does not change.
+    pub predictions: Arc<AtomicUsize>,
 }
 
 impl<'a> Data<'a> {
@@ -217,6 +221,7 @@ impl<'a> Data<'a> {
             sigma_u: noise_sigma(&rec.u),
             setup,
             excluded: Vec::new(),
+            predictions: Arc::default(),
         };
         d.set_noise(noise);
         d
@@ -432,6 +437,7 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], uc: O
     let rig = &m.rig;
     // The same relations with their constants computed once (reciprocals for divisions).
     let kernel = rig.compile();
+    d.predictions.fetch_add(1, Ordering::Relaxed);
     let dt = rec.dt / setup.substeps as f64;
     let mut x = *x0;
     out.y.clear();
@@ -465,16 +471,17 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], uc: O
                 inp.u = rec.u[k] + du * f;
                 inp.f_track = rec.f_track_at(k) + df * f;
             }
-            if let Some(uc) = uc {
+            let v = match uc {
                 // Amplifier lag: the coil voltage at the RK4 stage times, by the lag's exact
                 // response from the sample's coil voltage (the command held or linear).
-                let slope = du / rec.dt;
-                let t0 = s as f64 * dt;
-                let v = [t0, t0 + 0.5 * dt, t0 + dt].map(|t| lag_at(uc[k], rec.u[k], slope, rig.amp_tau, t));
-                rk4_step_forced(&mut x, dt, v, |x, u| kernel.rhs(x, &RigInputs { u, ..inp }, Contact::Free));
-            } else {
-                rk4_step(&mut x, dt, |x| kernel.rhs(x, &inp, Contact::Free));
-            }
+                Some(uc) => {
+                    let slope = du / rec.dt;
+                    let t0 = s as f64 * dt;
+                    [t0, t0 + 0.5 * dt, t0 + dt].map(|t| lag_at(uc[k], rec.u[k], slope, rig.amp_tau, t))
+                }
+                None => [inp.u; 3],
+            };
+            kernel.step_free(&mut x, &inp, v, dt);
         }
         if !x.iter().all(|v| v.is_finite()) || rig.gap(&x) < rig.gap_min {
             // The prediction ran into the track (or blew up): hold the last valid outputs for
@@ -789,7 +796,10 @@ pub struct WindowFit {
 const GN_MAX: usize = 4;
 /// ... from a state refined before with a nearby model.
 const GN_MAX_WARM: usize = 2;
+/// Another iteration only while the window's normalized RMS is above this ...
 const GN_AGAIN_RHO: f64 = 1.5;
+/// ... and stops when a step lowers the cost by less than this fraction.
+const GN_GAIN_MIN: f64 = 0.01;
 
 /// The prior σ of the initial-state entries: with measured track states and a second mode
 /// the split of the measured track motion between the modes is unknown, both modes get the
@@ -846,8 +856,8 @@ fn sensitivity(
     sens
 }
 
-/// [`fit_window`], with the sensitivities at the refined state where the last Gauss–Newton
-/// step computed them there (for [`Frozen`]). The refinement starts from `start` when given (a
+/// [`fit_window`], with the sensitivities of the last Gauss–Newton step (for [`Frozen`]): at
+/// the refined state, or at the state one accepted step before it. The refinement starts from `start` when given (a
 /// window refined before with a nearby model: one or two iterations then suffice), else from
 /// the measured state; the prior is centred on the measured state either way.
 fn fit_window_full(
@@ -912,7 +922,14 @@ fn fit_window_full(
         std::mem::swap(&mut r0, &mut rs);
         cost = cn;
         last_sens = None;
-        if (cost / n as f64).sqrt() < GN_AGAIN_RHO || gain < 0.01 {
+        if gain < GN_GAIN_MIN {
+            // Converged: the step taken was small, and its sensitivities stand for those at
+            // the new state (they differ to first order in the step; the frozen correction
+            // to second order).
+            last_sens = Some(sens);
+            break;
+        }
+        if (cost / n as f64).sqrt() < GN_AGAIN_RHO {
             break;
         }
     }
@@ -1245,19 +1262,31 @@ pub struct PredictedWindow {
 
 /// Tile `[from, to)` with windows and predict every sample.
 pub fn predict(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup) -> Prediction {
-    predict_every(m, d, from, to, setup, 1)
+    predict_with(m, d, from, to, setup, 1, None)
 }
 
 /// [`predict`] on every `step`-th window of the tiling only (a sample of the record: for
 /// the noise model).
 pub fn predict_every(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup, step: usize) -> Prediction {
+    predict_with(m, d, from, to, setup, step, None)
+}
+
+/// [`predict`] with each window refined from its refined state in `earlier`, a prediction of
+/// the same model with another noise model (where it has the window): the optimum moves
+/// little with the weights, and [`GN_MAX_WARM`] iterations suffice.
+pub fn predict_from(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup, earlier: &Prediction) -> Prediction {
+    predict_with(m, d, from, to, setup, 1, Some(earlier))
+}
+
+fn predict_with(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup, step: usize, earlier: Option<&Prediction>) -> Prediction {
     let starts: Vec<usize> = d.windows(from, to, setup.len).into_iter().step_by(step.max(1)).collect();
     let pre = prepare(m, d, setup);
     let n = d.rec.len();
     let per: Vec<((WindowFit, Option<nalgebra::DMatrix<f64>>), Vec<[f64; 6]>)> = starts
         .par_iter()
         .map(|&k0| {
-            let (f, _, sens) = fit_window_full(m, d, k0, setup, &pre, None);
+            let start = earlier.and_then(|p| p.starts.binary_search(&k0).ok().map(|i| p.fits[i].x0));
+            let (f, _, sens) = fit_window_full(m, d, k0, setup, &pre, start);
             let mut t = Traj::new(setup, true);
             simulate(m, d, k0, setup, &f.x0, pre.uc.as_deref(), &mut t);
             let mut ys = Vec::with_capacity(setup.len);

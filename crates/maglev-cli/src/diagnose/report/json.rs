@@ -61,6 +61,8 @@ pub struct Report<'a> {
     pub localization: LocalizationReport<'a>,
     pub method: Method,
     pub timing_s: BTreeMap<&'static str, f64>,
+    /// Window predictions run (each `method` window long): the work, whatever the machine.
+    pub window_predictions: usize,
 }
 
 /// One channel's noise model: first-order measurement noise and the random walk of the
@@ -455,5 +457,6 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
         localization: localization_report(&diag.localization),
         method: method(&diag.options, &diag.setup, diag.dt),
         timing_s: diag.seconds.iter().copied().collect(),
+        window_predictions: diag.predictions,
     }
 }
