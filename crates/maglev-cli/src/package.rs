@@ -52,17 +52,43 @@ pub fn fmu_path(model_identifier: &str) -> PathBuf {
 
 /// Build the cdylib crates in release mode.
 pub fn build_cdylibs(specs: &[&FmuSpec]) -> Result<(), PackageError> {
+    start_build(specs)?.wait()
+}
+
+/// A release build of cdylib crates running in the background ([`start_build`]), stopped if
+/// dropped before [`PendingBuild::wait`].
+pub struct PendingBuild(Option<std::process::Child>);
+
+/// Start [`build_cdylibs`] without waiting for it (cargo's check of an up-to-date build
+/// takes a few tenths of a second: beside other work).
+pub fn start_build(specs: &[&FmuSpec]) -> Result<PendingBuild, PackageError> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = std::process::Command::new(cargo);
     cmd.current_dir(workspace_root()).args(["build", "--release", "--quiet"]);
     for s in specs {
         cmd.args(["-p", s.crate_name]);
     }
-    let status = cmd.status().map_err(PackageError::Cargo)?;
-    if !status.success() {
-        return Err(PackageError::Build(status));
+    Ok(PendingBuild(Some(cmd.spawn().map_err(PackageError::Cargo)?)))
+}
+
+impl PendingBuild {
+    /// Wait for the build; an error if it failed.
+    pub fn wait(mut self) -> Result<(), PackageError> {
+        let status = self.0.take().expect("waited once").wait().map_err(PackageError::Cargo)?;
+        if !status.success() {
+            return Err(PackageError::Build(status));
+        }
+        Ok(())
     }
-    Ok(())
+}
+
+impl Drop for PendingBuild {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.0.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
 }
 
 /// Write one `.fmu`. `start_overrides` re-packages with other start values: they go into

@@ -44,6 +44,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let opts = diagnose::Options { progress: !a.quiet, holdout: a.holdout, ..Default::default() };
     let base = PlantParams::base(&a.base).map_err(anyhow::Error::msg).context("diagnose: base model")?;
     let t0 = std::time::Instant::now();
+    // The plant's build checked beside the diagnosis (its FMU is packaged at the end).
+    let fmu = if a.build {
+        report::FmuSource::Started(crate::package::start_build(&[report::plant_spec()]).context("diagnose: building the plant")?)
+    } else {
+        report::FmuSource::Build { build: false }
+    };
     let rec = record::read(&data).map_err(anyhow::Error::msg).context("diagnose: reading the record")?;
     eprintln!(
         "{}: {} samples at {} Hz, {:.1} s; channels {}",
@@ -56,7 +62,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let diag =
         diagnose::diagnose(&rec, &base, &opts).map_err(anyhow::Error::msg).with_context(|| format!("diagnosing {}", data.display()))?;
     let d = diag.data(&rec);
-    let files = report::write_all(&diag, &d, &a.base, &a.out, report::FmuSource::Build { build: a.build })
+    let files = report::write_all(&diag, &d, &a.base, &a.out, fmu)
         .map_err(anyhow::Error::msg)
         .with_context(|| format!("writing the report into {}", a.out.display()))?;
     println!("effect: {}", diag.effect);

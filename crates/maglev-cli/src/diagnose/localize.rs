@@ -93,23 +93,35 @@ pub fn localize(d: &Data, m: &Model, p: &Prediction, setup: &Setup, n_fit: usize
     let (segments, frac_windows_above) = segments(&window_rho, setup, dt);
     let gap_edges = gap_edges(&rec.gap);
     let load = magnet_force(rec, m);
-    let bands = bands(&r, p, setup, dt);
-    let band = strongest_band(&bands, dominant);
     let residual_dominant = &r.iter().find(|(c, _)| *c == dominant).expect("dominant").1;
+    // The independent parts side by side.
+    let ((bands, (gap_bins, flux_bins, load_bins)), (xcorr, (relations, f_track_split))) = rayon::join(
+        || {
+            rayon::join(
+                || bands(&r, p, setup, dt),
+                || {
+                    let by = |x: &[f64], edges: &[f64]| bins_by(&r, x, edges);
+                    (by(&rec.gap, &gap_edges), by(&rec.b, &quantile_edges(&rec.b, 5)), by(&load, &quantile_edges(&load, 5)))
+                },
+            )
+        },
+        || rayon::join(|| input_lags(rec, residual_dominant, setup), || (relations(d, m, &gap_edges), f_track_split(rec, &r))),
+    );
+    let band = strongest_band(&bands, dominant);
     let mut loc = Localization {
         window_rho,
         channel_rho,
         dominant,
         segments,
         frac_windows_above,
-        gap_bins: bins_by(&r, &rec.gap, &gap_edges),
-        flux_bins: bins_by(&r, &rec.b, &quantile_edges(&rec.b, 5)),
-        load_bins: bins_by(&r, &load, &quantile_edges(&load, 5)),
-        f_track_split: f_track_split(rec, &r),
+        gap_bins,
+        flux_bins,
+        load_bins,
+        f_track_split,
         bands,
         band,
-        xcorr: input_lags(rec, residual_dominant, setup),
-        relations: relations(d, m, &gap_edges),
+        xcorr,
+        relations,
         summary: Vec::new(),
     };
     loc.summary = summary(&loc, p, setup, dt, n_fit);

@@ -216,7 +216,7 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
     }
     s.push_str("- `compare.png`, `residual_time.png`, `residual_gap.png`, `residual_spectrum.png`, `xcorr.png`: the plots.\n\n");
     let t: Vec<String> = diag.seconds.iter().map(|(k, v)| format!("{k} {v:.1} s")).collect();
-    s.push_str(&format!("Run time: {}.\n", t.join(", ")));
+    s.push_str(&format!("Run time: {}; {} window predictions.\n", t.join(", "), diag.predictions));
     s
 }
 

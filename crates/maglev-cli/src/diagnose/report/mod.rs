@@ -20,8 +20,16 @@ use std::path::{Path, PathBuf};
 pub enum FmuSource {
     /// The release cdylib of the plant (built if missing or `build` is set).
     Build { build: bool },
+    /// The release cdylib of the plant, once the build started before the diagnosis
+    /// ([`crate::package::start_build`] of [`plant_spec`]) has finished.
+    Started(crate::package::PendingBuild),
     /// Do not write an FMU.
     Skip,
+}
+
+/// The plant the diagnosis updates.
+pub fn plant_spec() -> &'static maglev_fmu::models::FmuSpec {
+    maglev_fmu::models::ALL.iter().find(|s| s.model_identifier == "MaglevPlant").expect("MaglevPlant spec")
 }
 
 /// A temporary directory beside `out`, renamed to `out` by [`commit`].
@@ -67,12 +75,15 @@ pub fn write_all(diag: &Diagnosis, d: &Data, base_label: &str, out: &Path, fmu: 
         let (drawn, wrote_fmu) = rayon::join(
             || plots(diag, d, &tmp),
             || -> Result<bool, DiagnoseError> {
-                let FmuSource::Build { build } = fmu else { return Ok(false) };
-                let spec = maglev_fmu::models::ALL.iter().find(|s| s.model_identifier == "MaglevPlant").expect("MaglevPlant spec");
+                let spec = plant_spec();
                 let so = crate::package::cdylib_path(spec);
-                if build || !so.exists() {
-                    crate::package::build_cdylibs(&[spec]).map_err(|e| DiagnoseError::Package(e.to_string()))?;
-                }
+                let built = match fmu {
+                    FmuSource::Skip => return Ok(false),
+                    FmuSource::Build { build } if build || !so.exists() => crate::package::build_cdylibs(&[spec]),
+                    FmuSource::Build { .. } => Ok(()),
+                    FmuSource::Started(b) => b.wait(),
+                };
+                built.map_err(|e| DiagnoseError::Package(e.to_string()))?;
                 crate::package::write_fmu(spec, &so, &tmp.join("MaglevPlant.fmu"), &diag.updated.start_overrides())
                     .map_err(|e| DiagnoseError::Package(e.to_string()))?;
                 Ok(true)
