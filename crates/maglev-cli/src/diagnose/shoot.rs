@@ -857,9 +857,10 @@ fn sensitivity(
 }
 
 /// [`fit_window`], with the sensitivities of the last Gauss–Newton step (for [`Frozen`]): at
-/// the refined state, or at the state one accepted step before it. The refinement starts from `start` when given (a
-/// window refined before with a nearby model: one or two iterations then suffice), else from
-/// the measured state; the prior is centred on the measured state either way.
+/// the refined state, or at the state one accepted step before it. The refinement starts
+/// from `start` when given (a window refined before with a nearby model: one or two
+/// iterations then suffice), else from the measured state; the prior is centred on the
+/// measured state either way.
 fn fit_window_full(
     m: &Model,
     d: &Data,
