@@ -204,6 +204,42 @@ fn records_without_the_channels_a_rig_does_not_log() {
     }
 }
 
+/// Without the track states the track estimate starts from the static deflection under the
+/// first sample's force; a record that starts with the track in motion (an effect-free record
+/// cut 10 ms after its first gap step, the track away from its deflection and moving, as the
+/// record's own track channels show before they are dropped) is still `none`.
+#[test]
+fn a_record_that_starts_with_the_track_in_motion() {
+    let o = synth::Options { effect: "none".into(), seed: 5, duration: DURATION + 2.0, ..Default::default() };
+    let s = synth::synth(&o).unwrap();
+    let r = &s.record;
+    let step = r.gap_ref.iter().position(|g| *g != r.gap_ref[0]).expect("a gap step");
+    let cut = step + (0.01 / r.dt).round() as usize;
+    let (z, v) = (r.z_track.as_ref().unwrap(), r.v_track.as_ref().unwrap());
+    // The track before the step: at rest at its deflection.
+    let rest = z[step - 1000..step].iter().sum::<f64>() / 1000.0;
+    let moving = |k: usize| (z[k] - rest).abs() > 20e-6 && v[k].abs() > 2e-3;
+    assert!(moving(cut), "at the cut the track is {:.1} um from rest at {:.2} mm/s", (z[cut] - rest) * 1e6, v[cut] * 1e3);
+    let from = |x: &Vec<f64>| x[cut..].to_vec();
+    let t0 = r.time[cut];
+    let rec = record::Record {
+        time: r.time[cut..].iter().map(|t| t - t0).collect(),
+        gap_ref: from(&r.gap_ref),
+        u: from(&r.u),
+        gap: from(&r.gap),
+        b: from(&r.b),
+        i: from(&r.i),
+        f_track: r.f_track.as_ref().map(from),
+        a_magnet: r.a_magnet.as_ref().map(from),
+        z_track: None,
+        v_track: None,
+        ..r.clone()
+    };
+    let dg = diagnose::diagnose(&rec, &s.base, &diagnose::Options::default()).unwrap();
+    println!("starting {:.3} s after the gap step, track in motion: {} ({})", (cut - step) as f64 * r.dt, dg.effect, dg.reason);
+    assert_eq!(dg.effect, "none", "{}", dg.reason);
+}
+
 /// Two ways one-effect-at-a-time goes astray, each on a record of the random-conditions matrix
 /// (docs/diagnosis.md): a weight that stays on the track after its impact, on a record without
 /// `F_track` (a payload at 1 kHz under FL: the weight lands at 11.2/12 of the 25 s record and
