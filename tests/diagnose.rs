@@ -223,6 +223,8 @@ fn a_record_that_starts_with_the_track_in_motion() {
     let from = |x: &Vec<f64>| x[cut..].to_vec();
     let t0 = r.time[cut];
     let rec = record::Record {
+        source: r.source.clone(),
+        dt: r.dt,
         time: r.time[cut..].iter().map(|t| t - t0).collect(),
         gap_ref: from(&r.gap_ref),
         u: from(&r.u),
@@ -233,7 +235,6 @@ fn a_record_that_starts_with_the_track_in_motion() {
         a_magnet: r.a_magnet.as_ref().map(from),
         z_track: None,
         v_track: None,
-        ..r.clone()
     };
     let dg = diagnose::diagnose(&rec, &s.base, &diagnose::Options::default()).unwrap();
     println!("starting {:.3} s after the gap step, track in motion: {} ({})", (cut - step) as f64 * r.dt, dg.effect, dg.reason);

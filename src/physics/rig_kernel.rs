@@ -259,26 +259,11 @@ impl RigKernel {
         }
     }
 
-    /// One RK4 step of free flight over `dt`, the coil voltage `v` at the stage times
-    /// (`[u; 3]` for a voltage held; [`rk4_step_forced`]), with no contact test and no stops:
-    /// a prediction that ends where the gap leaves the free range (the diagnosis's windows).
-    /// Without the second mode only the first [`NX1`] entries are integrated.
+    /// One RK4 step over `dt` under a contact mode fixed over it, the coil voltage `v` at the
+    /// stage times ([`rk4_step_forced`]). Without the second mode only the first [`NX1`]
+    /// entries are integrated.
     #[inline(always)]
-    pub fn step_free(&self, x: &mut [f64; NX], inp: &RigInputs, v: [f64; 3], dt: f64) {
-        if self.p.mode2.is_none() {
-            let mut y: [f64; NX1] = std::array::from_fn(|j| x[j]);
-            rk4_step_forced(&mut y, dt, v, |y, u| self.rhs_n(y, inp, u, Contact::Free));
-            x[..NX1].copy_from_slice(&y);
-        } else {
-            rk4_step_forced(x, dt, v, |x, u| self.rhs_n(x, inp, u, Contact::Free));
-        }
-    }
-
-    /// One substep with the amplifier lag: the coil voltages `v` at the RK4 stage times
-    /// ([`amplifier::stage_voltages`]) drive the flux equation.
-    #[inline(always)]
-    fn substep_lagged(&self, x: &mut [f64; NX], inp: &RigInputs, v: [f64; 3], dt: f64) {
-        let mode = self.contact_mode(x, inp);
+    fn rk4_forced(&self, x: &mut [f64; NX], inp: &RigInputs, v: [f64; 3], dt: f64, mode: Contact) {
         if self.p.mode2.is_none() {
             let mut y: [f64; NX1] = std::array::from_fn(|j| x[j]);
             rk4_step_forced(&mut y, dt, v, |y, u| self.rhs_n(y, inp, u, mode));
@@ -286,6 +271,22 @@ impl RigKernel {
         } else {
             rk4_step_forced(x, dt, v, |x, u| self.rhs_n(x, inp, u, mode));
         }
+    }
+
+    /// One RK4 step of free flight over `dt`, the coil voltage `v` at the stage times (`[u; 3]`
+    /// for a voltage held), with no contact test and no stops: a prediction that ends where
+    /// the gap leaves the free range (the diagnosis's windows).
+    #[inline(always)]
+    pub fn step_free(&self, x: &mut [f64; NX], inp: &RigInputs, v: [f64; 3], dt: f64) {
+        self.rk4_forced(x, inp, v, dt, Contact::Free);
+    }
+
+    /// One substep with the amplifier lag: the coil voltages `v` at the RK4 stage times
+    /// ([`amplifier::stage_voltages`]) drive the flux equation.
+    #[inline(always)]
+    fn substep_lagged(&self, x: &mut [f64; NX], inp: &RigInputs, v: [f64; 3], dt: f64) {
+        let mode = self.contact_mode(x, inp);
+        self.rk4_forced(x, inp, v, dt, mode);
         self.p.enforce_stops(x);
     }
 

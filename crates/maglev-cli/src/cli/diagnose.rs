@@ -48,7 +48,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let fmu = if a.build {
         report::FmuSource::Started(crate::package::start_build(&[report::plant_spec()]).context("diagnose: building the plant")?)
     } else {
-        report::FmuSource::Build { build: false }
+        report::FmuSource::Existing
     };
     let rec = record::read(&data).map_err(anyhow::Error::msg).context("diagnose: reading the record")?;
     eprintln!(

@@ -95,17 +95,12 @@ pub fn localize(d: &Data, m: &Model, p: &Prediction, setup: &Setup, n_fit: usize
     let load = magnet_force(rec, m);
     let residual_dominant = &r.iter().find(|(c, _)| *c == dominant).expect("dominant").1;
     // The independent parts side by side.
-    let ((bands, (gap_bins, flux_bins, load_bins)), (xcorr, (relations, f_track_split))) = rayon::join(
-        || {
-            rayon::join(
-                || bands(&r, p, setup, dt),
-                || {
-                    let by = |x: &[f64], edges: &[f64]| bins_by(&r, x, edges);
-                    (by(&rec.gap, &gap_edges), by(&rec.b, &quantile_edges(&rec.b, 5)), by(&load, &quantile_edges(&load, 5)))
-                },
-            )
-        },
-        || rayon::join(|| input_lags(rec, residual_dominant, setup), || (relations(d, m, &gap_edges), f_track_split(rec, &r))),
+    let bins = || {
+        (bins_by(&r, &rec.gap, &gap_edges), bins_by(&r, &rec.b, &quantile_edges(&rec.b, 5)), bins_by(&r, &load, &quantile_edges(&load, 5)))
+    };
+    let ((bands, (gap_bins, flux_bins, load_bins)), (xcorr, relations)) = rayon::join(
+        || rayon::join(|| bands(&r, p, setup, dt), bins),
+        || rayon::join(|| input_lags(rec, residual_dominant, setup), || relations(d, m, &gap_edges)),
     );
     let band = strongest_band(&bands, dominant);
     let mut loc = Localization {
@@ -117,7 +112,7 @@ pub fn localize(d: &Data, m: &Model, p: &Prediction, setup: &Setup, n_fit: usize
         gap_bins,
         flux_bins,
         load_bins,
-        f_track_split,
+        f_track_split: f_track_split(rec, &r),
         bands,
         band,
         xcorr,

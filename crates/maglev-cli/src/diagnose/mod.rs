@@ -1323,14 +1323,14 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     let before = d1.excluded.clone();
     let mut ranges = before.clone();
     if !answered {
-        // Windows that stand out in the candidate's residuals (under their own noise model).
+        // Windows that stand out in the candidate's residuals (under their own noise model;
+        // its predictions counted with the first pass's).
         let mut d = Data::new(rec);
+        d.predictions = d1.predictions.clone();
         let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
         d.set_noise(noise_from_residuals(&d, &p));
         let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
         ranges.extend(d.exclude_unlogged(&p));
-        // Counted with the first pass's work.
-        d1.predictions.fetch_add(d.predictions.load(std::sync::atomic::Ordering::Relaxed), std::sync::atomic::Ordering::Relaxed);
         ranges.sort();
         let mut merged: Vec<(usize, usize)> = Vec::new();
         for (a, b) in ranges {
@@ -1361,8 +1361,7 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
         r => r,
     };
     let mut again = again?;
-    let run = |d: &Data| d.predictions.load(std::sync::atomic::Ordering::Relaxed);
-    again.predictions += first.predictions + run(&d1);
+    again.predictions += first.predictions + d1.predictions.load(std::sync::atomic::Ordering::Relaxed);
     for (k, v) in first.seconds {
         if k == "total" {
             again.seconds.push(("first pass", v));

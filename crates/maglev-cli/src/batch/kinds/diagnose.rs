@@ -93,7 +93,7 @@ impl Kind for Diagnose {
         let diag = diagnose::diagnose(&rec, &base, &opts).map_err(|e| e.to_string())?;
         let d = diag.data(&rec);
         let dir = self.out.join(&t.name);
-        report::write_all(&diag, &d, &self.base, &dir, report::FmuSource::Build { build: false })
+        report::write_all(&diag, &d, &self.base, &dir, report::FmuSource::Existing)
             .map_err(|e| format!("writing the report into {}: {e}", dir.display()))?;
         // Every effect named, in order of importance, and all their parameters.
         let parameters = diag

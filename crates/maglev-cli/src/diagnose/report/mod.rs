@@ -18,8 +18,8 @@ use std::path::{Path, PathBuf};
 
 /// Where the updated FMU's binary comes from.
 pub enum FmuSource {
-    /// The release cdylib of the plant (built if missing or `build` is set).
-    Build { build: bool },
+    /// The release cdylib of the plant as it is (built first if missing).
+    Existing,
     /// The release cdylib of the plant, once the build started before the diagnosis
     /// ([`crate::package::start_build`] of [`plant_spec`]) has finished.
     Started(crate::package::PendingBuild),
@@ -79,8 +79,8 @@ pub fn write_all(diag: &Diagnosis, d: &Data, base_label: &str, out: &Path, fmu: 
                 let so = crate::package::cdylib_path(spec);
                 let built = match fmu {
                     FmuSource::Skip => return Ok(false),
-                    FmuSource::Build { build } if build || !so.exists() => crate::package::build_cdylibs(&[spec]),
-                    FmuSource::Build { .. } => Ok(()),
+                    FmuSource::Existing if !so.exists() => crate::package::build_cdylibs(&[spec]),
+                    FmuSource::Existing => Ok(()),
                     FmuSource::Started(b) => b.wait(),
                 };
                 built.map_err(|e| DiagnoseError::Package(e.to_string()))?;
