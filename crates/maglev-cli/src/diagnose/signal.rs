@@ -146,25 +146,39 @@ pub fn high_pass(x: &[f64], n: usize) -> Vec<f64> {
 /// (samples); NaN samples are skipped. Positive lag: x follows y.
 pub fn xcorr(x: &[f64], y: &[f64], max: usize, step: usize) -> Vec<(isize, f64)> {
     let n = x.len().min(y.len());
-    let mx = mean_finite(&x[..n]);
-    let my = mean_finite(&y[..n]);
+    // Centred once; a pair with a NaN on either side is skipped (its entries zero here and
+    // its pair left out of the sums of squares by the masks).
+    let centred = |v: &[f64]| -> (Vec<f64>, Vec<f64>) {
+        let m = mean_finite(&v[..n]);
+        v[..n].iter().map(|v| if v.is_finite() { (v - m, 1.0) } else { (0.0, 0.0) }).unzip()
+    };
+    let ((a, ma), (b, mb)) = rayon::join(|| centred(x), || centred(y));
     let max = max as isize;
     let lags: Vec<isize> = (-max..=max).step_by(step.max(1)).collect();
     lags.par_iter()
         .map(|&lag| {
-            let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-            for k in 0..n as isize {
-                let j = k - lag;
-                if j < 0 || j >= n as isize {
-                    continue;
-                }
-                let (a, b) = (x[k as usize] - mx, y[j as usize] - my);
-                if a.is_finite() && b.is_finite() {
-                    sxy += a * b;
-                    sxx += a * a;
-                    syy += b * b;
+            // Pairs (k, k − lag) with both indices in the record.
+            let l = lag.unsigned_abs().min(n);
+            let (xa, xm, yb, ym) =
+                if lag >= 0 { (&a[l..], &ma[l..], &b[..n - l], &mb[..n - l]) } else { (&a[..n - l], &ma[..n - l], &b[l..], &mb[l..]) };
+            // Four partial sums (independent chains; the sums in another order than one by one).
+            let (mut sxy, mut sxx, mut syy) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+            let chunks = xa.len() / 4;
+            for c in 0..chunks {
+                for j in 0..4 {
+                    let k = 4 * c + j;
+                    sxy[j] += xa[k] * yb[k];
+                    sxx[j] += xa[k] * xa[k] * ym[k];
+                    syy[j] += yb[k] * yb[k] * xm[k];
                 }
             }
+            for k in 4 * chunks..xa.len() {
+                sxy[0] += xa[k] * yb[k];
+                sxx[0] += xa[k] * xa[k] * ym[k];
+                syy[0] += yb[k] * yb[k] * xm[k];
+            }
+            let sum = |s: [f64; 4]| (s[0] + s[1]) + (s[2] + s[3]);
+            let (sxy, sxx, syy) = (sum(sxy), sum(sxx), sum(syy));
             (lag, if sxx > 0.0 && syy > 0.0 { sxy / (sxx * syy).sqrt() } else { 0.0 })
         })
         .collect()
@@ -233,5 +247,38 @@ mod tests {
         let c = xcorr(&x, &y, 20, 1);
         let best = c.iter().max_by(|a, b| a.1.partial_cmp(&b.1).unwrap()).unwrap();
         assert_eq!(best.0, 5);
+    }
+
+    /// The correlation at every lag is the definition's, pair by pair (NaN pairs skipped), on
+    /// series with gaps at both ends and inside.
+    #[test]
+    fn xcorr_is_the_pairwise_definition_with_gaps() {
+        let n = 1003;
+        let mut x: Vec<f64> = (0..n).map(|k| ((k * 7919) % 1009) as f64 * 1e-3 + (k as f64 * 0.05).sin()).collect();
+        let mut y: Vec<f64> = (0..n).map(|k| ((k * 104_729) % 997) as f64 * 1e-3 - (k as f64 * 0.03).cos()).collect();
+        for k in [0, 1, 400, 401, 402, 1002] {
+            x[k] = f64::NAN;
+        }
+        for k in [3, 700, 999] {
+            y[k] = f64::NAN;
+        }
+        let (mx, my) = (mean_finite(&x), mean_finite(&y));
+        for (lag, r) in xcorr(&x, &y, 40, 3) {
+            let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+            for k in 0..n as isize {
+                let j = k - lag;
+                if j < 0 || j >= n as isize {
+                    continue;
+                }
+                let (a, b) = (x[k as usize] - mx, y[j as usize] - my);
+                if a.is_finite() && b.is_finite() {
+                    sxy += a * b;
+                    sxx += a * a;
+                    syy += b * b;
+                }
+            }
+            let want = sxy / (sxx * syy).sqrt();
+            assert!((r - want).abs() < 1e-12, "lag {lag}: {r} vs {want}");
+        }
     }
 }
