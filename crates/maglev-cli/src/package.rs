@@ -60,13 +60,23 @@ pub fn build_cdylibs(specs: &[&FmuSpec]) -> Result<(), PackageError> {
 pub struct PendingBuild(Option<std::process::Child>);
 
 /// Start [`build_cdylibs`] without waiting for it (cargo's check of an up-to-date build
-/// takes a few tenths of a second: beside other work).
+/// takes a few tenths of a second of CPU: beside other work, at the lowest scheduling
+/// priority, so that it takes the CPU the work leaves idle rather than a share of it).
 pub fn start_build(specs: &[&FmuSpec]) -> Result<PendingBuild, PackageError> {
+    use std::os::unix::process::CommandExt;
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = std::process::Command::new(cargo);
     cmd.current_dir(workspace_root()).args(["build", "--release", "--quiet"]);
     for s in specs {
         cmd.args(["-p", s.crate_name]);
+    }
+    // SAFETY: between fork and exec only setpriority(2), a system call (async-signal-safe);
+    // its failure leaves the build at the normal priority.
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::setpriority(libc::PRIO_PROCESS, 0, 19);
+            Ok(())
+        });
     }
     Ok(PendingBuild(Some(cmd.spawn().map_err(PackageError::Cargo)?)))
 }

@@ -88,18 +88,32 @@ pub fn third_difference_variance(n: &ChannelNoise, lag: usize, dt: f64) -> f64 {
 }
 
 /// Robust variance: `(1.4826 MAD)²` (the variance of a normal sample), with the median of the
-/// values taken as its centre.
-fn robust_variance(v: &mut [f64]) -> f64 {
+/// values taken as its centre. The values must be finite. The order statistics are selected
+/// on integer keys of the same order as `f64::total_cmp` (the same elements, faster).
+fn robust_variance(v: &[f64]) -> f64 {
     if v.is_empty() {
         return 0.0;
     }
     let mid = v.len() / 2;
-    let med = *v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
-    for x in v.iter_mut() {
-        *x = (*x - med).abs();
-    }
-    let mad = *v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
+    let mut keys: Vec<i64> = v.iter().map(|x| total_order_key(*x)).collect();
+    let med = from_total_order_key(*keys.select_nth_unstable(mid).1);
+    // |x − med| ≥ 0: a non-negative float's bits order it.
+    let mut dev: Vec<u64> = v.iter().map(|x| (x - med).abs().to_bits()).collect();
+    let mad = f64::from_bits(*dev.select_nth_unstable(mid).1);
     (1.482_602_2 * mad).powi(2)
+}
+
+/// An integer whose order is `f64::total_cmp`'s (its own transform of the bits).
+#[inline]
+fn total_order_key(x: f64) -> i64 {
+    let b = x.to_bits() as i64;
+    b ^ (((b >> 63) as u64) >> 1) as i64
+}
+
+/// The float of [`total_order_key`] (the transform is its own inverse).
+#[inline]
+fn from_total_order_key(k: i64) -> f64 {
+    f64::from_bits((k ^ (((k >> 63) as u64) >> 1) as i64) as u64)
 }
 
 /// Spacings of the third differences: up to about 2 ms, at least 1 … 4 samples.
@@ -122,15 +136,17 @@ pub fn estimate(segments: &[&[f64]], dt: f64, floor: f64) -> Option<ChannelNoise
     let v3: Option<Vec<f64>> = lags
         .par_iter()
         .map(|&l| {
-            let mut d: Vec<f64> = Vec::new();
+            let mut d: Vec<f64> = Vec::with_capacity(segments.iter().map(|s| s.len()).sum());
             for s in segments {
                 if s.len() > 3 * l {
-                    d.extend(
-                        (0..s.len() - 3 * l).map(|k| s[k + 3 * l] - 3.0 * s[k + 2 * l] + 3.0 * s[k + l] - s[k]).filter(|x| x.is_finite()),
-                    );
+                    let n = s.len() - 3 * l;
+                    let (s0, s1, s2, s3) = (&s[..n], &s[l..l + n], &s[2 * l..2 * l + n], &s[3 * l..]);
+                    d.extend(s0.iter().zip(s1).zip(s2).zip(s3).map(|(((x0, x1), x2), x3)| x3 - 3.0 * x2 + 3.0 * x1 - x0));
                 }
             }
-            (d.len() >= 50).then(|| robust_variance(&mut d))
+            // NaN where a sample is missing.
+            d.retain(|x| x.is_finite());
+            (d.len() >= 50).then(|| robust_variance(&d))
         })
         .collect();
     Some(fit(&lags, &v3?, dt, floor, random_walk_possible(dt)))
@@ -209,6 +225,28 @@ mod tests {
             assert!((est.a - a).abs() < 0.05, "a = {a}: estimated {}", est.a);
             assert!(est.q * 0.02 < 0.05 * sigma * sigma, "a = {a}: random walk {} per s", est.q);
         }
+    }
+
+    /// The order statistics on integer keys are those of `f64::total_cmp` (signed values,
+    /// both zeros, subnormals), and the robust variance is the definition's by sorting.
+    #[test]
+    fn robust_variance_is_the_sorted_definition() {
+        let mut rng = Rng::new(11);
+        let mut v: Vec<f64> = (0..1001).map(|k| rng.normal() * 10f64.powi(k % 7 - 3)).collect();
+        v.extend([0.0, -0.0, 5e-324, -5e-324, f64::MAX, -f64::MAX]);
+        for x in &v {
+            assert_eq!(from_total_order_key(total_order_key(*x)).to_bits(), x.to_bits());
+        }
+        let mut sorted = v.clone();
+        sorted.sort_by(|a, b| a.total_cmp(b));
+        let mut keys: Vec<i64> = v.iter().map(|x| total_order_key(*x)).collect();
+        keys.sort();
+        assert!(keys.iter().zip(&sorted).all(|(k, x)| from_total_order_key(*k).to_bits() == x.to_bits()));
+        let mid = v.len() / 2;
+        let med = sorted[mid];
+        let mut dev: Vec<f64> = v.iter().map(|x| (x - med).abs()).collect();
+        dev.sort_by(|a, b| a.total_cmp(b));
+        assert_eq!(robust_variance(&v), (1.482_602_2 * dev[mid]).powi(2));
     }
 
     /// A random walk (the unlogged part of an input) is told from the measurement noise.
