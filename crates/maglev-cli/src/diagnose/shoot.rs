@@ -856,8 +856,36 @@ fn sensitivity(
     sens
 }
 
-/// [`fit_window`], with the sensitivities of the last Gauss–Newton step (for [`Frozen`]): at
-/// the refined state, or at the state one accepted step before it. The refinement starts
+/// Broyden's update of sensitivities `s` (at `x`) after the step `delta` (free entries) from
+/// residuals `r0` to `r1`: exact along the step, unchanged across it (in units of
+/// [`X0_STEP`]).
+fn broyden(
+    mut s: nalgebra::DMatrix<f64>,
+    delta: &nalgebra::DVector<f64>,
+    r0: &[f64],
+    r1: &[f64],
+    free: &[usize],
+) -> nalgebra::DMatrix<f64> {
+    // w = D⁻² δ, D = diag(X0_STEP).
+    let w: Vec<f64> = free.iter().enumerate().map(|(c, &k)| delta[c] / (X0_STEP[k] * X0_STEP[k])).collect();
+    let dd: f64 = w.iter().zip(delta.iter()).map(|(a, b)| a * b).sum();
+    if !(dd > 0.0) {
+        return s;
+    }
+    for i in 0..s.nrows() {
+        let pred: f64 = (0..free.len()).map(|c| s[(i, c)] * delta[c]).sum();
+        let miss = (r1[i] - r0[i]) - pred;
+        for c in 0..free.len() {
+            s[(i, c)] += miss * w[c] / dd;
+        }
+    }
+    s
+}
+
+/// [`fit_window`], with the sensitivities for [`Frozen`] at the refined state: the last
+/// Gauss–Newton step's (where that step was rejected, or converged: they stand for those at
+/// the state one small step on), else those updated along the last step ([`broyden`]); `None`
+/// only where no step was solved. The refinement starts
 /// from `start` when given (a window refined before with a nearby model: one or two
 /// iterations then suffice), else from the measured state; the prior is centred on the
 /// measured state either way.
@@ -894,7 +922,8 @@ fn fit_window_full(
     }
     let mut last_sens = None;
     let mut h_last = None;
-    for _ in 0..if start.is_some() { GN_MAX_WARM } else { GN_MAX } {
+    let iterations = if start.is_some() { GN_MAX_WARM } else { GN_MAX };
+    for it in 0..iterations {
         let sens = sensitivity(m, d, k0, setup, &x, &free, &r0, pre.uc.as_deref(), &mut traj);
         // Minimize |r0 + S δ|² + Σ ((x + δ − x0g)/σ)².
         let mut h = sens.tr_mul(&sens);
@@ -920,17 +949,23 @@ fn fit_window_full(
         }
         let gain = (cost - cn) / cost.max(1e-300);
         x = xn;
-        std::mem::swap(&mut r0, &mut rs);
-        cost = cn;
-        last_sens = None;
         if gain < GN_GAIN_MIN {
             // Converged: the step taken was small, and its sensitivities stand for those at
             // the new state (they differ to first order in the step; the frozen correction
             // to second order).
+            std::mem::swap(&mut r0, &mut rs);
             last_sens = Some(sens);
             break;
         }
-        if (cost / n as f64).sqrt() < GN_AGAIN_RHO {
+        let done = it + 1 == iterations || (cn / n as f64).sqrt() < GN_AGAIN_RHO;
+        if done {
+            // The sensitivities at the new state: the last ones updated along the step
+            // (Broyden's update, exact along it), not five more predictions.
+            last_sens = Some(broyden(sens, &delta, &r0, &rs, &free));
+        }
+        std::mem::swap(&mut r0, &mut rs);
+        cost = cn;
+        if done {
             break;
         }
     }
@@ -1365,6 +1400,31 @@ impl Prediction {
 mod tests {
     use super::*;
     use crate::diagnose::model::PlantParams;
+
+    /// Broyden's update of the sensitivities of a linear residual `r = A x` from a wrong
+    /// start `S0`: it gives the step's residual change exactly and leaves directions
+    /// orthogonal to the step (in units of the difference steps) as they were.
+    #[test]
+    fn broyden_is_exact_along_the_step_and_unchanged_across() {
+        let free = [Z_M, V_M, B];
+        let a = nalgebra::DMatrix::from_fn(7, 3, |i, j| ((i * 3 + j) as f64 * 0.7).sin() / X0_STEP[free[j]]);
+        let s0 = nalgebra::DMatrix::from_fn(7, 3, |i, j| a[(i, j)] * (1.0 + 0.3 * ((i + 2 * j) as f64).cos()));
+        let delta = nalgebra::DVector::from_vec(vec![2e-6, -1e-4, 3e-5]);
+        let r0 = vec![0.5; 7];
+        let r1: Vec<f64> = (&a * &delta).iter().zip(&r0).map(|(d, r)| r + d).collect();
+        let s1 = broyden(s0.clone(), &delta, &r0, &r1, &free);
+        let along = &s1 * &delta;
+        for i in 0..7 {
+            assert!((along[i] - (r1[i] - r0[i])).abs() < 1e-12 * (r1[i] - r0[i]).abs().max(1e-9), "row {i}");
+        }
+        // v with Σ v_c δ_c / h_c² = 0: unchanged.
+        let w: Vec<f64> = free.iter().enumerate().map(|(c, &k)| delta[c] / (X0_STEP[k] * X0_STEP[k])).collect();
+        let v = nalgebra::DVector::from_vec(vec![w[1], -w[0], 0.0]);
+        let (x0, x1) = (&s0 * &v, &s1 * &v);
+        for i in 0..7 {
+            assert!((x0[i] - x1[i]).abs() < 1e-9 * x0[i].abs().max(1.0), "row {i}: {} vs {}", x0[i], x1[i]);
+        }
+    }
 
     /// A steady record at the rig's operating point without track channels, at 10 kHz.
     fn steady(n: usize) -> Record {
