@@ -59,9 +59,14 @@ pub fn build_cdylibs(specs: &[&FmuSpec]) -> Result<(), PackageError> {
 /// dropped before [`PendingBuild::wait`].
 pub struct PendingBuild(Option<std::process::Child>);
 
+/// The niceness of a build started beside other work: about a tenth of a core's share against
+/// a busy thread at the normal priority (19, the lowest, would starve it on a machine busy with
+/// other work, and the work waits for the build at its end).
+pub const BUILD_NICE: i32 = 10;
+
 /// Start [`build_cdylibs`] without waiting for it (cargo's check of an up-to-date build
-/// takes a few tenths of a second of CPU: beside other work, at the lowest scheduling
-/// priority, so that it takes the CPU the work leaves idle rather than a share of it).
+/// takes a few tenths of a second of CPU: beside other work, at a lower scheduling priority,
+/// [`BUILD_NICE`], so that it takes mostly the CPU the work leaves idle).
 pub fn start_build(specs: &[&FmuSpec]) -> Result<PendingBuild, PackageError> {
     use std::os::unix::process::CommandExt;
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
@@ -74,7 +79,7 @@ pub fn start_build(specs: &[&FmuSpec]) -> Result<PendingBuild, PackageError> {
     // its failure leaves the build at the normal priority.
     unsafe {
         cmd.pre_exec(|| {
-            libc::setpriority(libc::PRIO_PROCESS, 0, 19);
+            libc::setpriority(libc::PRIO_PROCESS, 0, BUILD_NICE);
             Ok(())
         });
     }
