@@ -12,6 +12,15 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    // The allocator keeps what is freed for reuse instead of handing it back to the kernel
+    // and faulting it in again: a diagnosis frees and refills gigabytes of window buffers on a
+    // long record (7 million page faults, a quarter of the CPU time in the kernel, before).
+    // SAFETY: glibc's allocator options, set at start-up before any thread exists.
+    #[cfg(target_env = "gnu")]
+    unsafe {
+        libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+    }
     let result = match cli::parse_or_exit(std::env::args_os()).command {
         Command::Fmu(a) => cli::fmu::run(a),
         Command::Simulate(a) => cli::simulate::run(a),
