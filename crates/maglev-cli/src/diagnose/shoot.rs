@@ -127,11 +127,13 @@ pub fn coil_voltage(m: &Model, rec: &Record, u_linear: bool) -> Option<Vec<f64>>
     let n = rec.len();
     let mut uc = Vec::with_capacity(n);
     let mut x = rec.u[0];
+    // Every step is one sample period: its decay factor once.
+    let decay = (-rec.dt / tau).exp();
     for k in 0..n {
         uc.push(x);
         if k + 1 < n {
             let slope = if u_linear { (rec.u[k + 1] - rec.u[k]) / rec.dt } else { 0.0 };
-            x = lag_at(x, rec.u[k], slope, tau, rec.dt);
+            x = lag_with(x, rec.u[k], slope, tau, rec.dt, decay);
         }
     }
     Some(uc)
@@ -141,7 +143,13 @@ pub fn coil_voltage(m: &Model, rec: &Record, u_linear: bool) -> Option<Vec<f64>>
 /// `u_c(s) = u(s) − τ slope + (u_c0 − u0 + τ slope) e^(−s/τ)`.
 #[inline]
 fn lag_at(uc0: f64, u0: f64, slope: f64, tau: f64, s: f64) -> f64 {
-    u0 + slope * s - tau * slope + (uc0 - u0 + tau * slope) * (-s / tau).exp()
+    lag_with(uc0, u0, slope, tau, s, (-s / tau).exp())
+}
+
+/// [`lag_at`] with its decay factor `e^(−s/τ)` given.
+#[inline]
+fn lag_with(uc0: f64, u0: f64, slope: f64, tau: f64, s: f64, decay: f64) -> f64 {
+    u0 + slope * s - tau * slope + (uc0 - u0 + tau * slope) * decay
 }
 
 /// Sample-to-sample variability of a series from its second differences (white noise's have
