@@ -155,30 +155,54 @@ pub fn xcorr(x: &[f64], y: &[f64], max: usize, step: usize) -> Vec<(isize, f64)>
     let ((a, ma), (b, mb)) = rayon::join(|| centred(x), || centred(y));
     let max = max as isize;
     let lags: Vec<isize> = (-max..=max).step_by(step.max(1)).collect();
-    lags.par_iter()
-        .map(|&lag| {
-            // Pairs (k, k − lag) with both indices in the record.
-            let l = lag.unsigned_abs().min(n);
-            let (xa, xm, yb, ym) =
-                if lag >= 0 { (&a[l..], &ma[l..], &b[..n - l], &mb[..n - l]) } else { (&a[..n - l], &ma[..n - l], &b[l..], &mb[l..]) };
-            // Four partial sums (independent chains; the sums in another order than one by one).
-            let (mut sxy, mut sxx, mut syy) = ([0.0; 4], [0.0; 4], [0.0; 4]);
-            let chunks = xa.len() / 4;
-            for c in 0..chunks {
-                for j in 0..4 {
-                    let k = 4 * c + j;
-                    sxy[j] += xa[k] * yb[k];
-                    sxx[j] += xa[k] * xa[k] * ym[k];
-                    syy[j] += yb[k] * yb[k] * xm[k];
-                }
+    // Blocks of samples, each with every lag (the block's data read once, from cache, for all
+    // lags), side by side; their partial sums added in block order (the same result whatever
+    // the threads did).
+    const BLOCK: usize = 4096;
+    let blocks: Vec<Vec<[f64; 3]>> = (0..n.div_ceil(BLOCK))
+        .into_par_iter()
+        .map(|bi| {
+            let (k0, k1) = (bi * BLOCK, ((bi + 1) * BLOCK).min(n));
+            lags.iter()
+                .map(|&lag| {
+                    // Pairs (k, k − lag) with k in the block and k − lag in the record.
+                    let lo = (k0 as isize).max(lag).max(0) as usize;
+                    let hi = (k1 as isize).min(n as isize + lag).max(lo as isize) as usize;
+                    let j0 = (lo as isize - lag) as usize;
+                    let len = hi - lo;
+                    let (xa, xm) = (&a[lo..hi], &ma[lo..hi]);
+                    let (yb, ym) = (&b[j0..j0 + len], &mb[j0..j0 + len]);
+                    // Four partial sums (independent chains).
+                    let (mut sxy, mut sxx, mut syy) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+                    let chunks = len / 4;
+                    for c in 0..chunks {
+                        for l in 0..4 {
+                            let k = 4 * c + l;
+                            sxy[l] += xa[k] * yb[k];
+                            sxx[l] += xa[k] * xa[k] * ym[k];
+                            syy[l] += yb[k] * yb[k] * xm[k];
+                        }
+                    }
+                    for k in 4 * chunks..len {
+                        sxy[0] += xa[k] * yb[k];
+                        sxx[0] += xa[k] * xa[k] * ym[k];
+                        syy[0] += yb[k] * yb[k] * xm[k];
+                    }
+                    let sum = |s: [f64; 4]| (s[0] + s[1]) + (s[2] + s[3]);
+                    [sum(sxy), sum(sxx), sum(syy)]
+                })
+                .collect()
+        })
+        .collect();
+    lags.iter()
+        .enumerate()
+        .map(|(li, &lag)| {
+            let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+            for blk in &blocks {
+                sxy += blk[li][0];
+                sxx += blk[li][1];
+                syy += blk[li][2];
             }
-            for k in 4 * chunks..xa.len() {
-                sxy[0] += xa[k] * yb[k];
-                sxx[0] += xa[k] * xa[k] * ym[k];
-                syy[0] += yb[k] * yb[k] * xm[k];
-            }
-            let sum = |s: [f64; 4]| (s[0] + s[1]) + (s[2] + s[3]);
-            let (sxy, sxx, syy) = (sum(sxy), sum(sxx), sum(syy));
             (lag, if sxx > 0.0 && syy > 0.0 { sxy / (sxx * syy).sqrt() } else { 0.0 })
         })
         .collect()
@@ -253,32 +277,34 @@ mod tests {
     /// series with gaps at both ends and inside.
     #[test]
     fn xcorr_is_the_pairwise_definition_with_gaps() {
-        let n = 1003;
-        let mut x: Vec<f64> = (0..n).map(|k| ((k * 7919) % 1009) as f64 * 1e-3 + (k as f64 * 0.05).sin()).collect();
-        let mut y: Vec<f64> = (0..n).map(|k| ((k * 104_729) % 997) as f64 * 1e-3 - (k as f64 * 0.03).cos()).collect();
-        for k in [0, 1, 400, 401, 402, 1002] {
-            x[k] = f64::NAN;
-        }
-        for k in [3, 700, 999] {
-            y[k] = f64::NAN;
-        }
-        let (mx, my) = (mean_finite(&x), mean_finite(&y));
-        for (lag, r) in xcorr(&x, &y, 40, 3) {
-            let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-            for k in 0..n as isize {
-                let j = k - lag;
-                if j < 0 || j >= n as isize {
-                    continue;
-                }
-                let (a, b) = (x[k as usize] - mx, y[j as usize] - my);
-                if a.is_finite() && b.is_finite() {
-                    sxy += a * b;
-                    sxx += a * a;
-                    syy += b * b;
-                }
+        // Shorter than a block, and over several blocks with lags across their edges.
+        for (n, max, step) in [(1003, 40, 3), (10_007, 300, 7)] {
+            let mut x: Vec<f64> = (0..n).map(|k| ((k * 7919) % 1009) as f64 * 1e-3 + (k as f64 * 0.05).sin()).collect();
+            let mut y: Vec<f64> = (0..n).map(|k| ((k * 104_729) % 997) as f64 * 1e-3 - (k as f64 * 0.03).cos()).collect();
+            for k in [0, 1, 400, 401, 402, n - 1] {
+                x[k] = f64::NAN;
             }
-            let want = sxy / (sxx * syy).sqrt();
-            assert!((r - want).abs() < 1e-12, "lag {lag}: {r} vs {want}");
+            for k in [3, 700, 999, n - 5] {
+                y[k] = f64::NAN;
+            }
+            let (mx, my) = (mean_finite(&x), mean_finite(&y));
+            for (lag, r) in xcorr(&x, &y, max, step) {
+                let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+                for k in 0..n as isize {
+                    let j = k - lag;
+                    if j < 0 || j >= n as isize {
+                        continue;
+                    }
+                    let (a, b) = (x[k as usize] - mx, y[j as usize] - my);
+                    if a.is_finite() && b.is_finite() {
+                        sxy += a * b;
+                        sxx += a * a;
+                        syy += b * b;
+                    }
+                }
+                let want = sxy / (sxx * syy).sqrt();
+                assert!((r - want).abs() < 1e-12, "n {n}, lag {lag}: {r} vs {want}");
+            }
         }
     }
 }

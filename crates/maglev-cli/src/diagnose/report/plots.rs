@@ -186,18 +186,31 @@ fn plot_residual_gap(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), Diag
     let gmin = (gap.iter().fold(f64::INFINITY, |a, b| a.min(*b)) * 4000.0).floor() / 4000.0;
     let gmax = gap.iter().fold(f64::NEG_INFINITY, |a, b| a.max(*b));
     let edges: Vec<f64> = (0..).map(|k| gmin + k as f64 * 2.5e-4).take_while(|e| *e <= gmax + 2.5e-4).collect();
-    let curves: Vec<(Channel, Curve, Curve)> =
-        d.channels.iter().map(|&c| (c, rms_by_gap(d, &diag.base_pred, c, &edges), rms_by_gap(d, &diag.updated_pred, c, &edges))).collect();
+    let curves: Vec<(Channel, Curve, Curve)> = d
+        .channels
+        .par_iter()
+        .map(|&c| {
+            let (b, u) = rayon::join(|| rms_by_gap(d, &diag.base_pred, c, &edges), || rms_by_gap(d, &diag.updated_pred, c, &edges));
+            (c, b, u)
+        })
+        .collect();
     let panels = curve_panels(&curves, |c| format!("{} RMS [sigma]", c.name()));
     draw(path, "Residual against measured gap (RMS per 0.25 mm bin, 1 = noise)", "gap [mm]", &panels)
 }
 
-/// Periodogram of channel c's residual over the prediction windows up to 1.5 kHz: (frequency
-/// [Hz], log10 of the PSD over that of white noise of the channel's sigma).
+/// Periodograms averaged for the plot: at most this many windows, evenly spread over the
+/// record (more change the curve by less than a line's width).
+const SPECTRUM_WINDOWS: usize = 4096;
+
+/// Periodogram of channel c's residual over the prediction windows up to 1.5 kHz (at most
+/// [`SPECTRUM_WINDOWS`] of them): (frequency [Hz], log10 of the PSD over that of white noise of
+/// the channel's sigma).
 fn spectrum(d: &Data, p: &Prediction, c: Channel, len: usize) -> Curve {
     let dt = d.rec.dt;
     let white = 2.0 * dt;
-    let (f, psd) = signal::segment_psd(&p.normalized(d, c), &p.starts, len, dt);
+    let every = p.starts.len().div_ceil(SPECTRUM_WINDOWS).max(1);
+    let starts: Vec<usize> = p.starts.iter().copied().step_by(every).collect();
+    let (f, psd) = signal::segment_psd(&p.normalized(d, c), &starts, len, dt);
     let keep: Vec<usize> = (1..f.len()).filter(|&k| f[k] <= 1500.0).collect();
     (keep.iter().map(|&k| f[k]).collect(), keep.iter().map(|&k| (psd[k] / white).max(1e-6).log10()).collect())
 }
@@ -205,8 +218,15 @@ fn spectrum(d: &Data, p: &Prediction, c: Channel, len: usize) -> Curve {
 /// residual_spectrum.png: the residual spectrum per channel.
 fn plot_residual_spectrum(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), DiagnoseError> {
     let len = diag.setup.len;
-    let curves: Vec<(Channel, Curve, Curve)> =
-        d.channels.iter().map(|&c| (c, spectrum(d, &diag.base_pred, c, len), spectrum(d, &diag.updated_pred, c, len))).collect();
+    // Each channel's periodograms side by side (a long record has many windows).
+    let curves: Vec<(Channel, Curve, Curve)> = d
+        .channels
+        .par_iter()
+        .map(|&c| {
+            let (b, u) = rayon::join(|| spectrum(d, &diag.base_pred, c, len), || spectrum(d, &diag.updated_pred, c, len));
+            (c, b, u)
+        })
+        .collect();
     let panels = curve_panels(&curves, |c| format!("{} log10 PSD/white", c.name()));
     draw(path, "Residual spectrum (periodogram of the 20 ms windows; 0 = white noise of the channel's sigma)", "frequency [Hz]", &panels)
 }
@@ -218,15 +238,17 @@ fn plot_xcorr(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), DiagnoseErr
     let dom = diag.localization.dominant;
     let (rb, ru) = (diag.base_pred.normalized(d, dom), diag.updated_pred.normalized(d, dom));
     // (lag [ms], correlation).
-    let curve = |r: &[f64], xh: &[f64]| -> Curve {
-        localize::lagged_correlation(&signal::high_pass(r, len), xh, rec.dt).into_iter().map(|(l, v)| (l * 1e3, v)).unzip()
+    let curve = |r_hp: &[f64], xh: &[f64]| -> Curve {
+        localize::lagged_correlation(r_hp, xh, rec.dt).into_iter().map(|(l, v)| (l * 1e3, v)).unzip()
     };
+    let (rb, ru) = rayon::join(|| signal::high_pass(&rb, len), || signal::high_pass(&ru, len));
     let curves: Vec<(&str, Curve, Curve)> = rec
         .inputs()
-        .into_iter()
+        .into_par_iter()
         .map(|(name, x)| {
             let xh = signal::high_pass(x, len);
-            (name, curve(&rb, &xh), curve(&ru, &xh))
+            let (b, u) = rayon::join(|| curve(&rb, &xh), || curve(&ru, &xh));
+            (name, b, u)
         })
         .collect();
     let panels = curve_panels(&curves, |name| format!("corr({} residual, {name})", dom.name()));
