@@ -893,7 +893,8 @@ fn broyden(
 /// [`fit_window`], with the sensitivities for [`Frozen`] at the refined state: the last
 /// Gauss–Newton step's (where that step was rejected, or converged: they stand for those at
 /// the state one small step on), else those updated along the last step ([`broyden`]); `None`
-/// only where no step was solved. The refinement starts
+/// only where no step was solved. From the measured state, the sensitivities are computed at
+/// the first iteration and updated along each step for the next. The refinement starts
 /// from `start` when given (a window refined before with a nearby model: one or two
 /// iterations then suffice), else from the measured state; the prior is centred on the
 /// measured state either way.
@@ -931,8 +932,12 @@ fn fit_window_full(
     let mut last_sens = None;
     let mut h_last = None;
     let iterations = if start.is_some() { GN_MAX_WARM } else { GN_MAX };
+    let mut next: Option<nalgebra::DMatrix<f64>> = None;
     for it in 0..iterations {
-        let sens = sensitivity(m, d, k0, setup, &x, &free, &r0, pre.uc.as_deref(), &mut traj);
+        let sens = match next.take() {
+            Some(s) => s,
+            None => sensitivity(m, d, k0, setup, &x, &free, &r0, pre.uc.as_deref(), &mut traj),
+        };
         // Minimize |r0 + S δ|² + Σ ((x + δ − x0g)/σ)².
         let mut h = sens.tr_mul(&sens);
         let mut g = sens.tr_mul(&nalgebra::DVector::from_column_slice(&r0));
@@ -970,6 +975,10 @@ fn fit_window_full(
             // The sensitivities at the new state: the last ones updated along the step
             // (Broyden's update, exact along it), not five more predictions.
             last_sens = Some(broyden(sens, &delta, &r0, &rs, &free));
+        } else if start.is_none() {
+            // From the measured state: the next iteration on these updated along the step
+            // (quasi-Newton; from a warm start the iterations are few and each is computed).
+            next = Some(broyden(sens, &delta, &r0, &rs, &free));
         }
         std::mem::swap(&mut r0, &mut rs);
         cost = cn;
