@@ -52,7 +52,7 @@ pub fn fmu_path(model_identifier: &str) -> PathBuf {
 
 /// Build the cdylib crates in release mode.
 pub fn build_cdylibs(specs: &[&FmuSpec]) -> Result<(), PackageError> {
-    start_build(specs)?.wait()
+    spawn_build(specs, None)?.wait()
 }
 
 /// A release build of cdylib crates running in the background ([`start_build`]), stopped if
@@ -68,6 +68,12 @@ pub const BUILD_NICE: i32 = 10;
 /// takes a few tenths of a second of CPU: beside other work, at a lower scheduling priority,
 /// [`BUILD_NICE`], so that it takes mostly the CPU the work leaves idle).
 pub fn start_build(specs: &[&FmuSpec]) -> Result<PendingBuild, PackageError> {
+    spawn_build(specs, Some(BUILD_NICE))
+}
+
+/// The release build of `specs`' crates started, at niceness `nice` if given (else the
+/// caller's priority: a build waited for at once).
+fn spawn_build(specs: &[&FmuSpec], nice: Option<i32>) -> Result<PendingBuild, PackageError> {
     use std::os::unix::process::CommandExt;
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = std::process::Command::new(cargo);
@@ -75,13 +81,15 @@ pub fn start_build(specs: &[&FmuSpec]) -> Result<PendingBuild, PackageError> {
     for s in specs {
         cmd.args(["-p", s.crate_name]);
     }
-    // SAFETY: between fork and exec only setpriority(2), a system call (async-signal-safe);
-    // its failure leaves the build at the normal priority.
-    unsafe {
-        cmd.pre_exec(|| {
-            libc::setpriority(libc::PRIO_PROCESS, 0, BUILD_NICE);
-            Ok(())
-        });
+    if let Some(nice) = nice {
+        // SAFETY: between fork and exec only setpriority(2), a system call
+        // (async-signal-safe); its failure leaves the build at the normal priority.
+        unsafe {
+            cmd.pre_exec(move || {
+                libc::setpriority(libc::PRIO_PROCESS, 0, nice);
+                Ok(())
+            });
+        }
     }
     Ok(PendingBuild(Some(cmd.spawn().map_err(PackageError::Cargo)?)))
 }

@@ -161,7 +161,7 @@ fn run_batch(a: Args) -> anyhow::Result<()> {
         tasks.push(Task { record: r, name });
     }
     // The plant library the reports' FMUs are packaged from: built once here, not by every task.
-    let spec = maglev_fmu::models::ALL.iter().find(|s| s.model_identifier == "MaglevPlant").context("no MaglevPlant spec")?;
+    let spec = report::plant_spec();
     if a.build || !crate::package::cdylib_path(spec).exists() {
         crate::package::build_cdylibs(&[spec]).map_err(anyhow::Error::msg).context("building the plant library")?;
     }
