@@ -421,6 +421,67 @@ fn rig_like_records_coloured_noise_any_rate_any_firmware() {
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
+/// The fast PD logged at 2 kHz: its voltage changes between the logged samples (the control
+/// runs at 10 kHz) and drives the flux away from any prediction from the log; each window's
+/// flux is then corrected towards the Hall reading (the residuals are innovations). Without
+/// it the effect-free records of seeds 1 and 2 (11.3 s) were `unexplained` (held-out ρ 1.27
+/// and 1.36). Where the Hall residuals wander by more than the unlogged voltage can drive (an
+/// amplifier lag under FL at 5 kHz), the correction is not made and the lag is named.
+#[test]
+fn a_logger_slower_than_a_fast_control_loop() {
+    use synth::Controller::{Fl, PdFast};
+    let cases: [(&str, u64, synth::Controller, f64, Option<f64>, &[&str], bool); 4] = [
+        ("none", 1, PdFast, 2e3, None, &[], true),
+        ("none", 2, PdFast, 2e3, None, &[], true),
+        ("coil_resistance", 3, PdFast, 2e3, None, &[], true),
+        ("amplifier_lag", 129, Fl, 5e3, Some(300.0), &["a_magnet"], false),
+    ];
+    let out: Vec<_> = cases
+        .par_iter()
+        .map(|&(effect, seed, controller, rate, corner, drop, _)| {
+            let o = synth::Options {
+                effect: effect.into(),
+                seed,
+                duration: (DURATION * (1e4 / rate).sqrt()).round(),
+                controller,
+                noise_corner: corner,
+                logger: synth::DataLogger { rate, drop: drop.iter().map(|c| c.to_string()).collect() },
+                ..Default::default()
+            };
+            let s = synth::synth(&o).unwrap_or_else(|e| panic!("{effect}: {e}"));
+            let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|e| panic!("{effect}: {e}"));
+            (s, dg)
+        })
+        .collect();
+    let mut wrong = Vec::new();
+    for (&(effect, seed, controller, rate, _, _, corrected), (s, dg)) in cases.iter().zip(&out) {
+        let what = format!("{effect} seed {seed} {} {rate} Hz", controller.name());
+        println!(
+            "{what}: {} (truth {:?}); rho {:.2} -> {:.2}; unlogged flux {:.2}, gain {:.3}",
+            if dg.effects.is_empty() { dg.effect.clone() } else { dg.effects_label() },
+            s.effect_params,
+            dg.base_rho_holdout,
+            dg.rho_holdout_after(),
+            dg.unlogged_flux,
+            dg.flux_gain
+        );
+        if (dg.flux_gain > 0.0) != corrected {
+            wrong.push(format!("{what}: flux correction gain {} (expected {})", dg.flux_gain, if corrected { "> 0" } else { "0" }));
+        }
+        if dg.effect != effect {
+            wrong.push(format!("{what}: {} ({})", dg.effect, dg.reason));
+            continue;
+        }
+        for (name, t) in &s.effect_params {
+            match dg.effects[0].params.iter().find(|p| &p.name == name) {
+                Some(p) if ((p.value - t) / t).abs() < 0.03 => {}
+                p => wrong.push(format!("{what}: {name} fitted {:?}, true {t:e}", p.map(|p| p.value))),
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
 /// An unmodelled disturbance force on the magnet (not in the library, not logged).
 #[test]
 fn an_effect_outside_the_library_is_unexplained() {

@@ -163,6 +163,10 @@ pub struct Diagnosis {
     pub sigma_u: f64,
     /// The window layout for the record's sample period.
     pub setup: Setup,
+    /// The flux correction's gain at each logged sample ([`shoot::flux_gain`]).
+    pub flux_gain: f64,
+    /// [`unlogged_flux`] of the record.
+    pub unlogged_flux: f64,
     pub n_fit: usize,
     pub n: usize,
     pub dt: f64,
@@ -220,6 +224,7 @@ impl Diagnosis {
             noise[c as usize] = n;
         }
         let mut d = Data::with_noise(rec, self.setup, noise);
+        d.flux_gain = self.flux_gain;
         d.excluded = self.excluded.iter().map(|&(a, b)| ((a / self.dt).round() as usize, (b / self.dt).round() as usize)).collect();
         d
     }
@@ -1293,6 +1298,28 @@ pub fn noise_from_residuals(d: &Data, p: &Prediction) -> [noise::ChannelNoise; 6
     out
 }
 
+/// A window's flux is corrected towards the Hall reading ([`shoot::flux_gain`]) where the
+/// voltage between the logged samples can move it over a window by more than this many times
+/// the Hall sensor's noise (`√(w T) / σ_B`, `w` of [`unlogged_walk`], `T` the window) ...
+pub const UNLOGGED_FLUX_MIN: f64 = 3.0;
+/// ... and where the random walk of the base model's Hall residuals is at most this many times
+/// `w` (more is a model error, such as an amplifier lag, whose misfit of a rough voltage also
+/// wanders: it is to be found, not followed).
+pub const UNLOGGED_WALK_MAX: f64 = 3.0;
+
+/// The random walk [T²/s] that the voltage between the logged samples can drive in the flux
+/// density: the voltage's part that its neighbours do not predict (`σ_u`, from second
+/// differences) over a sample period, through the coil (eq 3: `N S dB/dt = u − R i`), one such
+/// increment per sample, `(σ_u Δt / (N S))² / Δt`. 0 at a logger at the control rate (it logs
+/// every change).
+fn unlogged_walk(m: &Model, d: &Data) -> f64 {
+    if !noise::random_walk_possible(d.rec.dt) {
+        return 0.0;
+    }
+    let db = d.sigma_u * d.rec.dt / (m.rig.n_turns * m.rig.s_m2);
+    db * db / d.rec.dt
+}
+
 /// Run the whole workflow on a record against a base model.
 ///
 /// Where the record does not log the track force and the answer is `unexplained`, the windows
@@ -1413,6 +1440,18 @@ fn diagnose_excluding(
         first = shoot::predict_every(&base_model, &d, 0, n, &setup, NOISE_SAMPLE_EVERY);
     }
     d.set_noise(noise_from_residuals(&d, &first));
+    // A logger slower than the control loop, and a voltage that changes between its samples by
+    // more than the Hall sensor resolves: every window's flux is corrected towards the Hall
+    // reading at each sample, by the gain of the random walk the base model's residuals show
+    // (where that walk is what the voltage between the samples can do, not a model error).
+    let hall = d.noise[Channel::B as usize];
+    let walk = unlogged_walk(&base_model, &d);
+    let unlogged_flux = (walk * setup.len as f64 * rec.dt).sqrt() / hall.sigma;
+    if unlogged_flux > UNLOGGED_FLUX_MIN && hall.q <= UNLOGGED_WALK_MAX * walk {
+        d.flux_gain = shoot::flux_gain(&hall, rec.dt);
+        first = shoot::predict_from(&base_model, &d, 0, n, &setup, &first);
+        d.set_noise(noise_from_residuals(&d, &first));
+    }
     let fit_starts = d.windows(0, n_fit, spacing);
     if fit_starts.len() < 10 || d.windows(n_fit, n, setup.len).len() < 5 {
         return Err(DiagnoseError::TooShort {
@@ -1537,6 +1576,8 @@ fn diagnose_excluding(
         noise: d.channels.iter().map(|&c| (c, d.sigma(c))).collect(),
         noise_models: d.channels.iter().map(|&c| (c, d.noise[c as usize])).collect(),
         setup,
+        flux_gain: d.flux_gain,
+        unlogged_flux,
         sigma_u: d.sigma_u,
         n_fit,
         n,

@@ -155,6 +155,23 @@ fn lag_with(uc0: f64, u0: f64, slope: f64, tau: f64, s: f64, decay: f64) -> f64 
 /// Sample-to-sample variability of a series from its second differences (white noise's have
 /// variance 6 σ²), robust (median absolute deviation): reported for the logged voltage, whose
 /// high-frequency content is partly control activity, not noise.
+/// The gain of the flux correction of a window prediction from a logger slower than the
+/// control loop: the voltage between logged samples is not in the log, so the flux it drives
+/// wanders from any prediction like a random walk (increment variance `q` per second, the
+/// Hall channel's [`ChannelNoise::q`]), measured by the Hall sensor with noise `σ`. At each
+/// logged sample the prediction's flux moves towards the reading by the steady-state Kalman
+/// gain of that random walk, `K = P⁻ / (P⁻ + σ²)` with `P⁻ = (Q + √(Q² + 4 Q σ²)) / 2`,
+/// `Q = q Δt` (the innovations, the readings against the flux predicted from the sample
+/// before, are what the residuals compare). 0 where no random walk is fitted.
+pub fn flux_gain(hall: &ChannelNoise, dt: f64) -> f64 {
+    let (q, r) = (hall.q * dt, hall.sigma * hall.sigma);
+    if !(q > 0.0 && r > 0.0) {
+        return 0.0;
+    }
+    let p = 0.5 * (q + (q * q + 4.0 * q * r).sqrt());
+    p / (p + r)
+}
+
 pub fn noise_sigma(y: &[f64]) -> f64 {
     if y.len() < 3 {
         return 0.0;
@@ -186,6 +203,9 @@ pub struct Data<'a> {
     /// Sample ranges `[from, to)` left out of every comparison (windows overlapping them are
     /// not used): where a disturbance the record does not log acts ([`Data::exclude_unlogged`]).
     pub excluded: Vec<(usize, usize)>,
+    /// Gain of the flux correction at each logged sample ([`flux_gain`]; 0: the window is a
+    /// pure prediction from its initial state, as at a logger at the control rate).
+    pub flux_gain: f64,
     /// Window predictions run on this record so far, by this data and its clones: the
     /// diagnosis's work in a unit the machine does not change.
     pub predictions: Arc<AtomicUsize>,
@@ -229,6 +249,7 @@ impl<'a> Data<'a> {
             sigma_u: noise_sigma(&rec.u),
             setup,
             excluded: Vec::new(),
+            flux_gain: 0.0,
             predictions: Arc::default(),
         };
         d.set_noise(noise);
@@ -470,6 +491,11 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], uc: O
         out.y.push([rig.gap(&x), x[B], current, a_magnet, rig.track_displacement(&x), rig.track_velocity(&x)]);
         if k == k0 + setup.len {
             break;
+        }
+        if d.flux_gain > 0.0 && rec.b[k].is_finite() {
+            // The flux corrected towards the Hall reading ([`flux_gain`]).
+            let b = (rec.b[k] - m.hall.offset) / m.hall.gain;
+            x[B] += d.flux_gain * (b - x[B]);
         }
         let (du, df) = if setup.u_linear { (rec.u[k + 1] - rec.u[k], rec.f_track_at(k + 1) - rec.f_track_at(k)) } else { (0.0, 0.0) };
         for s in 0..setup.substeps {
@@ -1417,6 +1443,46 @@ impl Prediction {
 mod tests {
     use super::*;
     use crate::diagnose::model::PlantParams;
+
+    /// The flux correction's gain is the steady state of the Kalman filter's Riccati
+    /// recursion for a random walk read with white noise, and its innovations are white (a
+    /// gain half as large leaves them correlated): on a simulated random walk.
+    #[test]
+    fn flux_gain_is_the_kalman_filters_steady_state() {
+        let dt = 5e-4;
+        let hall = ChannelNoise { sigma: 5e-4, a: 0.0, q: 1.6e-4 };
+        let k = flux_gain(&hall, dt);
+        let (q, r) = (hall.q * dt, hall.sigma * hall.sigma);
+        let mut p = r;
+        for _ in 0..10_000 {
+            let prior = p + q;
+            p = prior * r / (prior + r);
+        }
+        let prior = p + q;
+        assert!((k - prior / (prior + r)).abs() < 1e-12, "gain {k}, recursion {}", prior / (prior + r));
+        assert_eq!(flux_gain(&ChannelNoise { q: 0.0, ..hall }, dt), 0.0);
+        let mut rng = crate::diagnose::rng::Rng::new(5);
+        let (mut walk, mut readings) = (0.0, Vec::new());
+        for _ in 0..200_000 {
+            walk += q.sqrt() * rng.normal();
+            readings.push(walk + hall.sigma * rng.normal());
+        }
+        let lag1 = |gain: f64| {
+            let mut x = 0.0;
+            let e: Vec<f64> = readings
+                .iter()
+                .map(|y| {
+                    let e = y - x;
+                    x += gain * e;
+                    e
+                })
+                .skip(100)
+                .collect();
+            e.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / e.iter().map(|v| v * v).sum::<f64>()
+        };
+        assert!(lag1(k).abs() < 0.01, "innovations at the gain: lag-1 autocorrelation {}", lag1(k));
+        assert!(lag1(0.5 * k) > 0.05, "at half the gain: {}", lag1(0.5 * k));
+    }
 
     /// Broyden's update of the sensitivities of a linear residual `r = A x` from a wrong
     /// start `S0`: it gives the step's residual change exactly and leaves directions

@@ -286,6 +286,17 @@ pub struct Method {
     pub residual_stride_samples: usize,
     pub fit_window_spacing_samples: usize,
     pub holdout_fraction: f64,
+    /// How far the voltage between the logged samples can move the flux over a window, in
+    /// units of the Hall sensor's noise (0 at the control rate).
+    pub unlogged_flux: f64,
+    /// The gain of the flux correction towards the Hall reading at each sample (0: none;
+    /// made where `unlogged_flux` is above `unlogged_flux_min`).
+    pub flux_correction_gain: f64,
+    pub unlogged_flux_min: f64,
+    /// The correction is made where the base model's Hall residuals wander by at most this
+    /// many times what the unlogged voltage can drive.
+    pub unlogged_walk_max: f64,
+    pub flux_correction: &'static str,
 }
 
 fn candidate_report(rank: usize, c: &CandidateResult) -> CandidateReport<'_> {
@@ -359,7 +370,8 @@ fn localization_report(loc: &Localization) -> LocalizationReport<'_> {
     }
 }
 
-fn method(o: &crate::diagnose::Options, setup: &crate::diagnose::shoot::Setup, dt: f64) -> Method {
+fn method(diag: &Diagnosis) -> Method {
+    let (o, setup, dt) = (&diag.options, &diag.setup, diag.dt);
     Method {
         comparison: "multiple shooting: 20 ms windows, initial state from the measured gap, flux and track (local quadratic fits, velocities from slopes) refined per window by Gauss-Newton (finite-difference sensitivities; more than one iteration only where one leaves the window above 1.5 times the noise) with the measurements as a weak prior; the model simulated with the logged u and F_track held per sample (RK4, one step per sample, the plant's own right-hand side)",
         residuals: "each channel whitened by its noise model (first-order measurement noise plus, below the control rate, a random walk of the unlogged input), estimated from third differences of the base model's residuals (median absolute deviation); generalized least squares over each window's points",
@@ -370,6 +382,11 @@ fn method(o: &crate::diagnose::Options, setup: &crate::diagnose::shoot::Setup, d
         residual_stride_samples: setup.stride,
         fit_window_spacing_samples: (o.fit_spacing / dt).round() as usize,
         holdout_fraction: o.holdout,
+        unlogged_flux: diag.unlogged_flux,
+        flux_correction_gain: diag.flux_gain,
+        unlogged_flux_min: crate::diagnose::UNLOGGED_FLUX_MIN,
+        unlogged_walk_max: crate::diagnose::UNLOGGED_WALK_MAX,
+        flux_correction: "where the logger is slower than the control loop and the voltage between its samples (sigma_u from second differences, through the coil: sigma_u dt / (N S) sqrt(window samples)) can move the flux over a window by more than unlogged_flux_min times the Hall sensor's noise, and the base model's Hall residuals wander as a random walk by at most unlogged_walk_max times what that voltage can drive (more is a model error to be found), each window's flux moves towards the Hall reading at every sample by the steady-state Kalman gain of the random walk the base model's Hall residuals show; the residuals are then the readings against the flux predicted from the sample before",
     }
 }
 
@@ -455,7 +472,7 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
             ranking: "by rho_holdout, the held-out normalized RMS (prediction error in units of the noise, all channels); only candidates fitted in full (refined) are chosen",
         },
         localization: localization_report(&diag.localization),
-        method: method(&diag.options, &diag.setup, diag.dt),
+        method: method(diag),
         timing_s: diag.seconds.iter().copied().collect(),
         window_predictions: diag.predictions,
     }
