@@ -1447,8 +1447,9 @@ fn diagnose_excluding(
     let hall = d.noise[Channel::B as usize];
     let walk = unlogged_walk(&base_model, &d);
     let unlogged_flux = (walk * setup.len as f64 * rec.dt).sqrt() / hall.sigma;
-    if unlogged_flux > UNLOGGED_FLUX_MIN && hall.q <= UNLOGGED_WALK_MAX * walk {
-        d.flux_gain = shoot::flux_gain(&hall, rec.dt);
+    let gain = shoot::flux_gain(&hall, rec.dt);
+    if gain > 0.0 && unlogged_flux > UNLOGGED_FLUX_MIN && hall.q <= UNLOGGED_WALK_MAX * walk {
+        d.flux_gain = gain;
         first = shoot::predict_from(&base_model, &d, 0, n, &setup, &first);
         d.set_noise(noise_from_residuals(&d, &first));
     }
