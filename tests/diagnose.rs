@@ -429,12 +429,14 @@ fn rig_like_records_coloured_noise_any_rate_any_firmware() {
 /// amplifier lag under FL at 5 kHz), the correction is not made and the lag is named.
 #[test]
 fn a_logger_slower_than_a_fast_control_loop() {
-    use synth::Controller::{Fl, PdFast};
-    let cases: [(&str, u64, synth::Controller, f64, Option<f64>, &[&str], bool); 4] = [
+    use synth::Controller::{Fl, FlShipped, PdFast};
+    let cases: [(&str, u64, synth::Controller, f64, Option<f64>, &[&str], bool); 5] = [
         ("none", 1, PdFast, 2e3, None, &[], true),
         ("none", 2, PdFast, 2e3, None, &[], true),
         ("coil_resistance", 3, PdFast, 2e3, None, &[], true),
         ("amplifier_lag", 129, Fl, 5e3, Some(300.0), &["a_magnet"], false),
+        // A listed limit: its gain would be 1; uncorrected, no effect is named.
+        ("none", 3, FlShipped, 2e3, None, &[], false),
     ];
     let out: Vec<_> = cases
         .par_iter()
@@ -467,6 +469,12 @@ fn a_logger_slower_than_a_fast_control_loop() {
         );
         if (dg.flux_gain > 0.0) != corrected {
             wrong.push(format!("{what}: flux correction gain {} (expected {})", dg.flux_gain, if corrected { "> 0" } else { "0" }));
+        }
+        if controller == FlShipped {
+            if !dg.effects.is_empty() {
+                wrong.push(format!("{what}: named {}", dg.effects_label()));
+            }
+            continue;
         }
         if dg.effect != effect {
             wrong.push(format!("{what}: {} ({})", dg.effect, dg.reason));

@@ -1306,6 +1306,12 @@ pub const UNLOGGED_FLUX_MIN: f64 = 3.0;
 /// `w` (more is a model error, such as an amplifier lag, whose misfit of a rough voltage also
 /// wanders: it is to be found, not followed).
 pub const UNLOGGED_WALK_MAX: f64 = 3.0;
+/// ... and where the gain is at most this: above, the flux is all but set by each reading,
+/// the logged voltage does not carry it from one sample to the next, and an effect of the coil
+/// circuit has nothing to be compared with (the shipped FL below 10 kHz, gain 1.000: an
+/// amplifier lag of 5 ms, a smoothing of a logged voltage that is mostly sensor noise
+/// through the flux loop, was named on effect-free records); the record stays uncorrected.
+pub const FLUX_GAIN_MAX: f64 = 0.9;
 
 /// The random walk [T²/s] that the voltage between the logged samples can drive in the flux
 /// density: the voltage's part that its neighbours do not predict (`σ_u`, from second
@@ -1448,7 +1454,7 @@ fn diagnose_excluding(
     let walk = unlogged_walk(&base_model, &d);
     let unlogged_flux = (walk * setup.len as f64 * rec.dt).sqrt() / hall.sigma;
     let gain = shoot::flux_gain(&hall, rec.dt);
-    if gain > 0.0 && unlogged_flux > UNLOGGED_FLUX_MIN && hall.q <= UNLOGGED_WALK_MAX * walk {
+    if gain > 0.0 && gain <= FLUX_GAIN_MAX && unlogged_flux > UNLOGGED_FLUX_MIN && hall.q <= UNLOGGED_WALK_MAX * walk {
         d.flux_gain = gain;
         first = shoot::predict_from(&base_model, &d, 0, n, &setup, &first);
         d.set_noise(noise_from_residuals(&d, &first));

@@ -296,6 +296,8 @@ pub struct Method {
     /// The correction is made where the base model's Hall residuals wander by at most this
     /// many times what the unlogged voltage can drive.
     pub unlogged_walk_max: f64,
+    /// ... and where the gain is at most this.
+    pub flux_gain_max: f64,
     pub flux_correction: &'static str,
 }
 
@@ -386,7 +388,8 @@ fn method(diag: &Diagnosis) -> Method {
         flux_correction_gain: diag.flux_gain,
         unlogged_flux_min: crate::diagnose::UNLOGGED_FLUX_MIN,
         unlogged_walk_max: crate::diagnose::UNLOGGED_WALK_MAX,
-        flux_correction: "where the logger is slower than the control loop and the voltage between its samples (sigma_u from second differences, through the coil: sigma_u dt / (N S) sqrt(window samples)) can move the flux over a window by more than unlogged_flux_min times the Hall sensor's noise, and the base model's Hall residuals wander as a random walk by at most unlogged_walk_max times what that voltage can drive (more is a model error to be found), each window's flux moves towards the Hall reading at every sample by the steady-state Kalman gain of the random walk the base model's Hall residuals show; the residuals are then the readings against the flux predicted from the sample before",
+        flux_gain_max: crate::diagnose::FLUX_GAIN_MAX,
+        flux_correction: "where the logger is slower than the control loop and the voltage between its samples (sigma_u from second differences, through the coil: sigma_u dt / (N S) sqrt(window samples)) can move the flux over a window by more than unlogged_flux_min times the Hall sensor's noise, and the base model's Hall residuals wander as a random walk by at most unlogged_walk_max times what that voltage can drive (more is a model error to be found), and the gain is at most flux_gain_max (above it the flux is all but set by each reading and the coil circuit has nothing to be compared with), each window's flux moves towards the Hall reading at every sample by the steady-state Kalman gain of the random walk the base model's Hall residuals show; the residuals are then the readings against the flux predicted from the sample before",
     }
 }
 
