@@ -430,7 +430,9 @@ fn rig_like_records_coloured_noise_any_rate_any_firmware() {
 #[test]
 fn a_logger_slower_than_a_fast_control_loop() {
     use synth::Controller::{Fl, FlShipped, PdFast};
-    let cases: [(&str, u64, synth::Controller, f64, Option<f64>, &[&str], bool); 5] = [
+    /// A record's conditions and whether its flux is to be corrected.
+    type Case = (&'static str, u64, synth::Controller, f64, Option<f64>, &'static [&'static str], bool);
+    let cases: [Case; 5] = [
         ("none", 1, PdFast, 2e3, None, &[], true),
         ("none", 2, PdFast, 2e3, None, &[], true),
         ("coil_resistance", 3, PdFast, 2e3, None, &[], true),
