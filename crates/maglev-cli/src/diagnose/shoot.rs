@@ -17,6 +17,12 @@
 //! plant is the voltage that was logged. What is left after the initial state is refined is
 //! the model's prediction error over the window, which is white noise of unit variance when
 //! the model is right.
+//!
+//! From a logger slower than a fast control loop the voltage between the logged samples is
+//! not known, and the flux it drives wanders from any such prediction; there (the rule is
+//! `diagnose`'s) each window's flux is corrected towards the Hall reading at every logged
+//! sample ([`flux_gain`]), and what is compared are the readings against the flux predicted
+//! from the sample before.
 
 use super::noise::{self, ChannelNoise};
 use super::record::Record;
@@ -152,9 +158,6 @@ fn lag_with(uc0: f64, u0: f64, slope: f64, tau: f64, s: f64, decay: f64) -> f64 
     u0 + slope * s - tau * slope + (uc0 - u0 + tau * slope) * decay
 }
 
-/// Sample-to-sample variability of a series from its second differences (white noise's have
-/// variance 6 σ²), robust (median absolute deviation): reported for the logged voltage, whose
-/// high-frequency content is partly control activity, not noise.
 /// The gain of the flux correction of a window prediction from a logger slower than the
 /// control loop: the voltage between logged samples is not in the log, so the flux it drives
 /// wanders from any prediction like a random walk (increment variance `q` per second, the
@@ -172,6 +175,9 @@ pub fn flux_gain(hall: &ChannelNoise, dt: f64) -> f64 {
     p / (p + r)
 }
 
+/// Sample-to-sample variability of a series from its second differences (white noise's have
+/// variance 6 σ²), robust (median absolute deviation): reported for the logged voltage, whose
+/// high-frequency content is partly control activity, not noise.
 pub fn noise_sigma(y: &[f64]) -> f64 {
     if y.len() < 3 {
         return 0.0;
