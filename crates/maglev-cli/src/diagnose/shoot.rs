@@ -1003,14 +1003,17 @@ fn fit_window_full(
             break;
         }
         let done = it + 1 == iterations || (cn / n as f64).sqrt() < GN_AGAIN_RHO;
-        if done {
-            // The sensitivities at the new state: the last ones updated along the step
-            // (Broyden's update, exact along it), not five more predictions.
-            last_sens = Some(broyden(sens, &delta, &r0, &rs, &free));
-        } else if start.is_none() {
-            // From the measured state: the next iteration on these updated along the step
-            // (quasi-Newton; from a warm start the iterations are few and each is computed).
-            next = Some(broyden(sens, &delta, &r0, &rs, &free));
+        // The sensitivities at the new state, the last ones updated along the step (Broyden's
+        // update, exact along it; not five more predictions): for the frozen linearization
+        // when done, else, from the measured state, for the next iteration (quasi-Newton;
+        // from a warm start the iterations are few and each is computed).
+        if done || start.is_none() {
+            let updated = broyden(sens, &delta, &r0, &rs, &free);
+            if done {
+                last_sens = Some(updated);
+            } else {
+                next = Some(updated);
+            }
         }
         std::mem::swap(&mut r0, &mut rs);
         cost = cn;
