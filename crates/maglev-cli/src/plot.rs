@@ -110,6 +110,34 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// The points `(x, y)` of a series in runs of finite values (a non-finite value ends a run: a
+/// line drawn through it would go to the edge of the plot), each run thinned to every
+/// `step`-th point and its last.
+fn finite_runs(x: &[f64], y: &[f64], step: usize) -> Vec<Vec<(f64, f64)>> {
+    let mut runs = Vec::new();
+    let mut run: Vec<(f64, f64)> = Vec::new();
+    let mut flush = |run: &mut Vec<(f64, f64)>| {
+        if !run.is_empty() {
+            let last = run[run.len() - 1];
+            let mut thin: Vec<(f64, f64)> = run.iter().copied().step_by(step.max(1)).collect();
+            if thin.last() != Some(&last) {
+                thin.push(last);
+            }
+            runs.push(thin);
+            run.clear();
+        }
+    };
+    for (&a, &b) in x.iter().zip(y) {
+        if a.is_finite() && b.is_finite() {
+            run.push((a, b));
+        } else {
+            flush(&mut run);
+        }
+    }
+    flush(&mut run);
+    runs
+}
+
 /// Draw panels stacked vertically sharing the x axis; `xlabel` below the last.
 pub fn stacked(path: &Path, title: &str, xlabel: &str, panels: &[Panel]) -> Result<(), PlotError> {
     ensure_font()?;
@@ -142,15 +170,16 @@ pub fn stacked(path: &Path, title: &str, xlabel: &str, panels: &[Panel]) -> Resu
         for s in &panel.series {
             // Thin the line to at most ~4000 points per series for speed.
             let step = (s.x.len() / 4000).max(1);
-            let pts: Vec<(f64, f64)> = s.x.iter().zip(s.y).step_by(step).map(|(a, b)| (*a, *b)).collect();
             let color = s.color;
             let style = ShapeStyle::from(&color).stroke_width(2);
+            // One line per finite run: a gap (samples not predicted) is left open.
+            let runs = finite_runs(s.x, s.y, step);
             let anno = if s.points {
-                chart.draw_series(pts.iter().map(|p| Circle::new(*p, 2, color.filled()))).map_err(|x| e(&x))?
+                chart.draw_series(runs.into_iter().flatten().map(|p| Circle::new(p, 2, color.filled()))).map_err(|x| e(&x))?
             } else if s.dashed {
-                chart.draw_series(DashedLineSeries::new(pts, 8, 5, style)).map_err(|x| e(&x))?
+                chart.draw_series(runs.into_iter().flat_map(|run| DashedLineSeries::new(run, 8, 5, style))).map_err(|x| e(&x))?
             } else {
-                chart.draw_series(LineSeries::new(pts, style)).map_err(|x| e(&x))?
+                chart.draw_series(runs.into_iter().flat_map(|run| LineSeries::new(run, style))).map_err(|x| e(&x))?
             };
             anno.label(s.label.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
         }
@@ -168,7 +197,20 @@ pub fn stacked(path: &Path, title: &str, xlabel: &str, panels: &[Panel]) -> Resu
 
 #[cfg(test)]
 mod tests {
-    use super::tick;
+    use super::{finite_runs, tick};
+
+    /// A gap of non-finite values splits a series (no line is drawn through it), and thinning
+    /// keeps each run's ends.
+    #[test]
+    fn a_gap_splits_the_line() {
+        let x: Vec<f64> = (0..10).map(f64::from).collect();
+        let y = [0.0, 1.0, 2.0, f64::NAN, f64::NAN, 5.0, 6.0, 7.0, 8.0, f64::INFINITY];
+        let runs = finite_runs(&x, &y, 1);
+        assert_eq!(runs, vec![vec![(0.0, 0.0), (1.0, 1.0), (2.0, 2.0)], vec![(5.0, 5.0), (6.0, 6.0), (7.0, 7.0), (8.0, 8.0)]]);
+        let thin = finite_runs(&x, &y, 3);
+        assert_eq!(thin, vec![vec![(0.0, 0.0), (2.0, 2.0)], vec![(5.0, 5.0), (8.0, 8.0)]]);
+        assert!(finite_runs(&x, &[f64::NAN; 10], 1).is_empty());
+    }
 
     #[test]
     fn tick_text() {
