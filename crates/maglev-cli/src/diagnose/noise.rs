@@ -153,9 +153,54 @@ pub fn estimate(segments: &[&[f64]], dt: f64, floor: f64) -> Option<ChannelNoise
 }
 
 /// Least-squares fit of `(σ², a, q)` to the third-difference variances (relative errors), `a`
-/// on a grid, `σ², q ≥ 0` for each.
+/// on a grid, `σ², q ≥ 0` for each. Where that leaves no measurement noise at all (`σ² = 0`:
+/// the variances grow with the spacing faster than a random walk's, as those of a signal do
+/// that is smooth over a sample but not over `3L` samples, such as a limit cycle of 90 Hz
+/// logged at 2 kHz), white noise beside such a signal ([`white_beside_smooth_signal`]) where
+/// that fits the variances better.
 fn fit(lags: &[usize], v3: &[f64], dt: f64, floor: f64, with_walk: bool) -> ChannelNoise {
-    let mut best: Option<(f64, ChannelNoise)> = None;
+    let (s2, err, n) = fit_noise(lags, v3, dt, floor, with_walk);
+    if s2 > 0.0 {
+        return n;
+    }
+    match white_beside_smooth_signal(lags, v3, floor) {
+        Some((e, w)) if e < err => w,
+        _ => n,
+    }
+}
+
+/// The third difference of a signal smooth over `3L` samples is `L³ Δt³` times its third
+/// derivative: its variance grows as `L⁶`. `Var(Δ³_L) = 20 σ² + c L⁶` fitted by least squares
+/// (relative errors, `c ≥ 0`): the fit's sum of squared relative errors and white noise of
+/// that `σ`, `None` where `σ² ≤ 0`. The noise's
+/// colour and a random walk are not told from such a signal over a few spacings (an AR(1)
+/// coefficient near 1 imitates it too): the noise is taken as white, the largest `σ` the
+/// shortest spacing allows, `v₁ / 20`.
+fn white_beside_smooth_signal(lags: &[usize], v3: &[f64], floor: f64) -> Option<(f64, ChannelNoise)> {
+    let (mut sxx, mut sxy, mut syy, mut sxv, mut syv) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (&l, &v) in lags.iter().zip(v3) {
+        let (x, y) = (20.0, (l as f64).powi(6));
+        let w = 1.0 / (v * v).max(1e-300);
+        sxx += w * x * x;
+        sxy += w * x * y;
+        syy += w * y * y;
+        sxv += w * x * v;
+        syv += w * y * v;
+    }
+    let det = sxx * syy - sxy * sxy;
+    if lags.len() < 2 || det.abs() <= 1e-300 {
+        return None;
+    }
+    let (s2, c) = ((sxv * syy - syv * sxy) / det, (syv * sxx - sxv * sxy) / det);
+    let (s2, c) = if c < 0.0 { (sxv / sxx, 0.0) } else { (s2, c) };
+    let err: f64 = lags.iter().zip(v3).map(|(&l, &v)| ((20.0 * s2 + c * (l as f64).powi(6) - v) / v.max(1e-300)).powi(2)).sum();
+    (s2 > 0.0).then(|| (err, ChannelNoise::white(s2.sqrt().max(floor))))
+}
+
+/// [`fit`] without the smooth signal: the fitted `σ²` (0 where it came out negative), the sum
+/// of squared relative errors and the noise.
+fn fit_noise(lags: &[usize], v3: &[f64], dt: f64, floor: f64, with_walk: bool) -> (f64, f64, ChannelNoise) {
+    let mut best: Option<(f64, f64, ChannelNoise)> = None;
     for g in 0..=196 {
         let a = g as f64 / 200.0;
         // Model v = s x + q y with x = f(a, L), y = 6 dt L; weights 1/v (relative errors).
@@ -189,11 +234,12 @@ fn fit(lags: &[usize], v3: &[f64], dt: f64, floor: f64, with_walk: bool) -> Chan
         }
         let err: f64 = rows.iter().map(|&(x, y, v)| ((s2 * x + q * y - v) / v.max(1e-300)).powi(2)).sum();
         let n = ChannelNoise { sigma: s2.sqrt().max(floor), a, q };
-        if best.as_ref().is_none_or(|(e, _)| err < *e) {
-            best = Some((err, n));
+        if best.as_ref().is_none_or(|(e, ..)| err < *e) {
+            best = Some((err, s2, n));
         }
     }
-    best.expect("a grid point").1
+    let (err, s2, n) = best.expect("a grid point");
+    (s2, err, n)
 }
 
 #[cfg(test)]
@@ -265,6 +311,38 @@ mod tests {
         let est = estimate(&[&y], dt, 0.0).unwrap();
         assert!((est.sigma / 5e-4 - 1.0).abs() < 0.1, "sigma {}", est.sigma);
         assert!((est.q / q - 1.0).abs() < 0.3, "q {} vs {q}", est.q);
+    }
+
+    /// Beside a signal that the third differences do not remove (a limit cycle of 90 Hz and
+    /// a 37 Hz swing logged at 2 kHz, which white noise and a random walk fitted alone
+    /// explain with no measurement noise at all), the white noise's σ comes back within the
+    /// bias of the robust variance on such a mixture (the sinusoid's third differences are not
+    /// normal).
+    #[test]
+    fn white_noise_beside_a_limit_cycle() {
+        let dt = 5e-4;
+        let mut rng = Rng::new(5);
+        let sigma = 5e-4;
+        let tau = 2.0 * std::f64::consts::PI;
+        let y: Vec<f64> = (0..36_000)
+            .map(|k| {
+                let t = k as f64 * dt;
+                0.09 * (tau * 90.0 * t).sin() + 0.05 * (tau * 37.0 * t + 1.0).sin() + sigma * rng.normal()
+            })
+            .collect();
+        let lags = lags(dt);
+        let v3: Vec<f64> = lags
+            .iter()
+            .map(|&l| {
+                robust_variance(
+                    &(0..y.len() - 3 * l).map(|k| y[k + 3 * l] - 3.0 * y[k + 2 * l] + 3.0 * y[k + l] - y[k]).collect::<Vec<_>>(),
+                )
+            })
+            .collect();
+        assert_eq!(fit_noise(&lags, &v3, dt, 0.0, true).0, 0.0, "white noise and a walk alone leave no measurement noise");
+        let est = estimate(&[&y], dt, 0.0).unwrap();
+        assert!((est.sigma / sigma - 1.0).abs() < 0.2, "sigma {} vs {sigma}", est.sigma);
+        assert_eq!((est.a, est.q), (0.0, 0.0));
     }
 
     /// The whitening matrix makes the modelled covariance the identity.
