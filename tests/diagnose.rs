@@ -430,23 +430,29 @@ fn rig_like_records_coloured_noise_any_rate_any_firmware() {
 #[test]
 fn a_logger_slower_than_a_fast_control_loop() {
     use synth::Controller::{Fl, FlShipped, PdFast};
-    /// A record's conditions and whether its flux is to be corrected.
-    type Case = (&'static str, u64, synth::Controller, f64, Option<f64>, &'static [&'static str], bool);
-    let cases: [Case; 5] = [
-        ("none", 1, PdFast, 2e3, None, &[], true),
-        ("none", 2, PdFast, 2e3, None, &[], true),
-        ("coil_resistance", 3, PdFast, 2e3, None, &[], true),
-        ("amplifier_lag", 129, Fl, 5e3, Some(300.0), &["a_magnet"], false),
+    /// A record's conditions, whether its flux is to be corrected, and its length [s] where
+    /// not the matrix's for the rate.
+    type Case = (&'static str, u64, synth::Controller, f64, Option<f64>, &'static [&'static str], bool, Option<f64>);
+    let cases: [Case; 6] = [
+        ("none", 1, PdFast, 2e3, None, &[], true, None),
+        ("none", 2, PdFast, 2e3, None, &[], true, None),
+        ("coil_resistance", 3, PdFast, 2e3, None, &[], true, None),
+        ("amplifier_lag", 129, Fl, 5e3, Some(300.0), &["a_magnet"], false, None),
+        // A 0.54 ms lag puts the fast PD in a 90 Hz limit cycle with the voltage at its
+        // limit; the base model's Hall residuals wander by more than the voltage between the
+        // samples drives (no correction, held-out rho 24), the lag's (the acceptance matrix's
+        // seed 128 of draw 2026) do not: the record is diagnosed again with the correction.
+        ("amplifier_lag", 128, PdFast, 2e3, None, &["a_magnet"], true, Some(18.0)),
         // A listed limit: its gain would be 1; uncorrected, no effect is named.
-        ("none", 3, FlShipped, 2e3, None, &[], false),
+        ("none", 3, FlShipped, 2e3, None, &[], false, None),
     ];
     let out: Vec<_> = cases
         .par_iter()
-        .map(|&(effect, seed, controller, rate, corner, drop, _)| {
+        .map(|&(effect, seed, controller, rate, corner, drop, _, duration)| {
             let o = synth::Options {
                 effect: effect.into(),
                 seed,
-                duration: (DURATION * (1e4 / rate).sqrt()).round(),
+                duration: duration.unwrap_or((DURATION * (1e4 / rate).sqrt()).round()),
                 controller,
                 noise_corner: corner,
                 logger: synth::DataLogger { rate, drop: drop.iter().map(|c| c.to_string()).collect() },
@@ -458,7 +464,7 @@ fn a_logger_slower_than_a_fast_control_loop() {
         })
         .collect();
     let mut wrong = Vec::new();
-    for (&(effect, seed, controller, rate, _, _, corrected), (s, dg)) in cases.iter().zip(&out) {
+    for (&(effect, seed, controller, rate, _, _, corrected, _), (s, dg)) in cases.iter().zip(&out) {
         let what = format!("{effect} seed {seed} {} {rate} Hz", controller.name());
         println!(
             "{what}: {} (truth {:?}); rho {:.2} -> {:.2}; unlogged flux {:.2}, gain {:.3}",
@@ -482,9 +488,17 @@ fn a_logger_slower_than_a_fast_control_loop() {
             wrong.push(format!("{what}: {} ({})", dg.effect, dg.reason));
             continue;
         }
+        // Judged on the candidate's residuals, the correction is made at its gain, and the
+        // flux the lag drives is pulled towards the readings (0.79 of the way at each sample):
+        // the lag comes out long, 0.582 ms for 0.536.
+        let judged_on_candidate = dg.flux_gated_by.is_some();
+        if judged_on_candidate != (seed == 128) {
+            wrong.push(format!("{what}: flux correction judged on {:?}", dg.flux_gated_by));
+        }
+        let tolerance = if judged_on_candidate { 0.12 } else { 0.03 };
         for (name, t) in &s.effect_params {
             match dg.effects[0].params.iter().find(|p| &p.name == name) {
-                Some(p) if ((p.value - t) / t).abs() < 0.03 => {}
+                Some(p) if ((p.value - t) / t).abs() < tolerance => {}
                 p => wrong.push(format!("{what}: {name} fitted {:?}, true {t:e}", p.map(|p| p.value))),
             }
         }

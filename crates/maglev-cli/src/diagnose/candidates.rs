@@ -468,12 +468,15 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
         ),
     ]);
     // A logger slower than the control loop logs the voltage as a sample of a faster signal: a
-    // lag shorter than its sample period only smooths the voltage between samples, which the
-    // record does not contain (the fast PD's voltage is fitted so at 2–5 kHz with 0.05–0.08 ms).
+    // lag shorter than half its sample period only smooths the voltage between samples, which
+    // the record does not contain (the fast PD's voltage is fitted so at 2–5 kHz with
+    // 0.05–0.08 ms). A longer one is: a 0.54 ms lag at 2 kHz screens at 0.45 ms.
     if rec.dt > 1.5 * super::shoot::MAX_STEP {
         for c in v.iter_mut().filter(|c| c.effect == "amplifier_lag") {
-            c.params[0].resolvable =
-                Some((rec.dt, "shorter than the logger's sample period: not resolvable from a log slower than the control loop"));
+            c.params[0].resolvable = Some((
+                0.5 * rec.dt,
+                "shorter than half the logger's sample period: not resolvable from a log slower than the control loop",
+            ));
         }
     }
     if base.get("track_model") as i32 == 1 {

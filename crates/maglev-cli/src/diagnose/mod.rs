@@ -167,6 +167,9 @@ pub struct Diagnosis {
     pub flux_gain: f64,
     /// [`unlogged_flux`] of the record.
     pub unlogged_flux: f64,
+    /// The candidate on whose residuals the flux correction was judged, where not the base
+    /// model's ([`regate_flux`]).
+    pub flux_gated_by: Option<String>,
     pub n_fit: usize,
     pub n: usize,
     pub dt: f64,
@@ -1318,6 +1321,26 @@ pub const FLUX_GAIN_MAX: f64 = 0.9;
 /// differences) over a sample period, through the coil (eq 3: `N S dB/dt = u − R i`), one such
 /// increment per sample, `(σ_u Δt / (N S))² / Δt`. 0 at a logger at the control rate (it logs
 /// every change).
+/// Whether a record's windows get the flux correction, judged on the Hall noise model `hall`
+/// estimated from the residuals of the model `m`.
+struct FluxGate {
+    /// [`Diagnosis::unlogged_flux`].
+    unlogged_flux: f64,
+    /// The correction's gain where it is made: the voltage between the logged samples moves
+    /// the flux over a window by more than [`UNLOGGED_FLUX_MIN`] times the Hall noise, the
+    /// residuals' walk is at most [`UNLOGGED_WALK_MAX`] times what it can drive, and the gain
+    /// at most [`FLUX_GAIN_MAX`].
+    gain: Option<f64>,
+}
+
+fn flux_gate(m: &Model, d: &Data, hall: &noise::ChannelNoise) -> FluxGate {
+    let walk = unlogged_walk(m, d);
+    let unlogged_flux = (walk * d.setup.len as f64 * d.rec.dt).sqrt() / hall.sigma;
+    let gain = shoot::flux_gain(hall, d.rec.dt);
+    let made = gain > 0.0 && gain <= FLUX_GAIN_MAX && unlogged_flux > UNLOGGED_FLUX_MIN && hall.q <= UNLOGGED_WALK_MAX * walk;
+    FluxGate { unlogged_flux, gain: made.then_some(gain) }
+}
+
 fn unlogged_walk(m: &Model, d: &Data) -> f64 {
     if !noise::random_walk_possible(d.rec.dt) {
         return 0.0;
@@ -1337,7 +1360,9 @@ fn unlogged_walk(m: &Model, d: &Data) -> f64 {
 /// second track mode otherwise takes up the weight's aftermath). If the ranges change, the
 /// diagnosis is run again without them.
 pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diagnosis, DiagnoseError> {
-    let first = diagnose_excluding(rec, base, opts, None)?;
+    let first = diagnose_excluding(rec, base, opts, None, None)?;
+    let (first, gated_by) = regate_flux(rec, base, opts, first)?;
+    let gated_by = gated_by.as_ref();
     // With an answer, only a disturbance that stays is looked for (below), where one stood out.
     let answered = first.effect != "unexplained";
     if rec.f_track_applied().is_some() || (answered && first.excluded.is_empty()) {
@@ -1383,17 +1408,18 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     if extended.is_empty() || extended == before {
         return Ok(first);
     }
-    let again = match diagnose_excluding(rec, base, opts, Some(extended.clone())) {
+    let again = match diagnose_excluding(rec, base, opts, Some(extended.clone()), gated_by) {
         // Too little left after the extension: the ranges as they stood out, if they are new.
         Err(DiagnoseError::TooShort { .. }) if extended != ranges => {
             if ranges == before {
                 return Ok(first);
             }
-            diagnose_excluding(rec, base, opts, Some(ranges))
+            diagnose_excluding(rec, base, opts, Some(ranges), gated_by)
         }
         r => r,
     };
     let mut again = again?;
+    again.flux_gated_by = first.flux_gated_by.clone();
     again.predictions += first.predictions + d1.predictions.load(std::sync::atomic::Ordering::Relaxed);
     for (k, v) in first.seconds {
         if k == "total" {
@@ -1403,11 +1429,54 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     Ok(again)
 }
 
+/// Where a first pass left the record `unexplained` without the flux correction because the
+/// base model's Hall residuals wandered by more than the voltage between the logged samples
+/// can drive (a model error to be found, [`UNLOGGED_WALK_MAX`]), and its best candidate (by the
+/// held-out normalized RMS, fitted in full) removes that walk so that the correction's
+/// conditions hold with its residuals, the record is diagnosed again with the correction (the
+/// base model's and every candidate's windows corrected at that candidate's gain): the
+/// correction is a part of the comparison that the base model's error kept out (a fast PD with
+/// an amplifier lag logged at 2 kHz, in a limit cycle). Returns the pass to go on with and the
+/// model the gate was judged on.
+fn regate_flux(
+    rec: &Record,
+    base: &PlantParams,
+    opts: &Options,
+    first: Diagnosis,
+) -> Result<(Diagnosis, Option<PlantParams>), DiagnoseError> {
+    if first.effect != "unexplained" || first.flux_gain > 0.0 || !noise::random_walk_possible(rec.dt) {
+        return Ok((first, None));
+    }
+    let best = first
+        .candidates
+        .iter()
+        .filter(|c| c.refined && c.error.is_none() && c.rho_holdout.is_finite())
+        .min_by(|a, b| a.rho_holdout.total_cmp(&b.rho_holdout));
+    let Some(best) = best.filter(|c| c.rho_holdout < first.base_rho_holdout) else { return Ok((first, None)) };
+    let Ok(m) = model_of(&best.fitted) else { return Ok((first, None)) };
+    let d = first.data(rec);
+    let hall = noise_from_residuals(&d, &shoot::predict_every(&m, &d, 0, rec.len(), &d.setup, NOISE_SAMPLE_EVERY))[Channel::B as usize];
+    if flux_gate(&m, &d, &hall).gain.is_none() {
+        return Ok((first, None));
+    }
+    let gated_by = best.fitted.clone();
+    let mut again = diagnose_excluding(rec, base, opts, None, Some(&gated_by))?;
+    again.flux_gated_by = Some(best.label());
+    again.predictions += first.predictions + d.predictions.load(std::sync::atomic::Ordering::Relaxed);
+    for (k, v) in first.seconds {
+        if k == "total" {
+            again.seconds.push(("uncorrected pass", v));
+        }
+    }
+    Ok((again, Some(gated_by)))
+}
+
 fn diagnose_excluding(
     rec: &Record,
     base: &PlantParams,
     opts: &Options,
     preset: Option<Vec<(usize, usize)>>,
+    gated_by: Option<&PlantParams>,
 ) -> Result<Diagnosis, DiagnoseError> {
     let t_all = Instant::now();
     let mut seconds = Vec::new();
@@ -1450,11 +1519,18 @@ fn diagnose_excluding(
     // more than the Hall sensor resolves: every window's flux is corrected towards the Hall
     // reading at each sample, by the gain of the random walk the base model's residuals show
     // (where that walk is what the voltage between the samples can do, not a model error).
-    let hall = d.noise[Channel::B as usize];
-    let walk = unlogged_walk(&base_model, &d);
-    let unlogged_flux = (walk * setup.len as f64 * rec.dt).sqrt() / hall.sigma;
-    let gain = shoot::flux_gain(&hall, rec.dt);
-    if gain > 0.0 && gain <= FLUX_GAIN_MAX && unlogged_flux > UNLOGGED_FLUX_MIN && hall.q <= UNLOGGED_WALK_MAX * walk {
+    // The walk judged from the base model's residuals, or from the model of a first pass's
+    // best candidate ([`diagnose`]: the base model's misfit was the walk).
+    let gate = match gated_by {
+        Some(p) => {
+            let m = model_of(p).map_err(DiagnoseError::BaseModel)?;
+            let hall = noise_from_residuals(&d, &shoot::predict_every(&m, &d, 0, n, &setup, NOISE_SAMPLE_EVERY))[Channel::B as usize];
+            flux_gate(&m, &d, &hall)
+        }
+        None => flux_gate(&base_model, &d, &d.noise[Channel::B as usize]),
+    };
+    let (unlogged_flux, gain) = (gate.unlogged_flux, gate.gain);
+    if let Some(gain) = gain {
         d.flux_gain = gain;
         first = shoot::predict_from(&base_model, &d, 0, n, &setup, &first);
         d.set_noise(noise_from_residuals(&d, &first));
@@ -1585,6 +1661,7 @@ fn diagnose_excluding(
         setup,
         flux_gain: d.flux_gain,
         unlogged_flux,
+        flux_gated_by: None,
         sigma_u: d.sigma_u,
         n_fit,
         n,

@@ -292,6 +292,10 @@ pub struct Method {
     /// The gain of the flux correction towards the Hall reading at each sample (0: none;
     /// made where `unlogged_flux` is above `unlogged_flux_min`).
     pub flux_correction_gain: f64,
+    /// The candidate on whose residuals the correction was judged where the base model's were
+    /// not within its conditions (its misfit was the walk) and the first pass answered
+    /// `unexplained` (null: judged on the base model's).
+    pub flux_correction_judged_on: Option<String>,
     pub unlogged_flux_min: f64,
     /// The correction is made where the base model's Hall residuals wander by at most this
     /// many times what the unlogged voltage can drive.
@@ -386,10 +390,11 @@ fn method(diag: &Diagnosis) -> Method {
         holdout_fraction: o.holdout,
         unlogged_flux: diag.unlogged_flux,
         flux_correction_gain: diag.flux_gain,
+        flux_correction_judged_on: diag.flux_gated_by.clone(),
         unlogged_flux_min: crate::diagnose::UNLOGGED_FLUX_MIN,
         unlogged_walk_max: crate::diagnose::UNLOGGED_WALK_MAX,
         flux_gain_max: crate::diagnose::FLUX_GAIN_MAX,
-        flux_correction: "where the logger is slower than the control loop and the voltage between its samples (sigma_u from second differences, through the coil: sigma_u dt / (N S) sqrt(window samples)) can move the flux over a window by more than unlogged_flux_min times the Hall sensor's noise, and the base model's Hall residuals wander as a random walk by at most unlogged_walk_max times what that voltage can drive (more is a model error to be found), and the gain is at most flux_gain_max (above it the flux is all but set by each reading and the coil circuit has nothing to be compared with), each window's flux moves towards the Hall reading at every sample by the steady-state Kalman gain of the random walk the base model's Hall residuals show; the residuals are then the readings against the flux predicted from the sample before",
+        flux_correction: "where the logger is slower than the control loop and the voltage between its samples (sigma_u from second differences, through the coil: sigma_u dt / (N S) sqrt(window samples)) can move the flux over a window by more than unlogged_flux_min times the Hall sensor's noise, and the base model's Hall residuals wander as a random walk by at most unlogged_walk_max times what that voltage can drive (more is a model error to be found), and the gain is at most flux_gain_max (above it the flux is all but set by each reading and the coil circuit has nothing to be compared with), each window's flux moves towards the Hall reading at every sample by the steady-state Kalman gain of the random walk the base model's Hall residuals show (or, where those wander by more and the record is otherwise unexplained, the best candidate's: flux_correction_judged_on, the record then diagnosed again with the correction); the residuals are then the readings against the flux predicted from the sample before",
     }
 }
 

@@ -102,6 +102,13 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             "The logger is slower than the control loop and the voltage between its samples can move the flux over a window by {:.1} times the Hall sensor's noise: each window's flux was corrected towards the Hall reading at every sample (gain {:.3}, the steady-state Kalman gain of the random walk in the base model's Hall residuals), and the residuals are the readings against the flux predicted from the sample before.\n\n",
             diag.unlogged_flux, diag.flux_gain
         ));
+        if let Some(c) = &diag.flux_gated_by {
+            s.push_str(&format!(
+                "The base model's Hall residuals wandered by more than that voltage can drive (a model error), and without the correction the record was `unexplained`; the correction was judged on the residuals of the best candidate of that pass, {c}, and the record diagnosed again with it.
+
+"
+            ));
+        }
     }
     s.push_str("NRMSE: per channel RMS(prediction − measurement) / std(measurement) over the held-out part. A channel the effect does not touch stays at its noise floor (σ / std) before and after, so the headline is the channel where the disagreement sits. Noise σ is estimated from the record: from third differences of the base model's residuals (a first-order noise spectrum, plus a random walk of the unlogged voltage where the logger is slower than the control).\n\n");
     s.push_str("![measured, base and updated on the held-out part](compare.png)\n\n");
