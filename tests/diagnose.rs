@@ -433,8 +433,12 @@ fn a_logger_slower_than_a_fast_control_loop() {
     /// A record's conditions, whether its flux is to be corrected, and its length [s] where
     /// not the matrix's for the rate.
     type Case = (&'static str, u64, synth::Controller, f64, Option<f64>, &'static [&'static str], bool, Option<f64>);
-    let cases: [Case; 6] = [
+    let cases: [Case; 7] = [
         ("none", 1, PdFast, 2e3, None, &[], true, None),
+        // At 1 kHz the windows after the set-point's steps are left out besides (the loop's
+        // voltage transient is faster than the logger): else 1.17 times the noise on the
+        // fitting part, `unexplained`.
+        ("none", 45, PdFast, 1e3, None, &[], true, None),
         ("none", 2, PdFast, 2e3, None, &[], true, None),
         ("coil_resistance", 3, PdFast, 2e3, None, &[], true, None),
         ("amplifier_lag", 129, Fl, 5e3, Some(300.0), &["a_magnet"], false, None),
@@ -477,6 +481,11 @@ fn a_logger_slower_than_a_fast_control_loop() {
         );
         if (dg.flux_gain > 0.0) != corrected {
             wrong.push(format!("{what}: flux correction gain {} (expected {})", dg.flux_gain, if corrected { "> 0" } else { "0" }));
+        }
+        // The steps are left out exactly where the flux is corrected, each from the step on.
+        let steps = s.record.gap_ref.windows(2).filter(|g| (g[1] - g[0]).abs() > 1e-4).count();
+        if dg.transients.len() != if corrected { steps } else { 0 } {
+            wrong.push(format!("{what}: {} set-point transients left out, {steps} steps", dg.transients.len()));
         }
         if controller == FlShipped {
             if !dg.effects.is_empty() {
@@ -831,12 +840,11 @@ fn updated_fmu_carries_the_fitted_parameters() {
 /// a channel left out (none, the track states, the impact force, the accelerometer); 8 s at
 /// 10 kHz, longer at a slower logger (8 s × √(10 kHz / rate): 25 s at 1 kHz). Left out of the
 /// draw are the combinations docs/diagnosis.md lists as limits: the shipped FL below 10 kHz,
-/// the fast PD at 1 kHz, a track effect without the track states below 10 kHz, an accelerometer effect
-/// without the accelerometer. Asserted: every condition drawn at least once, no effect-free
+/// a track effect without the track states below 10 kHz, an accelerometer effect without the
+/// accelerometer. Asserted: every condition drawn at least once, no effect-free
 /// record named, the median held-out NRMSE after / before at most 1/3, and the records with
 /// effects answered with exactly the effects hidden (both where two are) in at least
-/// [`MATRIX_FLOOR`] of them, the aim (measured 32/33; the miss, an amplifier lag under
-/// the fast PD logged at 2 kHz, is in docs/diagnosis.md).
+/// [`MATRIX_FLOOR`] of them, the aim (measured and the misses: docs/diagnosis.md).
 const MATRIX_FLOOR: f64 = 0.9;
 
 #[test]
@@ -883,7 +891,6 @@ fn acceptance_matrix_over_random_rig_conditions() {
                     effect: effect.clone(),
                 };
                 let limit = (c.controller == FlShipped && c.rate < 1e4)
-                    || (c.controller == PdFast && c.rate < 2e3)
                     || (track && c.drop.contains(&"z_track") && c.rate < 1e4)
                     || (accel && c.drop.contains(&"a_magnet"));
                 if limit {

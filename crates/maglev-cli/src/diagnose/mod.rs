@@ -153,6 +153,8 @@ pub struct Diagnosis {
     /// Time ranges [s] left out of the comparison: windows that stand out where the record
     /// does not log the track force (an unlogged disturbance, not an effect of the plant).
     pub excluded: Vec<(f64, f64)>,
+    /// Time ranges [s] left out after the set-point's steps ([`shoot::Data::exclude_setpoint_steps`]).
+    pub transients: Vec<(f64, f64)>,
     /// Normalized RMS (fit, held out) of the updated model, when an effect was named.
     pub rho_after: Option<(f64, f64)>,
     /// Ranked by held-out normalized RMS (prediction error in units of the noise).
@@ -228,7 +230,9 @@ impl Diagnosis {
         }
         let mut d = Data::with_noise(rec, self.setup, noise);
         d.flux_gain = self.flux_gain;
-        d.excluded = self.excluded.iter().map(|&(a, b)| ((a / self.dt).round() as usize, (b / self.dt).round() as usize)).collect();
+        let samples = |r: &[(f64, f64)]| r.iter().map(|&(a, b)| ((a / self.dt).round() as usize, (b / self.dt).round() as usize)).collect();
+        d.excluded = samples(&self.excluded);
+        d.transients = samples(&self.transients);
         d
     }
     /// The effects' labels joined by ` + ` (empty when none was named).
@@ -1532,6 +1536,7 @@ fn diagnose_excluding(
     let (unlogged_flux, gain) = (gate.unlogged_flux, gate.gain);
     if let Some(gain) = gain {
         d.flux_gain = gain;
+        d.exclude_setpoint_steps();
         first = shoot::predict_from(&base_model, &d, 0, n, &setup, &first);
         d.set_noise(noise_from_residuals(&d, &first));
     }
@@ -1654,6 +1659,7 @@ fn diagnose_excluding(
         stopped,
         revisions,
         excluded: excluded.iter().map(|&(a, b)| (a as f64 * rec.dt, b as f64 * rec.dt)).collect(),
+        transients: d.transients.iter().map(|&(a, b)| (a as f64 * rec.dt, b as f64 * rec.dt)).collect(),
         rho_after,
         candidates: results,
         noise: d.channels.iter().map(|&c| (c, d.sigma(c))).collect(),

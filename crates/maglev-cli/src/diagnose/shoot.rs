@@ -209,6 +209,9 @@ pub struct Data<'a> {
     /// Sample ranges `[from, to)` left out of every comparison (windows overlapping them are
     /// not used): where a disturbance the record does not log acts ([`Data::exclude_unlogged`]).
     pub excluded: Vec<(usize, usize)>,
+    /// Sample ranges left out likewise after the steps of the logged set-point where the flux
+    /// is corrected ([`Data::exclude_setpoint_steps`]).
+    pub transients: Vec<(usize, usize)>,
     /// Gain of the flux correction at each logged sample ([`flux_gain`]; 0: the window is a
     /// pure prediction from its initial state, as at a logger at the control rate).
     pub flux_gain: f64,
@@ -255,6 +258,7 @@ impl<'a> Data<'a> {
             sigma_u: noise_sigma(&rec.u),
             setup,
             excluded: Vec::new(),
+            transients: Vec::new(),
             flux_gain: 0.0,
             predictions: Arc::default(),
         };
@@ -266,7 +270,7 @@ impl<'a> Data<'a> {
     /// overlap an excluded range.
     pub fn windows(&self, from: usize, to: usize, spacing: usize) -> Vec<usize> {
         let mut v = windows(from, to, &self.setup, spacing);
-        v.retain(|&k| self.excluded.iter().all(|&(a, b)| k + self.setup.len <= a || k >= b));
+        v.retain(|&k| self.excluded.iter().chain(&self.transients).all(|&(a, b)| k + self.setup.len <= a || k >= b));
         v
     }
 
@@ -333,6 +337,32 @@ impl<'a> Data<'a> {
     /// Excluded ranges closer than this [samples] are one ([`OUTLIER_BRIDGE`]).
     pub fn bridge(&self) -> usize {
         (OUTLIER_BRIDGE / self.rec.dt).round() as usize
+    }
+
+    /// Where the flux is corrected (a logger slower than the control loop, and a voltage
+    /// between its samples that moves the flux by more than the Hall sensor resolves), a step
+    /// of the logged set-point drives the loop's voltage through a transient within a few
+    /// logger samples, which the log does not hold and the line between two samples does not
+    /// follow: under the fast PD at 1 kHz the windows at the steps came out at 5–9 times the
+    /// noise, the rest at 1, and effect-free records `unexplained` (1.17 on the fitting part).
+    /// The windows overlapping the [`STEP_TRANSIENT`] after each step of at least
+    /// [`SETPOINT_STEP`] between two samples are left out; returns the ranges.
+    pub fn exclude_setpoint_steps(&mut self) -> Vec<(usize, usize)> {
+        let len = (STEP_TRANSIENT / self.rec.dt).round() as usize;
+        let g = &self.rec.gap_ref;
+        let n = g.len();
+        let mut out: Vec<(usize, usize)> = Vec::new();
+        for k in 1..n {
+            if (g[k] - g[k - 1]).abs() >= SETPOINT_STEP {
+                let b = (k + len).min(n);
+                match out.last_mut() {
+                    Some(last) if k <= last.1 => last.1 = last.1.max(b),
+                    _ => out.push((k, b)),
+                }
+            }
+        }
+        self.transients = out.clone();
+        out
     }
 
     /// Use these noise models from now on (the whitening of every comparison).
@@ -442,6 +472,14 @@ pub fn windows(from: usize, to: usize, setup: &Setup, spacing: usize) -> Vec<usi
     }
     v
 }
+
+/// A change of the logged set-point between two samples of at least this [m] is a step
+/// ([`Data::exclude_setpoint_steps`]; a ramp of 10 mm/s logged at 1 kHz changes it by 10 µm per
+/// sample, and is not one) ...
+pub const SETPOINT_STEP: f64 = 2e-5;
+/// ... and the transient after it that is left out [s] (the fast PD's voltage settles within
+/// some 10 ms of a step; 30 ms left effect-free 1 kHz records at 1.00 on the fitting part).
+pub const STEP_TRANSIENT: f64 = 0.03;
 
 /// Weak prior on the initial state around the measured values: σ per state entry. The
 /// second track mode's share of the measured track motion is not measured: wide prior.

@@ -37,6 +37,9 @@ pub struct Report<'a> {
     /// Time ranges [s] left out: windows that stand out where the record has no track force
     /// (a disturbance the record does not contain, not an effect of the plant).
     pub excluded_s: &'a [(f64, f64)],
+    /// Time ranges left out after the logged set-point's steps, where the flux is corrected
+    /// (the loop's voltage transient is faster than the logger).
+    pub excluded_setpoint_steps_s: &'a [(f64, f64)],
     /// The round that added nothing: its candidates, fitted jointly with the effects named.
     pub selection_stopped: Vec<CandidateReport<'a>>,
     /// The changes after the forward selection stopped: an effect replaced or dropped.
@@ -449,6 +452,7 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
         decided_by_channels: by_channel(&diag.decided_by()),
         channels_missing: crate::diagnose::record::OPTIONAL.iter().copied().filter(|c| !rec.columns().contains(c)).collect(),
         excluded_s: &diag.excluded,
+        excluded_setpoint_steps_s: &diag.transients,
         selection_stopped: diag.stopped.iter().enumerate().map(|(k, c)| candidate_report(k + 1, c)).collect(),
         revisions: diag
             .revisions

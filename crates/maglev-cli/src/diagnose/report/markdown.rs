@@ -85,6 +85,13 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             diag.excluded.iter().map(|(a, b)| format!("{a:.3}-{b:.3} s")).collect::<Vec<_>>().join(", ")
         ));
     }
+    if !diag.transients.is_empty() {
+        s.push_str(&format!(
+            "Left out after each step of the logged set-point ({} steps, {:.0} ms each): the loop's voltage goes through a transient faster than the logger, which the log does not hold.\n\n",
+            diag.transients.len(),
+            1e3 * crate::diagnose::shoot::STEP_TRANSIENT
+        ));
+    }
     s.push_str("| channel | noise σ | NRMSE before | NRMSE after |\n|---|---|---|---|\n");
     for (k, (c, sg)) in diag.noise.iter().enumerate() {
         s.push_str(&format!(
