@@ -1320,11 +1320,6 @@ pub const UNLOGGED_WALK_MAX: f64 = 3.0;
 /// through the flux loop, was named on effect-free records); the record stays uncorrected.
 pub const FLUX_GAIN_MAX: f64 = 0.9;
 
-/// The random walk [T²/s] that the voltage between the logged samples can drive in the flux
-/// density: the voltage's part that its neighbours do not predict (`σ_u`, from second
-/// differences) over a sample period, through the coil (eq 3: `N S dB/dt = u − R i`), one such
-/// increment per sample, `(σ_u Δt / (N S))² / Δt`. 0 at a logger at the control rate (it logs
-/// every change).
 /// Whether a record's windows get the flux correction, judged on the Hall noise model `hall`
 /// estimated from the residuals of the model `m`.
 struct FluxGate {
@@ -1345,6 +1340,11 @@ fn flux_gate(m: &Model, d: &Data, hall: &noise::ChannelNoise) -> FluxGate {
     FluxGate { unlogged_flux, gain: made.then_some(gain) }
 }
 
+/// The random walk [T²/s] that the voltage between the logged samples can drive in the flux
+/// density: the voltage's part that its neighbours do not predict (`σ_u`, from second
+/// differences) over a sample period, through the coil (eq 3: `N S dB/dt = u − R i`), one such
+/// increment per sample, `(σ_u Δt / (N S))² / Δt`. 0 at a logger at the control rate (it logs
+/// every change).
 fn unlogged_walk(m: &Model, d: &Data) -> f64 {
     if !noise::random_walk_possible(d.rec.dt) {
         return 0.0;
