@@ -235,6 +235,12 @@ impl Diagnosis {
         d.transients = samples(&self.transients);
         d
     }
+    /// Counts an earlier pass's work in this one's: its predictions and those run on `d`
+    /// since, and its total time as `label`.
+    fn count_earlier(&mut self, earlier: &Diagnosis, d: &Data, label: &'static str) {
+        self.predictions += earlier.predictions + d.predictions.load(std::sync::atomic::Ordering::Relaxed);
+        self.seconds.extend(earlier.seconds.iter().filter(|(k, _)| *k == "total").map(|&(_, v)| (label, v)));
+    }
     /// The effects' labels joined by ` + ` (empty when none was named).
     pub fn effects_label(&self) -> String {
         self.effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ")
@@ -1340,6 +1346,13 @@ fn flux_gate(m: &Model, d: &Data, hall: &noise::ChannelNoise) -> FluxGate {
     FluxGate { unlogged_flux, gain: made.then_some(gain) }
 }
 
+/// [`flux_gate`] judged on the Hall noise model of `m`'s residuals (every
+/// [`NOISE_SAMPLE_EVERY`]th window, under `d`'s noise models).
+fn flux_gate_on_residuals(m: &Model, d: &Data) -> FluxGate {
+    let p = shoot::predict_every(m, d, 0, d.rec.len(), &d.setup, NOISE_SAMPLE_EVERY);
+    flux_gate(m, d, &noise_from_residuals(d, &p)[Channel::B as usize])
+}
+
 /// The random walk [T²/s] that the voltage between the logged samples can drive in the flux
 /// density: the voltage's part that its neighbours do not predict (`σ_u`, from second
 /// differences) over a sample period, through the coil (eq 3: `N S dB/dt = u − R i`), one such
@@ -1395,11 +1408,8 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
         ranges.extend(d.exclude_unlogged(&p));
         ranges.sort();
         let mut merged: Vec<(usize, usize)> = Vec::new();
-        for (a, b) in ranges {
-            match merged.last_mut() {
-                Some(last) if a <= last.1 + d1.bridge() => last.1 = last.1.max(b),
-                _ => merged.push((a, b)),
-            }
+        for r in ranges {
+            shoot::push_range(&mut merged, r, d1.bridge());
         }
         ranges = merged;
     }
@@ -1424,12 +1434,7 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     };
     let mut again = again?;
     again.flux_gated_by = first.flux_gated_by.clone();
-    again.predictions += first.predictions + d1.predictions.load(std::sync::atomic::Ordering::Relaxed);
-    for (k, v) in first.seconds {
-        if k == "total" {
-            again.seconds.push(("first pass", v));
-        }
-    }
+    again.count_earlier(&first, &d1, "first pass");
     Ok(again)
 }
 
@@ -1459,19 +1464,13 @@ fn regate_flux(
     let Some(best) = best.filter(|c| c.rho_holdout < first.base_rho_holdout) else { return Ok((first, None)) };
     let Ok(m) = model_of(&best.fitted) else { return Ok((first, None)) };
     let d = first.data(rec);
-    let hall = noise_from_residuals(&d, &shoot::predict_every(&m, &d, 0, rec.len(), &d.setup, NOISE_SAMPLE_EVERY))[Channel::B as usize];
-    if flux_gate(&m, &d, &hall).gain.is_none() {
+    if flux_gate_on_residuals(&m, &d).gain.is_none() {
         return Ok((first, None));
     }
     let gated_by = best.fitted.clone();
     let mut again = diagnose_excluding(rec, base, opts, None, Some(&gated_by))?;
     again.flux_gated_by = Some(best.label());
-    again.predictions += first.predictions + d.predictions.load(std::sync::atomic::Ordering::Relaxed);
-    for (k, v) in first.seconds {
-        if k == "total" {
-            again.seconds.push(("uncorrected pass", v));
-        }
-    }
+    again.count_earlier(&first, &d, "uncorrected pass");
     Ok((again, Some(gated_by)))
 }
 
@@ -1526,11 +1525,7 @@ fn diagnose_excluding(
     // The walk judged from the base model's residuals, or from the model of a first pass's
     // best candidate ([`diagnose`]: the base model's misfit was the walk).
     let gate = match gated_by {
-        Some(p) => {
-            let m = model_of(p).map_err(DiagnoseError::BaseModel)?;
-            let hall = noise_from_residuals(&d, &shoot::predict_every(&m, &d, 0, n, &setup, NOISE_SAMPLE_EVERY))[Channel::B as usize];
-            flux_gate(&m, &d, &hall)
-        }
+        Some(p) => flux_gate_on_residuals(&model_of(p).map_err(DiagnoseError::BaseModel)?, &d),
         None => flux_gate(&base_model, &d, &d.noise[Channel::B as usize]),
     };
     let (unlogged_flux, gain) = (gate.unlogged_flux, gate.gain);

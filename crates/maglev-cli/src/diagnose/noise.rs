@@ -177,23 +177,11 @@ fn fit(lags: &[usize], v3: &[f64], dt: f64, floor: f64, with_walk: bool) -> Chan
 /// coefficient near 1 imitates it too): the noise is taken as white, the largest `σ` the
 /// shortest spacing allows, `v₁ / 20`.
 fn white_beside_smooth_signal(lags: &[usize], v3: &[f64], floor: f64) -> Option<(f64, ChannelNoise)> {
-    let (mut sxx, mut sxy, mut syy, mut sxv, mut syv) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for (&l, &v) in lags.iter().zip(v3) {
-        let (x, y) = (20.0, (l as f64).powi(6));
-        let w = 1.0 / (v * v).max(1e-300);
-        sxx += w * x * x;
-        sxy += w * x * y;
-        syy += w * y * y;
-        sxv += w * x * v;
-        syv += w * y * v;
-    }
-    let det = sxx * syy - sxy * sxy;
-    if lags.len() < 2 || det.abs() <= 1e-300 {
+    if lags.len() < 2 {
         return None;
     }
-    let (s2, c) = ((sxv * syy - syv * sxy) / det, (syv * sxx - sxv * sxy) / det);
-    let (s2, c) = if c < 0.0 { (sxv / sxx, 0.0) } else { (s2, c) };
-    let err: f64 = lags.iter().zip(v3).map(|(&l, &v)| ((20.0 * s2 + c * (l as f64).powi(6) - v) / v.max(1e-300)).powi(2)).sum();
+    let rows: Vec<(f64, f64, f64)> = lags.iter().zip(v3).map(|(&l, &v)| (20.0, (l as f64).powi(6), v)).collect();
+    let (s2, _, err) = nonneg_fit(&rows, true);
     (s2 > 0.0).then(|| (err, ChannelNoise::white(s2.sqrt().max(floor))))
 }
 
@@ -203,8 +191,7 @@ fn fit_noise(lags: &[usize], v3: &[f64], dt: f64, floor: f64, with_walk: bool) -
     let mut best: Option<(f64, f64, ChannelNoise)> = None;
     for g in 0..=196 {
         let a = g as f64 / 200.0;
-        // Model v = s x + q y with x = f(a, L), y = 6 dt L; weights 1/v (relative errors).
-        let (mut sxx, mut sxy, mut syy, mut sxv, mut syv) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        // Model v = s x + q y with x = f(a, L), y = 6 dt L.
         let rows: Vec<(f64, f64, f64)> = lags
             .iter()
             .zip(v3)
@@ -213,26 +200,7 @@ fn fit_noise(lags: &[usize], v3: &[f64], dt: f64, floor: f64, with_walk: bool) -
                 (20.0 - 30.0 * al + 12.0 * al * al - 2.0 * al * al * al, 6.0 * dt * l as f64, v)
             })
             .collect();
-        for &(x, y, v) in &rows {
-            let w = 1.0 / (v * v).max(1e-300);
-            sxx += w * x * x;
-            sxy += w * x * y;
-            syy += w * y * y;
-            sxv += w * x * v;
-            syv += w * y * v;
-        }
-        let det = sxx * syy - sxy * sxy;
-        let (mut s2, mut q) =
-            if with_walk && det.abs() > 1e-300 { ((sxv * syy - syv * sxy) / det, (syv * sxx - sxv * sxy) / det) } else { (sxv / sxx, 0.0) };
-        if q < 0.0 {
-            q = 0.0;
-            s2 = sxv / sxx;
-        }
-        if s2 < 0.0 {
-            s2 = 0.0;
-            q = if with_walk { (syv / syy).max(0.0) } else { 0.0 };
-        }
-        let err: f64 = rows.iter().map(|&(x, y, v)| ((s2 * x + q * y - v) / v.max(1e-300)).powi(2)).sum();
+        let (s2, q, err) = nonneg_fit(&rows, with_walk);
         let n = ChannelNoise { sigma: s2.sqrt().max(floor), a, q };
         if best.as_ref().is_none_or(|(e, ..)| err < *e) {
             best = Some((err, s2, n));
@@ -240,6 +208,34 @@ fn fit_noise(lags: &[usize], v3: &[f64], dt: f64, floor: f64, with_walk: bool) -
     }
     let (err, s2, n) = best.expect("a grid point");
     (s2, err, n)
+}
+
+/// Least squares of `v = s x + c y` over the rows `(x, y, v)` in relative errors (weights
+/// `1/v²`), `s, c ≥ 0` (`c` held at 0 unless `with_y`, or where the two columns are not
+/// independent): `(s, c, the sum of squared relative errors)`.
+fn nonneg_fit(rows: &[(f64, f64, f64)], with_y: bool) -> (f64, f64, f64) {
+    let (mut sxx, mut sxy, mut syy, mut sxv, mut syv) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for &(x, y, v) in rows {
+        let w = 1.0 / (v * v).max(1e-300);
+        sxx += w * x * x;
+        sxy += w * x * y;
+        syy += w * y * y;
+        sxv += w * x * v;
+        syv += w * y * v;
+    }
+    let det = sxx * syy - sxy * sxy;
+    let (mut s, mut c) =
+        if with_y && det.abs() > 1e-300 { ((sxv * syy - syv * sxy) / det, (syv * sxx - sxv * sxy) / det) } else { (sxv / sxx, 0.0) };
+    if c < 0.0 {
+        c = 0.0;
+        s = sxv / sxx;
+    }
+    if s < 0.0 {
+        s = 0.0;
+        c = if with_y { (syv / syy).max(0.0) } else { 0.0 };
+    }
+    let err = rows.iter().map(|&(x, y, v)| ((s * x + c * y - v) / v.max(1e-300)).powi(2)).sum();
+    (s, c, err)
 }
 
 #[cfg(test)]

@@ -295,11 +295,7 @@ impl<'a> Data<'a> {
                 // Windows between two that stand out, up to [`OUTLIER_BRIDGE`] apart, are within
                 // the same disturbance (its transient spans them even where they alone stay
                 // below the limit; a weight dropped on the track stays there).
-                let (a, b) = (k, k + self.setup.len);
-                match out.last_mut() {
-                    Some(last) if a <= last.1 + self.bridge() => last.1 = b,
-                    _ => out.push((a, b)),
-                }
+                push_range(&mut out, (k, k + self.setup.len), self.bridge());
             }
         }
         self.excluded = out.clone();
@@ -346,23 +342,18 @@ impl<'a> Data<'a> {
     /// follow: under the fast PD at 1 kHz the windows at the steps came out at 5–9 times the
     /// noise, the rest at 1, and effect-free records `unexplained` (1.17 on the fitting part).
     /// The windows overlapping the [`STEP_TRANSIENT`] after each step of at least
-    /// [`SETPOINT_STEP`] between two samples are left out; returns the ranges.
-    pub fn exclude_setpoint_steps(&mut self) -> Vec<(usize, usize)> {
+    /// [`SETPOINT_STEP`] between two samples are left out ([`Data::transients`]).
+    pub fn exclude_setpoint_steps(&mut self) {
         let len = (STEP_TRANSIENT / self.rec.dt).round() as usize;
         let g = &self.rec.gap_ref;
         let n = g.len();
         let mut out: Vec<(usize, usize)> = Vec::new();
         for k in 1..n {
             if (g[k] - g[k - 1]).abs() >= SETPOINT_STEP {
-                let b = (k + len).min(n);
-                match out.last_mut() {
-                    Some(last) if k <= last.1 => last.1 = last.1.max(b),
-                    _ => out.push((k, b)),
-                }
+                push_range(&mut out, (k, (k + len).min(n)), 0);
             }
         }
-        self.transients = out.clone();
-        out
+        self.transients = out;
     }
 
     /// Use these noise models from now on (the whitening of every comparison).
@@ -471,6 +462,15 @@ pub fn windows(from: usize, to: usize, setup: &Setup, spacing: usize) -> Vec<usi
         k += spacing;
     }
     v
+}
+
+/// Adds the sample range `[a, b)` to `out` (ranges in the order of their starts), merged with
+/// the last one where it starts within `bridge` samples of that one's end.
+pub fn push_range(out: &mut Vec<(usize, usize)>, (a, b): (usize, usize), bridge: usize) {
+    match out.last_mut() {
+        Some(last) if a <= last.1 + bridge => last.1 = last.1.max(b),
+        _ => out.push((a, b)),
+    }
 }
 
 /// A change of the logged set-point between two samples of at least this [m] is a step
