@@ -433,7 +433,7 @@ fn a_logger_slower_than_a_fast_control_loop() {
     /// A record's conditions, whether its flux is to be corrected, and its length [s] where
     /// not the matrix's for the rate.
     type Case = (&'static str, u64, synth::Controller, f64, Option<f64>, &'static [&'static str], bool, Option<f64>);
-    let cases: [Case; 7] = [
+    let cases: [Case; 9] = [
         ("none", 1, PdFast, 2e3, None, &[], true, None),
         // At 1 kHz the windows after the set-point's steps are left out besides (the loop's
         // voltage transient is faster than the logger): else 1.17 times the noise on the
@@ -449,6 +449,12 @@ fn a_logger_slower_than_a_fast_control_loop() {
         ("amplifier_lag", 128, PdFast, 2e3, None, &["a_magnet"], true, Some(18.0)),
         // A listed limit: its gain would be 1; uncorrected, no effect is named.
         ("none", 3, FlShipped, 2e3, None, &[], false, None),
+        // At 5 kHz the base model's misfit looks like a Hall noise with a 16 Hz corner (seed
+        // 3), or the best candidate's residuals wander by 0.003 of what the voltage drives
+        // (seed 4): no correction either, and no effect named (were a 5 ms amplifier lag and
+        // a second track mode).
+        ("none", 3, FlShipped, 5e3, None, &[], false, None),
+        ("none", 4, FlShipped, 5e3, None, &[], false, None),
     ];
     let out: Vec<_> = cases
         .par_iter()

@@ -1319,6 +1319,17 @@ pub const UNLOGGED_FLUX_MIN: f64 = 3.0;
 /// `w` (more is a model error, such as an amplifier lag, whose misfit of a rough voltage also
 /// wanders: it is to be found, not followed).
 pub const UNLOGGED_WALK_MAX: f64 = 3.0;
+/// ... and at least this many times `w`: far less, the flux does not follow the voltage
+/// between the samples — a flux loop running between them holds it, and the logged voltage's
+/// sample-to-sample content is that loop's answer to the Hall noise (the shipped FL at 2.5 and
+/// 5 kHz: 0.003, judged on a candidate with a second track mode, whose window states take up
+/// the base model's walk; a correction of gain 0.1 then named that mode on effect-free records).
+pub const UNLOGGED_WALK_MIN: f64 = 0.01;
+/// ... and where the Hall noise model's corner is above `1/T`: a "noise" slower than a window
+/// is the base model's misfit, which the correction would follow (the shipped FL at 5 kHz, an
+/// effect-free record: σ_B 6.1 mT, AR 0.98, a 16 Hz corner; the correction at gain 0.21 then
+/// named a 5 ms amplifier lag and a second track mode).
+///
 /// ... and where the gain is at most this: above, the flux is all but set by each reading,
 /// the logged voltage does not carry it from one sample to the next, and an effect of the coil
 /// circuit has nothing to be compared with (the shipped FL below 10 kHz, gain 1.000: an
@@ -1333,8 +1344,9 @@ struct FluxGate {
     unlogged_flux: f64,
     /// The correction's gain where it is made: the voltage between the logged samples moves
     /// the flux over a window by more than [`UNLOGGED_FLUX_MIN`] times the Hall noise, the
-    /// residuals' walk is at most [`UNLOGGED_WALK_MAX`] times what it can drive, and the gain
-    /// at most [`FLUX_GAIN_MAX`].
+    /// residuals' walk is between [`UNLOGGED_WALK_MIN`] and [`UNLOGGED_WALK_MAX`] times what it
+    /// can drive, the Hall noise's corner above one per window, and the gain at most
+    /// [`FLUX_GAIN_MAX`].
     gain: Option<f64>,
 }
 
@@ -1342,7 +1354,13 @@ fn flux_gate(m: &Model, d: &Data, hall: &noise::ChannelNoise) -> FluxGate {
     let walk = unlogged_walk(m, d);
     let unlogged_flux = (walk * d.setup.len as f64 * d.rec.dt).sqrt() / hall.sigma;
     let gain = shoot::flux_gain(hall, d.rec.dt);
-    let made = gain > 0.0 && gain <= FLUX_GAIN_MAX && unlogged_flux > UNLOGGED_FLUX_MIN && hall.q <= UNLOGGED_WALK_MAX * walk;
+    let window = d.setup.len as f64 * d.rec.dt;
+    let made = gain > 0.0
+        && gain <= FLUX_GAIN_MAX
+        && unlogged_flux > UNLOGGED_FLUX_MIN
+        && hall.q <= UNLOGGED_WALK_MAX * walk
+        && hall.q >= UNLOGGED_WALK_MIN * walk
+        && hall.corner(d.rec.dt) * window >= 1.0;
     FluxGate { unlogged_flux, gain: made.then_some(gain) }
 }
 
