@@ -447,12 +447,15 @@ fn a_logger_slower_than_a_fast_control_loop() {
         // samples drives (no correction, held-out rho 24), the lag's (the acceptance matrix's
         // seed 128 of draw 2026) do not: the record is diagnosed again with the correction.
         ("amplifier_lag", 128, PdFast, 2e3, None, &["a_magnet"], true, Some(18.0)),
-        // A listed limit: its gain would be 1; uncorrected, no effect is named.
+        // Its gain would be 1: the flux is held instead (a_flux_loop_faster_than_the_logger_
+        // holds_the_flux), no effect named.
         ("none", 3, FlShipped, 2e3, None, &[], false, None),
         // At 5 kHz the base model's misfit looks like a Hall noise with a 16 Hz corner (seed
-        // 3), or the best candidate's residuals wander by 0.003 of what the voltage drives
-        // (seed 4): no correction either, and no effect named (were a 5 ms amplifier lag and
-        // a second track mode).
+        // 3: no correction, `unexplained`); on seed 4 the gain would be 1 and the flux is
+        // held (`none`; before the gate's floor on the walk, the pass judged on the best
+        // candidate, whose residuals wander by 0.003 of what the voltage drives, made the
+        // correction). Neither names an effect (were a 5 ms amplifier lag and a second track
+        // mode, or that mode).
         ("none", 3, FlShipped, 5e3, None, &[], false, None),
         ("none", 4, FlShipped, 5e3, None, &[], false, None),
     ];
@@ -514,6 +517,80 @@ fn a_logger_slower_than_a_fast_control_loop() {
         for (name, t) in &s.effect_params {
             match dg.effects[0].params.iter().find(|p| &p.name == name) {
                 Some(p) if ((p.value - t) / t).abs() < tolerance => {}
+                p => wrong.push(format!("{what}: {name} fitted {:?}, true {t:e}", p.map(|p| p.value))),
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+/// The shipped FL (flux loop 2000 V/T at 10 kHz) logged at 2 and 2.5 kHz: the voltage between
+/// the logger's samples moves the flux by more than the Hall sensor resolves from one sample to
+/// the next (a correction's gain would be 1), so the Hall reading is taken as the model's flux
+/// (`Data::hold_flux`). The effects that the record can still show are named with their
+/// values; an effect between the voltage and the flux (a coil resistance) cannot be seen, is
+/// not fitted, and the report says so; the effect-free records are `none` (all were
+/// `unexplained` before, the base model at 12–38 times the noise).
+#[test]
+fn a_flux_loop_faster_than_the_logger_holds_the_flux() {
+    let cases: [(&str, u64, f64); 8] = [
+        ("none", 3, 2e3),
+        ("none", 307, 2.5e3),
+        ("flux_leakage", 201, 2e3),
+        ("core_reluctance", 202, 2e3),
+        ("sensor_bias", 206, 2e3),
+        ("mass_offset", 207, 2e3),
+        ("hall_gain", 211, 2e3),
+        ("coil_resistance", 214, 2e3),
+    ];
+    let out: Vec<_> = cases
+        .par_iter()
+        .map(|&(effect, seed, rate)| {
+            let o = synth::Options {
+                effect: effect.into(),
+                seed,
+                duration: (DURATION * (1e4 / rate).sqrt()).round(),
+                controller: synth::Controller::FlShipped,
+                logger: synth::DataLogger { rate, drop: Vec::new() },
+                ..Default::default()
+            };
+            let s = synth::synth(&o).unwrap_or_else(|e| panic!("{effect}: {e}"));
+            let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|e| panic!("{effect}: {e}"));
+            (s, dg)
+        })
+        .collect();
+    let mut wrong = Vec::new();
+    for (&(effect, seed, rate), (s, dg)) in cases.iter().zip(&out) {
+        let what = format!("{effect} seed {seed} {rate} Hz");
+        println!(
+            "{what}: {} ({}); truth {:?}; rho {:.2} -> {:.2}",
+            dg.effect,
+            dg.reason,
+            s.effect_params,
+            dg.base_rho_holdout,
+            dg.rho_holdout_after()
+        );
+        if !dg.flux_held {
+            wrong.push(format!("{what}: the flux is not held (gain {})", dg.flux_gain));
+        }
+        // Not fitted where the flux is held: the record cannot show it.
+        let hidden = diagnose::candidates::VOLTAGE_TO_FLUX.contains(&effect);
+        if hidden {
+            if dg.candidates.iter().any(|c| c.effect == effect) {
+                wrong.push(format!("{what}: {effect} was fitted"));
+            }
+            if dg.effect != "none" {
+                wrong.push(format!("{what}: {} named for an effect the record cannot show", dg.effect));
+            }
+            continue;
+        }
+        if dg.effect != effect {
+            wrong.push(format!("{what}: {} ({})", dg.effect, dg.reason));
+            continue;
+        }
+        for (name, t) in &s.effect_params {
+            match dg.effects.first().and_then(|e| e.params.iter().find(|p| &p.name == name)) {
+                Some(p) if ((p.value - t) / t).abs() < 0.01 => {}
                 p => wrong.push(format!("{what}: {name} fitted {:?}, true {t:e}", p.map(|p| p.value))),
             }
         }

@@ -78,6 +78,12 @@ impl HallSensor {
     pub fn reading(&self, b_t: f64) -> f64 {
         self.gain * b_t + self.offset
     }
+
+    /// The true flux density a reading stands for (the reading's relation inverted) [T].
+    #[inline]
+    pub fn true_flux(&self, reading: f64) -> f64 {
+        (reading - self.offset) / self.gain
+    }
 }
 
 /// Accelerometer (the magnet's absolute vertical acceleration, downward positive) parameters.

@@ -27,6 +27,17 @@ pub const EFFECTS: [&str; 15] = [
     "amplifier_lag",
 ];
 
+/// The effects seen only between the coil voltage and the flux (eq 6): where the flux is held
+/// to the Hall reading (`shoot::Data::hold_flux`) the record cannot tell them.
+pub const VOLTAGE_TO_FLUX: [&str; 2] = ["coil_resistance", "amplifier_lag"];
+/// ... and those fitted there towards the Hall noise instead: a held flux carries the
+/// reading's noise into every prediction (0.066 m/s² of the acceleration under the shipped FL
+/// at 2 kHz, 3 times the accelerometer's), and a parameter that scales the prediction's
+/// response to it — the accelerometer's gain, the eddy-current branch (the readings' slope) —
+/// gains by attenuating it (errors in variables: an accelerometer gain of 0.75 named on a
+/// coil-resistance record, ΔBIC −1423; −953 on an effect-free one).
+pub const INPUT_NOISE_ATTENUATORS: [&str; 2] = ["accel_gain", "eddy_current"];
+
 /// A fitted parameter (internal coordinates; see `Candidate::physical`).
 #[derive(Debug, Clone)]
 pub struct Param {

@@ -167,6 +167,8 @@ pub struct Diagnosis {
     pub setup: Setup,
     /// The flux correction's gain at each logged sample ([`shoot::flux_gain`]).
     pub flux_gain: f64,
+    /// The flux held to the Hall reading ([`Data::hold_flux`]).
+    pub flux_held: bool,
     /// [`unlogged_flux`] of the record.
     pub unlogged_flux: f64,
     /// The candidate on whose residuals the flux correction was judged, where not the base
@@ -230,6 +232,9 @@ impl Diagnosis {
         }
         let mut d = Data::with_noise(rec, self.setup, noise);
         d.flux_gain = self.flux_gain;
+        if self.flux_held {
+            d.hold_flux();
+        }
         let samples = |r: &[(f64, f64)]| r.iter().map(|&(a, b)| ((a / self.dt).round() as usize, (b / self.dt).round() as usize)).collect();
         d.excluded = samples(&self.excluded);
         d.transients = samples(&self.transients);
@@ -1334,7 +1339,8 @@ pub const UNLOGGED_WALK_MIN: f64 = 0.01;
 /// the logged voltage does not carry it from one sample to the next, and an effect of the coil
 /// circuit has nothing to be compared with (the shipped FL below 10 kHz, gain 1.000: an
 /// amplifier lag of 5 ms, a smoothing of a logged voltage that is mostly sensor noise
-/// through the flux loop, was named on effect-free records); the record stays uncorrected.
+/// through the flux loop, was named on effect-free records). The flux is held to the Hall
+/// reading instead ([`Data::hold_flux`]), and those effects are not fitted.
 pub const FLUX_GAIN_MAX: f64 = 0.9;
 
 /// Whether a record's windows get the flux correction, judged on the Hall noise model `hall`
@@ -1348,6 +1354,9 @@ struct FluxGate {
     /// can drive, the Hall noise's corner above one per window, and the gain at most
     /// [`FLUX_GAIN_MAX`].
     gain: Option<f64>,
+    /// The flux is held to the Hall reading instead ([`Data::hold_flux`]): the same
+    /// conditions, but a gain above [`FLUX_GAIN_MAX`].
+    held: bool,
 }
 
 fn flux_gate(m: &Model, d: &Data, hall: &noise::ChannelNoise) -> FluxGate {
@@ -1355,13 +1364,13 @@ fn flux_gate(m: &Model, d: &Data, hall: &noise::ChannelNoise) -> FluxGate {
     let unlogged_flux = (walk * d.setup.len as f64 * d.rec.dt).sqrt() / hall.sigma;
     let gain = shoot::flux_gain(hall, d.rec.dt);
     let window = d.setup.len as f64 * d.rec.dt;
-    let made = gain > 0.0
-        && gain <= FLUX_GAIN_MAX
+    let walks = gain > 0.0
         && unlogged_flux > UNLOGGED_FLUX_MIN
         && hall.q <= UNLOGGED_WALK_MAX * walk
         && hall.q >= UNLOGGED_WALK_MIN * walk
         && hall.corner(d.rec.dt) * window >= 1.0;
-    FluxGate { unlogged_flux, gain: made.then_some(gain) }
+    let made = walks && gain <= FLUX_GAIN_MAX;
+    FluxGate { unlogged_flux, gain: made.then_some(gain), held: walks && !made }
 }
 
 /// [`flux_gate`] judged on the Hall noise model of `m`'s residuals (every
@@ -1419,6 +1428,9 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
         // Windows that stand out in the candidate's residuals (under their own noise model;
         // its predictions counted with the first pass's).
         let mut d = Data::new(rec);
+        if first.flux_held {
+            d.hold_flux();
+        }
         d.predictions = d1.predictions.clone();
         let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
         d.set_noise(noise_from_residuals(&d, &p));
@@ -1471,7 +1483,7 @@ fn regate_flux(
     opts: &Options,
     first: Diagnosis,
 ) -> Result<(Diagnosis, Option<PlantParams>), DiagnoseError> {
-    if first.effect != "unexplained" || first.flux_gain > 0.0 || !noise::random_walk_possible(rec.dt) {
+    if first.effect != "unexplained" || first.flux_gain > 0.0 || first.flux_held || !noise::random_walk_possible(rec.dt) {
         return Ok((first, None));
     }
     let best = first
@@ -1525,7 +1537,7 @@ fn diagnose_excluding(
     // third (the noise model needs a sample of the record, not all of it).
     let every = if rec.f_track_applied().is_some() { NOISE_SAMPLE_EVERY } else { 1 };
     let mut first = shoot::predict_every(&base_model, &d, 0, n, &setup, every);
-    let excluded = match preset {
+    let mut excluded = match preset.clone() {
         Some(r) => {
             d.excluded = r.clone();
             r
@@ -1547,6 +1559,21 @@ fn diagnose_excluding(
         None => flux_gate(&base_model, &d, &d.noise[Channel::B as usize]),
     };
     let (unlogged_flux, gain) = (gate.unlogged_flux, gate.gain);
+    if gate.held {
+        // With the flux held the base model's residuals are another's: the noise model from
+        // them, and the windows an unlogged disturbance spoils looked for again under it (the
+        // voltage's prediction missed everywhere, and no window stood out).
+        d.hold_flux();
+        first = shoot::predict_every(&base_model, &d, 0, n, &setup, every);
+        d.set_noise(noise_from_residuals(&d, &first));
+        if preset.is_none() && rec.f_track_applied().is_none() {
+            d.excluded.clear();
+            first = shoot::predict_every(&base_model, &d, 0, n, &setup, every);
+            excluded = d.exclude_unlogged(&first);
+        }
+        first = shoot::predict_every(&base_model, &d, 0, n, &setup, NOISE_SAMPLE_EVERY);
+        d.set_noise(noise_from_residuals(&d, &first));
+    }
     if let Some(gain) = gain {
         d.flux_gain = gain;
         d.exclude_setpoint_steps();
@@ -1585,7 +1612,10 @@ fn diagnose_excluding(
 
     // 3. Name.
     let t = Instant::now();
-    let lib = candidates::library(base, rec, n_fit);
+    let mut lib = candidates::library(base, rec, n_fit);
+    if d.flux_held {
+        lib.retain(|c| !candidates::VOLTAGE_TO_FLUX.contains(&c.effect) && !candidates::INPUT_NOISE_ATTENUATORS.contains(&c.effect));
+    }
     let pb = progress_bar(lib.len(), opts.progress, "fitting candidates");
     let chains: Vec<Chain> = lib.iter().map(|c| Chain { head: c, before: Vec::new() }).collect();
     let mut results = fit_round(&chains, base, &d, &windows, (base_bic, base_screen_bic), &pb);
@@ -1679,6 +1709,7 @@ fn diagnose_excluding(
         noise_models: d.channels.iter().map(|&c| (c, d.noise[c as usize])).collect(),
         setup,
         flux_gain: d.flux_gain,
+        flux_held: d.flux_held,
         unlogged_flux,
         flux_gated_by: None,
         sigma_u: d.sigma_u,

@@ -215,6 +215,9 @@ pub struct Data<'a> {
     /// Gain of the flux correction at each logged sample ([`flux_gain`]; 0: the window is a
     /// pure prediction from its initial state, as at a logger at the control rate).
     pub flux_gain: f64,
+    /// The flux held to the Hall reading ([`Data::hold_flux`]): the model's flux density is
+    /// the reading at every logged sample and linear between them, an input like the voltage.
+    pub flux_held: bool,
     /// Window predictions run on this record so far, by this data and its clones: the
     /// diagnosis's work in a unit the machine does not change.
     pub predictions: Arc<AtomicUsize>,
@@ -260,6 +263,7 @@ impl<'a> Data<'a> {
             excluded: Vec::new(),
             transients: Vec::new(),
             flux_gain: 0.0,
+            flux_held: false,
             predictions: Arc::default(),
         };
         d.set_noise(noise);
@@ -333,6 +337,16 @@ impl<'a> Data<'a> {
     /// Excluded ranges closer than this [samples] are one ([`OUTLIER_BRIDGE`]).
     pub fn bridge(&self) -> usize {
         (OUTLIER_BRIDGE / self.rec.dt).round() as usize
+    }
+
+    /// Takes the Hall reading as the model's flux density, at every logged sample and linear
+    /// between them (the voltage in the coil equation is the one that drives that flux): where
+    /// a flux loop running between the logger's samples holds the flux, the logged voltage
+    /// does not carry it from one sample to the next, the flux is an input of the comparison
+    /// and the Hall channel is no longer compared.
+    pub fn hold_flux(&mut self) {
+        self.flux_held = true;
+        self.channels.retain(|&c| c != Channel::B);
     }
 
     /// Where the flux is corrected (a logger slower than the control loop, and a voltage
@@ -526,6 +540,17 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], uc: O
                 x[W_DOT] = v[k];
             }
         }
+        if d.flux_held && rec.b[k].is_finite() {
+            // The flux held to the reading ([`Data::hold_flux`]), and the voltage that drives
+            // it to the next one (the coil equation is linear in the voltage).
+            x[B] = m.hall.true_flux(rec.b[k]);
+            if let Some(&b1) = rec.b.get(k + 1).filter(|b| b.is_finite()) {
+                let slope = (m.hall.true_flux(b1) - x[B]) / rec.dt;
+                let i_m = rig.current(&x);
+                let (r0, r1) = (rig.flux_rate(0.0, i_m), rig.flux_rate(1.0, i_m));
+                inp.u = (slope - r0) / (r1 - r0);
+            }
+        }
         let (current, a_magnet) = if out.every_sample || (k - k0).is_multiple_of(setup.stride) {
             let o = kernel.outputs(&x, &inp, inp.u, Contact::Free);
             (o.current, o.a_magnet)
@@ -538,18 +563,20 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], uc: O
         }
         if d.flux_gain > 0.0 && rec.b[k].is_finite() {
             // The flux corrected towards the Hall reading ([`flux_gain`]).
-            let b = (rec.b[k] - m.hall.offset) / m.hall.gain;
-            x[B] += d.flux_gain * (b - x[B]);
+            x[B] += d.flux_gain * (m.hall.true_flux(rec.b[k]) - x[B]);
         }
         let (du, df) = if setup.u_linear { (rec.u[k + 1] - rec.u[k], rec.f_track_at(k + 1) - rec.f_track_at(k)) } else { (0.0, 0.0) };
         for s in 0..setup.substeps {
             if setup.u_linear {
-                // The inputs at the substep's middle, linear between the logged samples.
+                // The inputs at the substep's middle, linear between the logged samples (the
+                // voltage of a held flux is the one that drives it, above).
                 let f = (s as f64 + 0.5) / setup.substeps as f64;
-                inp.u = rec.u[k] + du * f;
+                if !d.flux_held {
+                    inp.u = rec.u[k] + du * f;
+                }
                 inp.f_track = rec.f_track_at(k) + df * f;
             }
-            let v = match uc {
+            let v = match uc.filter(|_| !d.flux_held) {
                 // Amplifier lag: the coil voltage at the RK4 stage times, by the lag's exact
                 // response from the sample's coil voltage (the command held or linear).
                 Some(uc) => {

@@ -117,6 +117,14 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             ));
         }
     }
+    if diag.flux_held {
+        s.push_str(&format!(
+            "The logger is slower than the control loop, and the voltage between its samples moves the flux by more than the Hall sensor resolves from one sample to the next (a correction's gain would be above {}): a flux loop running faster than the logger sets the flux. The Hall reading was therefore taken as the model's flux at every sample (linear between samples, the coil voltage the one that drives it), an input like the voltage, and the Hall channel was not compared. **What this record cannot show:** the effects between the voltage and the flux ({}), and those a noisy flux input biases ({}); they were not fitted, and `none` means none of the others.\n\n",
+            super::super::FLUX_GAIN_MAX,
+            super::super::candidates::VOLTAGE_TO_FLUX.join(", "),
+            super::super::candidates::INPUT_NOISE_ATTENUATORS.join(", ")
+        ));
+    }
     s.push_str("NRMSE: per channel RMS(prediction − measurement) / std(measurement) over the held-out part. A channel the effect does not touch stays at its noise floor (σ / std) before and after, so the headline is the channel where the disagreement sits. Noise σ is estimated from the record: from third differences of the base model's residuals (a first-order noise spectrum, plus a random walk of the unlogged voltage where the logger is slower than the control).\n\n");
     s.push_str("![measured, base and updated on the held-out part](compare.png)\n\n");
     s.push_str("## How the model was compared with the record\n\n");
