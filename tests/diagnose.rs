@@ -451,11 +451,11 @@ fn a_logger_slower_than_a_fast_control_loop() {
         // holds_the_flux), no effect named.
         ("none", 3, FlShipped, 2e3, None, &[], false, None),
         // At 5 kHz the base model's misfit looks like a Hall noise with a 16 Hz corner (seed
-        // 3: no correction, `unexplained`); on seed 4 the gain would be 1 and the flux is
-        // held (`none`; before the gate's floor on the walk, the pass judged on the best
-        // candidate, whose residuals wander by 0.003 of what the voltage drives, made the
-        // correction). Neither names an effect (were a 5 ms amplifier lag and a second track
-        // mode, or that mode).
+        // 3: no correction, but it wanders as the unlogged voltage drives: held, `none`); on
+        // seed 4 the gain would be 1 and the flux is held (`none`; before the gate's floor on
+        // the walk, the pass judged on the best candidate, whose residuals wander by 0.003 of
+        // what the voltage drives, made the correction). Neither names an effect (were a 5 ms
+        // amplifier lag and a second track mode, or that mode).
         ("none", 3, FlShipped, 5e3, None, &[], false, None),
         ("none", 4, FlShipped, 5e3, None, &[], false, None),
     ];
@@ -524,7 +524,7 @@ fn a_logger_slower_than_a_fast_control_loop() {
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
-/// The shipped FL (flux loop 2000 V/T at 10 kHz) logged at 2 and 2.5 kHz: the voltage between
+/// The shipped FL (flux loop 2000 V/T at 10 kHz) logged at 2, 2.5 and 5 kHz: the voltage between
 /// the logger's samples moves the flux by more than the Hall sensor resolves from one sample to
 /// the next (a correction's gain would be 1), so the Hall reading is taken as the model's flux
 /// (`Data::hold_flux`). The effects that the record can still show are named with their
@@ -533,9 +533,13 @@ fn a_logger_slower_than_a_fast_control_loop() {
 /// `unexplained` before, the base model at 12–38 times the noise).
 #[test]
 fn a_flux_loop_faster_than_the_logger_holds_the_flux() {
-    let cases: [(&str, u64, f64); 8] = [
+    let cases: [(&str, u64, f64); 10] = [
         ("none", 3, 2e3),
         ("none", 307, 2.5e3),
+        // At 5 kHz the base model's Hall residuals look like a slow noise (a corner under one
+        // per window) that wanders as the unlogged voltage drives: held too.
+        ("none", 313, 5e3),
+        ("flux_leakage", 216, 5e3),
         ("flux_leakage", 201, 2e3),
         ("core_reluctance", 202, 2e3),
         ("sensor_bias", 206, 2e3),

@@ -1364,13 +1364,32 @@ fn flux_gate(m: &Model, d: &Data, hall: &noise::ChannelNoise) -> FluxGate {
     let unlogged_flux = (walk * d.setup.len as f64 * d.rec.dt).sqrt() / hall.sigma;
     let gain = shoot::flux_gain(hall, d.rec.dt);
     let window = d.setup.len as f64 * d.rec.dt;
-    let walks = gain > 0.0
-        && unlogged_flux > UNLOGGED_FLUX_MIN
-        && hall.q <= UNLOGGED_WALK_MAX * walk
-        && hall.q >= UNLOGGED_WALK_MIN * walk
-        && hall.corner(d.rec.dt) * window >= 1.0;
+    if hall.corner(d.rec.dt) * window < 1.0 {
+        return slow_hall_gate(d, hall, walk, window);
+    }
+    let walks = gain > 0.0 && unlogged_flux > UNLOGGED_FLUX_MIN && hall.q <= UNLOGGED_WALK_MAX * walk && hall.q >= UNLOGGED_WALK_MIN * walk;
     let made = walks && gain <= FLUX_GAIN_MAX;
     FluxGate { unlogged_flux, gain: made.then_some(gain), held: walks && !made }
+}
+
+/// [`flux_gate`] where the Hall residuals' noise model has its corner below one per window: a
+/// "noise" slower than a window is no sensor's, and no correction is made (it would follow the
+/// misfit). Where its AR(1) innovations and random walk together wander as the voltage
+/// between the samples drives (within [`UNLOGGED_WALK_MIN`] and [`UNLOGGED_WALK_MAX`] times
+/// `w`), and that voltage moves the flux over a window by more than [`UNLOGGED_FLUX_MIN`]
+/// times the Hall sensor's own noise (the measurement's estimate: the model's σ is the
+/// misfit's), it is the flux loop's bounded walk between the logger's samples, and the flux is
+/// held (the shipped FL at 5 kHz: σ_B 6–9 mT, AR 0.95–0.98).
+fn slow_hall_gate(d: &Data, hall: &noise::ChannelNoise, walk: f64, window: f64) -> FluxGate {
+    let dt = d.rec.dt;
+    if walk == 0.0 {
+        return FluxGate { unlogged_flux: 0.0, gain: None, held: false };
+    }
+    let q = hall.q + hall.sigma * hall.sigma * (1.0 - hall.a * hall.a) / dt;
+    let sensor = noise::estimate(&[&d.rec.b], dt, Channel::B.sigma_floor()).map_or(hall.sigma, |n| n.sigma.min(hall.sigma));
+    let unlogged_flux = (walk * window).sqrt() / sensor;
+    let held = unlogged_flux > UNLOGGED_FLUX_MIN && q <= UNLOGGED_WALK_MAX * walk && q >= UNLOGGED_WALK_MIN * walk;
+    FluxGate { unlogged_flux, gain: None, held }
 }
 
 /// [`flux_gate`] judged on the Hall noise model of `m`'s residuals (every

@@ -69,7 +69,7 @@ impl Channel {
         }
     }
     /// Floor of the noise estimate (a noise-free channel would otherwise divide by zero).
-    fn sigma_floor(self) -> f64 {
+    pub fn sigma_floor(self) -> f64 {
         match self {
             Channel::Gap | Channel::Z => 1e-8,
             Channel::B => 1e-6,
