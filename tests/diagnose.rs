@@ -926,8 +926,8 @@ fn updated_fmu_carries_the_fitted_parameters() {
 /// the logger's rate (1, 2, 5, 10 kHz), the noise (white, or low-passed at 300 or 500 Hz) and
 /// a channel left out (none, the track states, the impact force, the accelerometer); 8 s at
 /// 10 kHz, longer at a slower logger (8 s × √(10 kHz / rate): 25 s at 1 kHz). Left out of the
-/// draw are the combinations docs/diagnosis.md lists as limits: the shipped FL at 1 and 5 kHz
-/// and, at 2 kHz (its flux held to the Hall reading), the effects such a record cannot show,
+/// draw are the combinations docs/diagnosis.md lists as limits: the shipped FL at 1 kHz and,
+/// at 2 and 5 kHz (its flux held to the Hall reading), the effects such a record cannot show,
 /// a track effect without the track states below 10 kHz, an accelerometer effect without the
 /// accelerometer. Asserted: every condition drawn at least once, no effect-free
 /// record named, the median held-out NRMSE after / before at most 1/3, and the records with
@@ -982,7 +982,7 @@ fn acceptance_matrix_over_random_rig_conditions() {
                     drop: drops[pick(&mut rng, 4)],
                     effect: effect.clone(),
                 };
-                let limit = (c.controller == FlShipped && (c.rate == 1e3 || c.rate == 5e3 || (c.rate < 1e4 && unseen_held)))
+                let limit = (c.controller == FlShipped && (c.rate == 1e3 || (c.rate < 1e4 && unseen_held)))
                     || (track && c.drop.contains(&"z_track") && c.rate < 1e4)
                     || (accel && c.drop.contains(&"a_magnet"));
                 if limit {

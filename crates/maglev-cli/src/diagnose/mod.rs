@@ -206,6 +206,19 @@ impl Diagnosis {
     pub fn rho_holdout_after(&self) -> f64 {
         self.rho_after.map_or(self.base_rho_holdout, |r| r.1)
     }
+    /// The library effects not fitted because the record cannot show them: where the flux is
+    /// held, those between the voltage and the flux; where it is held or corrected with a gain
+    /// above [`NOISY_FLUX_GAIN`], those a noisy flux input biases.
+    pub fn not_fitted(&self) -> Vec<&'static str> {
+        let mut v: Vec<&'static str> = Vec::new();
+        if self.flux_held {
+            v.extend(candidates::VOLTAGE_TO_FLUX);
+        }
+        if self.flux_held || self.flux_gain > NOISY_FLUX_GAIN {
+            v.extend(candidates::INPUT_NOISE_ATTENUATORS);
+        }
+        v
+    }
     /// The channels that carried the decision: those whose held-out NRMSE the updated model
     /// lowers by more than 10 %, with the factor (before / after), largest first; empty when
     /// nothing was named.
@@ -1343,6 +1356,13 @@ pub const UNLOGGED_WALK_MIN: f64 = 0.01;
 /// reading instead ([`Data::hold_flux`]), and those effects are not fitted.
 pub const FLUX_GAIN_MAX: f64 = 0.9;
 
+/// Where the flux correction's gain is above this, the flux is mostly the reading and the
+/// reading's noise enters the predictions as where it is held: the effects that it biases
+/// ([`candidates::INPUT_NOISE_ATTENUATORS`]) are not fitted (the shipped FL at 5 kHz with 500 Hz
+/// sensor noise, gain 0.82: an accelerometer gain named beside a gap-sensor gain; the fast PD
+/// at 1 kHz, where an accelerometer gain is to be found, 0.54–0.67).
+pub const NOISY_FLUX_GAIN: f64 = 0.75;
+
 /// Whether a record's windows get the flux correction, judged on the Hall noise model `hall`
 /// estimated from the residuals of the model `m`.
 struct FluxGate {
@@ -1631,9 +1651,12 @@ fn diagnose_excluding(
 
     // 3. Name.
     let t = Instant::now();
-    let mut lib = candidates::library(base, rec, n_fit);
+    let mut lib = candidates::library(base, rec, n_fit, d.flux_gain > 0.0);
     if d.flux_held {
         lib.retain(|c| !candidates::VOLTAGE_TO_FLUX.contains(&c.effect) && !candidates::INPUT_NOISE_ATTENUATORS.contains(&c.effect));
+    }
+    if d.flux_gain > NOISY_FLUX_GAIN {
+        lib.retain(|c| !candidates::INPUT_NOISE_ATTENUATORS.contains(&c.effect));
     }
     let pb = progress_bar(lib.len(), opts.progress, "fitting candidates");
     let chains: Vec<Chain> = lib.iter().map(|c| Chain { head: c, before: Vec::new() }).collect();

@@ -300,10 +300,12 @@ pub struct Method {
     /// `unexplained` (null: judged on the base model's).
     pub flux_correction_judged_on: Option<String>,
     /// The Hall reading taken as the model's flux (an input; the Hall channel not compared)
-    /// where the gain would be above `flux_gain_max`: the effects in `not_fitted_flux_held`
-    /// were not looked for.
+    /// where the gain would be above `flux_gain_max`.
     pub flux_held: bool,
-    pub not_fitted_flux_held: Vec<&'static str>,
+    /// The library effects not looked for because the record cannot show them (where the
+    /// flux is held, or corrected with a gain above `noisy_flux_gain`).
+    pub not_fitted: Vec<&'static str>,
+    pub noisy_flux_gain: f64,
     pub unlogged_flux_min: f64,
     /// The correction is made where the base model's Hall residuals wander by at most this
     /// many times what the unlogged voltage can drive.
@@ -403,16 +405,13 @@ fn method(diag: &Diagnosis) -> Method {
         flux_correction_gain: diag.flux_gain,
         flux_correction_judged_on: diag.flux_gated_by.clone(),
         flux_held: diag.flux_held,
-        not_fitted_flux_held: if diag.flux_held {
-            crate::diagnose::candidates::VOLTAGE_TO_FLUX.iter().chain(&crate::diagnose::candidates::INPUT_NOISE_ATTENUATORS).copied().collect()
-        } else {
-            Vec::new()
-        },
+        not_fitted: diag.not_fitted(),
+        noisy_flux_gain: crate::diagnose::NOISY_FLUX_GAIN,
         unlogged_flux_min: crate::diagnose::UNLOGGED_FLUX_MIN,
         unlogged_walk_max: crate::diagnose::UNLOGGED_WALK_MAX,
         unlogged_walk_min: crate::diagnose::UNLOGGED_WALK_MIN,
         flux_gain_max: crate::diagnose::FLUX_GAIN_MAX,
-        flux_correction: "where the logger is slower than the control loop and the voltage between its samples (sigma_u from second differences, through the coil: sigma_u dt / (N S) sqrt(window samples)) can move the flux over a window by more than unlogged_flux_min times the Hall sensor's noise, and the base model's Hall residuals wander as a random walk by at most unlogged_walk_max times what that voltage can drive (more is a model error to be found) and at least unlogged_walk_min times (less: a flux loop between the samples holds the flux), with a Hall noise corner above one per window (a slower 'noise' is a misfit), and the gain is at most flux_gain_max (above it the flux is all but set by each reading and the coil circuit has nothing to be compared with), each window's flux moves towards the Hall reading at every sample by the steady-state Kalman gain of the random walk the base model's Hall residuals show (or, where those wander by more and the record is otherwise unexplained, the best candidate's: flux_correction_judged_on, the record then diagnosed again with the correction); the residuals are then the readings against the flux predicted from the sample before. Where the same conditions hold but the gain is above flux_gain_max, the flux is held instead (flux_held): the Hall reading is the model's flux at every sample and linear between them, the coil voltage the one that drives it, the Hall channel is not compared, and the effects between the voltage and the flux and those a noisy flux input biases (not_fitted_flux_held) are not fitted",
+        flux_correction: "where the logger is slower than the control loop and the voltage between its samples (sigma_u from second differences, through the coil: sigma_u dt / (N S) sqrt(window samples)) can move the flux over a window by more than unlogged_flux_min times the Hall sensor's noise, and the base model's Hall residuals wander as a random walk by at most unlogged_walk_max times what that voltage can drive (more is a model error to be found) and at least unlogged_walk_min times (less: a flux loop between the samples holds the flux), with a Hall noise corner above one per window (a slower 'noise' is a misfit), and the gain is at most flux_gain_max (above it the flux is all but set by each reading and the coil circuit has nothing to be compared with), each window's flux moves towards the Hall reading at every sample by the steady-state Kalman gain of the random walk the base model's Hall residuals show (or, where those wander by more and the record is otherwise unexplained, the best candidate's: flux_correction_judged_on, the record then diagnosed again with the correction); the residuals are then the readings against the flux predicted from the sample before. Where the same conditions hold but the gain is above flux_gain_max, the flux is held instead (flux_held): the Hall reading is the model's flux at every sample and linear between them, the coil voltage the one that drives it, the Hall channel is not compared, and the effects between the voltage and the flux and those a noisy flux input biases are not fitted (not_fitted; the latter also where the correction's gain is above noisy_flux_gain)",
     }
 }
 

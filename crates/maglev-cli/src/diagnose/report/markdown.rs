@@ -109,6 +109,12 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             "The logger is slower than the control loop and the voltage between its samples can move the flux over a window by {:.1} times the Hall sensor's noise: each window's flux was corrected towards the Hall reading at every sample (gain {:.3}, the steady-state Kalman gain of the random walk in the base model's Hall residuals), and the residuals are the readings against the flux predicted from the sample before.\n\n",
             diag.unlogged_flux, diag.flux_gain
         ));
+        if diag.flux_gain > super::super::NOISY_FLUX_GAIN {
+            s.push_str(&format!(
+                "At that gain the flux is mostly the reading, and the reading's noise enters every prediction: the effects it biases ({}) were not fitted.\n\n",
+                diag.not_fitted().join(", ")
+            ));
+        }
         if let Some(c) = &diag.flux_gated_by {
             s.push_str(&format!(
                 "The base model's Hall residuals wandered by more than that voltage can drive (a model error), and without the correction the record was `unexplained`; the correction was judged on the residuals of the best candidate of that pass, {c}, and the record diagnosed again with it.
