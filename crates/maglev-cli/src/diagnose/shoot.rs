@@ -1602,6 +1602,45 @@ mod tests {
         }
     }
 
+    /// With the flux held (`Data::hold_flux`) the model's flux is the reading at every sample,
+    /// through the Hall sensor's gain and offset (its reading is then the record's), the Hall
+    /// channel is not compared, and the logged voltage does not enter: the same prediction of
+    /// every other channel with a voltage 40 V off.
+    #[test]
+    fn a_held_flux_is_the_reading_and_the_logged_voltage_does_not_enter() {
+        let mut m = PlantParams::base("rig-fitted").unwrap().model().unwrap();
+        m.hall = HallSensor { gain: 1.05, offset: 0.01 };
+        let mut rec = steady(2000);
+        rec.dt = 5e-4;
+        rec.time = (0..rec.time.len()).map(|k| k as f64 * rec.dt).collect();
+        // A flux swinging by 5 mT at 7 Hz around the operating point, read through the sensor.
+        rec.b = rec.time.iter().map(|t| m.hall.reading(0.152 + 5e-3 * (2.0 * std::f64::consts::PI * 7.0 * t).sin())).collect();
+        let setup = Setup::for_dt(rec.dt);
+        let predict_held = |rec: &Record| {
+            let mut d = Data::with_noise(rec, setup, [ChannelNoise::white(1.0); 6]);
+            d.hold_flux();
+            assert!(!d.channels.contains(&Channel::B), "the Hall channel is an input");
+            predict(&m, &d, 0, rec.len(), &setup)
+        };
+        let p = predict_held(&rec);
+        let mut compared = 0;
+        for (k, (&y, &b)) in p.y[Channel::B.index()].iter().zip(&rec.b).enumerate() {
+            if y.is_finite() {
+                assert!((y - b).abs() < 1e-12, "sample {k}: model reading {y} T, record {b} T");
+                compared += 1;
+            }
+        }
+        assert!(compared > rec.len() / 2, "{compared} samples predicted of {}", rec.len());
+        let mut off = rec.clone();
+        off.u.iter_mut().enumerate().for_each(|(k, u)| *u += if k % 2 == 0 { 40.0 } else { -40.0 });
+        let q = predict_held(&off);
+        for c in [Channel::Gap, Channel::I] {
+            for (k, (a, b)) in p.y[c.index()].iter().zip(&q.y[c.index()]).enumerate() {
+                assert!(a == b || (a.is_nan() && b.is_nan()), "{c:?} at sample {k}: {a} with the logged voltage, {b} with it 40 V off");
+            }
+        }
+    }
+
     /// The track estimate's spread is the stationary σ of a one-mode oscillator driven by the
     /// force error of the flux noise: `σ_w² = S₀ / (4 ζ ω³ m²)` for a white force of two-sided
     /// density `S₀ = σ_F² Δt` (σ_F = ∂F/∂B σ_B, the sample held), and for an AR(1) flux noise
