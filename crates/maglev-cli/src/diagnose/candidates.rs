@@ -336,9 +336,15 @@ fn guesses(base: &PlantParams, rec: &Record, n: usize) -> Guesses {
     Guesses { bias, l_core, sat_s, r, eq21, k19: median(k19), k16: median(k16), sensor }
 }
 
-/// The candidates for a record and base model (`n_fit`: samples of the fitting part;
-/// `flux_corrected`: the windows' flux is corrected towards the Hall reading).
-pub fn library(base: &PlantParams, rec: &Record, n_fit: usize, flux_corrected: bool) -> Vec<Candidate> {
+/// The longest amplifier lag [s] that only smooths the voltage between the control loop's
+/// updates at a logger slower than the loop: fitted so on effect-free records, 0.05–0.08 ms
+/// (the fast PD at 2–5 kHz) and 0.10 ms (the shipped FL at 5 kHz with 500 Hz sensor noise, its
+/// flux corrected at gain 0.82: named beside every hidden effect and alone on an effect-free
+/// record while half the logger's period, 0.10 ms, was the floor).
+pub const SMOOTHING_LAG_MAX: f64 = 1.5e-4;
+
+/// The candidates for a record and base model (`n_fit`: samples of the fitting part).
+pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate> {
     let g = guesses(base, rec, n_fit);
     let r0 = base.get("R");
     let m1 = base.get("m1");
@@ -483,18 +489,13 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize, flux_corrected: b
     // lag shorter than half its sample period only smooths the voltage between samples, which
     // the record does not contain (the fast PD's voltage is fitted so at 2–5 kHz with
     // 0.05–0.08 ms). A longer one is: a 0.54 ms lag at 2 kHz screens at 0.45 ms.
-    // Where the flux is pulled towards the Hall reading at every sample as well, a lag shorter
-    // than a sample period acts within the sample whose end the correction mostly erases: the
-    // shipped FL at 5 kHz with 500 Hz sensor noise (corrected at gain 0.82) was fitted 0.10 ms,
-    // the half-period floor, beside every hidden effect and alone on an effect-free record.
+    // And never below [`SMOOTHING_LAG_MAX`] there.
     if rec.dt > 1.5 * super::shoot::MAX_STEP {
-        let (floor, why) = if flux_corrected {
-            (rec.dt, "shorter than the logger's sample period where the flux is corrected towards each reading: not resolvable")
-        } else {
-            (0.5 * rec.dt, "shorter than half the logger's sample period: not resolvable from a log slower than the control loop")
-        };
         for c in v.iter_mut().filter(|c| c.effect == "amplifier_lag") {
-            c.params[0].resolvable = Some((floor, why));
+            c.params[0].resolvable = Some((
+                (0.5 * rec.dt).max(SMOOTHING_LAG_MAX),
+                "shorter than half the logger's sample period (or 0.15 ms): not resolvable from a log slower than the control loop",
+            ));
         }
     }
     if base.get("track_model") as i32 == 1 {

@@ -1651,7 +1651,7 @@ fn diagnose_excluding(
 
     // 3. Name.
     let t = Instant::now();
-    let mut lib = candidates::library(base, rec, n_fit, d.flux_gain > 0.0);
+    let mut lib = candidates::library(base, rec, n_fit);
     if d.flux_held {
         lib.retain(|c| !candidates::VOLTAGE_TO_FLUX.contains(&c.effect) && !candidates::INPUT_NOISE_ATTENUATORS.contains(&c.effect));
     }
