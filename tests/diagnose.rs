@@ -524,7 +524,7 @@ fn a_logger_slower_than_a_fast_control_loop() {
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
-/// The shipped FL (flux loop 2000 V/T at 10 kHz) logged at 2, 2.5 and 5 kHz: the voltage between
+/// The shipped FL (flux loop 2000 V/T at 10 kHz) logged at 1, 2, 2.5 and 5 kHz: the voltage between
 /// the logger's samples moves the flux by more than the Hall sensor resolves from one sample to
 /// the next (a correction's gain would be 1), so the Hall reading is taken as the model's flux
 /// (`Data::hold_flux`). The effects that the record can still show are named with their
@@ -533,9 +533,14 @@ fn a_logger_slower_than_a_fast_control_loop() {
 /// `unexplained` before, the base model at 12–38 times the noise).
 #[test]
 fn a_flux_loop_faster_than_the_logger_holds_the_flux() {
-    let cases: [(&str, u64, f64); 10] = [
+    let cases: [(&str, u64, f64); 12] = [
         ("none", 3, 2e3),
         ("none", 307, 2.5e3),
+        // At 1 kHz the base model's Hall residuals are white (2.7 mT) and show no walk,
+        // though the voltage between the samples could move the flux by 3.8 times that from
+        // one sample to the next: held too.
+        ("none", 512, 1e3),
+        ("flux_leakage", 501, 1e3),
         // At 5 kHz the base model's Hall residuals look like a slow noise (a corner under one
         // per window) that wanders as the unlogged voltage drives: held too.
         ("none", 313, 5e3),
@@ -926,8 +931,8 @@ fn updated_fmu_carries_the_fitted_parameters() {
 /// the logger's rate (1, 2, 5, 10 kHz), the noise (white, or low-passed at 300 or 500 Hz) and
 /// a channel left out (none, the track states, the impact force, the accelerometer); 8 s at
 /// 10 kHz, longer at a slower logger (8 s × √(10 kHz / rate): 25 s at 1 kHz). Left out of the
-/// draw are the combinations docs/diagnosis.md lists as limits: the shipped FL at 1 kHz and,
-/// at 2 and 5 kHz (its flux held to the Hall reading), the effects such a record cannot show,
+/// draw are the combinations docs/diagnosis.md lists as limits: the shipped FL below 10 kHz
+/// (its flux held to the Hall reading) with an effect such a record cannot show,
 /// a track effect without the track states below 10 kHz, an accelerometer effect without the
 /// accelerometer. Asserted: every condition drawn at least once, no effect-free
 /// record named, the median held-out NRMSE after / before at most 1/3, and the records with
@@ -982,7 +987,7 @@ fn acceptance_matrix_over_random_rig_conditions() {
                     drop: drops[pick(&mut rng, 4)],
                     effect: effect.clone(),
                 };
-                let limit = (c.controller == FlShipped && (c.rate == 1e3 || (c.rate < 1e4 && unseen_held)))
+                let limit = (c.controller == FlShipped && c.rate < 1e4 && unseen_held)
                     || (track && c.drop.contains(&"z_track") && c.rate < 1e4)
                     || (accel && c.drop.contains(&"a_magnet"));
                 if limit {

@@ -1356,6 +1356,28 @@ pub const UNLOGGED_WALK_MIN: f64 = 0.01;
 /// reading instead ([`Data::hold_flux`]), and those effects are not fitted.
 pub const FLUX_GAIN_MAX: f64 = 0.9;
 
+/// The flux is held, too, where the base model's Hall residuals show no walk (less than
+/// [`UNLOGGED_WALK_MIN`] times `w`) though the voltage between the samples could move the flux
+/// by more than this many times their σ from one sample to the next (`√(w Δt) / σ_B`): a flux
+/// loop holds the flux, its excursions decorrelated within a sample (the shipped FL at 1 kHz:
+/// white Hall residuals of 2.7 mT, 3.8; the other firmwares at 1 kHz 0.4–2.5, all with a walk).
+pub const HELD_DRIVE_MIN: f64 = 3.0;
+
+/// A flux loop that holds the flux keeps its voltage inside the amplifier's range: where at
+/// least this share of the logged samples sits at the voltage's extreme (within 0.1 %), the
+/// loop is in a limit cycle at its limits, and the flux is not held (an amplifier lag of 0.54
+/// ms under the fast PD at 1 kHz: 1.1 % of the samples at ±100 V, its Hall residuals white and
+/// no walk — held, the lag was not looked for and the answer was `none`; the shipped FL below
+/// 10 kHz: none at its extreme).
+pub const VOLTAGE_LIMIT_SHARE: f64 = 0.005;
+
+/// Whether [`VOLTAGE_LIMIT_SHARE`] of the logged voltage sits at its extreme.
+fn voltage_at_its_limit(rec: &Record) -> bool {
+    let max = rec.u.iter().fold(0.0f64, |m, u| m.max(u.abs()));
+    let at = rec.u.iter().filter(|u| u.abs() >= 0.999 * max).count();
+    max > 0.0 && at as f64 >= VOLTAGE_LIMIT_SHARE * rec.u.len() as f64
+}
+
 /// Where the flux correction's gain is above this, the flux is mostly the reading and the
 /// reading's noise enters the predictions as where it is held: the effects that it biases
 /// ([`candidates::INPUT_NOISE_ATTENUATORS`]) are not fitted (the shipped FL at 5 kHz with 500 Hz
@@ -1389,7 +1411,13 @@ fn flux_gate(m: &Model, d: &Data, hall: &noise::ChannelNoise) -> FluxGate {
     }
     let walks = gain > 0.0 && unlogged_flux > UNLOGGED_FLUX_MIN && hall.q <= UNLOGGED_WALK_MAX * walk && hall.q >= UNLOGGED_WALK_MIN * walk;
     let made = walks && gain <= FLUX_GAIN_MAX;
-    FluxGate { unlogged_flux, gain: made.then_some(gain), held: walks && !made }
+    // No walk at all where the voltage between the samples could move the flux by several
+    // times the residuals' spread from one sample to the next: a loop holds the flux, its
+    // excursions decorrelated within a sample.
+    let drive = (walk * d.rec.dt).sqrt() / hall.sigma;
+    let loop_held = hall.q < UNLOGGED_WALK_MIN * walk && drive > HELD_DRIVE_MIN;
+    let held = ((walks && !made) || loop_held) && !voltage_at_its_limit(d.rec);
+    FluxGate { unlogged_flux, gain: made.then_some(gain), held }
 }
 
 /// [`flux_gate`] where the Hall residuals' noise model has its corner below one per window: a
@@ -1408,7 +1436,10 @@ fn slow_hall_gate(d: &Data, hall: &noise::ChannelNoise, walk: f64, window: f64) 
     let q = hall.q + hall.sigma * hall.sigma * (1.0 - hall.a * hall.a) / dt;
     let sensor = noise::estimate(&[&d.rec.b], dt, Channel::B.sigma_floor()).map_or(hall.sigma, |n| n.sigma.min(hall.sigma));
     let unlogged_flux = (walk * window).sqrt() / sensor;
-    let held = unlogged_flux > UNLOGGED_FLUX_MIN && q <= UNLOGGED_WALK_MAX * walk && q >= UNLOGGED_WALK_MIN * walk;
+    let held = unlogged_flux > UNLOGGED_FLUX_MIN
+        && q <= UNLOGGED_WALK_MAX * walk
+        && q >= UNLOGGED_WALK_MIN * walk
+        && !voltage_at_its_limit(d.rec);
     FluxGate { unlogged_flux, gain: None, held }
 }
 
