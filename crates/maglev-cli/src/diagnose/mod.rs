@@ -1436,10 +1436,8 @@ fn slow_hall_gate(d: &Data, hall: &noise::ChannelNoise, walk: f64, window: f64) 
     let q = hall.q + hall.sigma * hall.sigma * (1.0 - hall.a * hall.a) / dt;
     let sensor = noise::estimate(&[&d.rec.b], dt, Channel::B.sigma_floor()).map_or(hall.sigma, |n| n.sigma.min(hall.sigma));
     let unlogged_flux = (walk * window).sqrt() / sensor;
-    let held = unlogged_flux > UNLOGGED_FLUX_MIN
-        && q <= UNLOGGED_WALK_MAX * walk
-        && q >= UNLOGGED_WALK_MIN * walk
-        && !voltage_at_its_limit(d.rec);
+    let held =
+        unlogged_flux > UNLOGGED_FLUX_MIN && q <= UNLOGGED_WALK_MAX * walk && q >= UNLOGGED_WALK_MIN * walk && !voltage_at_its_limit(d.rec);
     FluxGate { unlogged_flux, gain: None, held }
 }
 
