@@ -132,8 +132,7 @@ fn several_effects_are_named_with_their_parameters() {
         .par_iter()
         .map(|&(e, seed)| {
             let o = synth::Options { effect: e.into(), seed, duration: DURATION, ..Default::default() };
-            let s = synth::synth(&o).unwrap_or_else(|err| panic!("{e}: {err}"));
-            let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|err| panic!("{e}: {err}"));
+            let (s, dg) = synth_diagnosed(&o);
             (e, s, dg)
         })
         .collect();
@@ -180,8 +179,7 @@ fn records_without_the_channels_a_rig_does_not_log() {
         .map(|&(e, seed, drop)| {
             let logger = synth::DataLogger { drop: drop.iter().map(|c| c.to_string()).collect(), ..Default::default() };
             let o = synth::Options { effect: e.into(), seed, duration: DURATION, logger, ..Default::default() };
-            let s = synth::synth(&o).unwrap_or_else(|err| panic!("{e}: {err}"));
-            let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|err| panic!("{e}: {err}"));
+            let (s, dg) = synth_diagnosed(&o);
             (e, drop, s, dg)
         })
         .collect();
@@ -263,8 +261,7 @@ fn a_weight_that_stays_and_effects_that_stood_in() {
             let logger = synth::DataLogger { rate, drop: drop.iter().map(|c| c.to_string()).collect() };
             let o =
                 synth::Options { effect: e.into(), seed, duration, controller, noise_corner: Some(300.0), logger, ..Default::default() };
-            let s = synth::synth(&o).unwrap_or_else(|err| panic!("{e}: {err}"));
-            let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|err| panic!("{e}: {err}"));
+            let (s, dg) = synth_diagnosed(&o);
             (e, duration, s, dg)
         })
         .collect();
@@ -389,9 +386,7 @@ fn rig_like_records_coloured_noise_any_rate_any_firmware() {
                 set: k.set.iter().map(|(n, v)| (n.to_string(), *v)).collect(),
                 ..Default::default()
             };
-            let s = synth::synth(&o).unwrap_or_else(|e| panic!("{}: {e}", k.effect));
-            let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|e| panic!("{}: {e}", k.effect));
-            (s, dg)
+            synth_diagnosed(&o)
         })
         .collect();
     let mut wrong = Vec::new();
@@ -471,9 +466,7 @@ fn a_logger_slower_than_a_fast_control_loop() {
                 logger: synth::DataLogger { rate, drop: drop.iter().map(|c| c.to_string()).collect() },
                 ..Default::default()
             };
-            let s = synth::synth(&o).unwrap_or_else(|e| panic!("{effect}: {e}"));
-            let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|e| panic!("{effect}: {e}"));
-            (s, dg)
+            synth_diagnosed(&o)
         })
         .collect();
     let mut wrong = Vec::new();
@@ -563,9 +556,7 @@ fn a_flux_loop_faster_than_the_logger_holds_the_flux() {
                 logger: synth::DataLogger { rate, drop: Vec::new() },
                 ..Default::default()
             };
-            let s = synth::synth(&o).unwrap_or_else(|e| panic!("{effect}: {e}"));
-            let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|e| panic!("{effect}: {e}"));
-            (s, dg)
+            synth_diagnosed(&o)
         })
         .collect();
     let mut wrong = Vec::new();
@@ -605,6 +596,14 @@ fn a_flux_loop_faster_than_the_logger_holds_the_flux() {
         }
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+/// A generated record and its diagnosis against the record's base model, with the default
+/// options (a panic naming the effect where either fails).
+fn synth_diagnosed(o: &synth::Options) -> (synth::Synth, diagnose::Diagnosis) {
+    let s = synth::synth(o).unwrap_or_else(|e| panic!("{}: {e}", o.effect));
+    let dg = diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).unwrap_or_else(|e| panic!("{}: {e}", o.effect));
+    (s, dg)
 }
 
 /// An unmodelled disturbance force on the magnet (not in the library, not logged).

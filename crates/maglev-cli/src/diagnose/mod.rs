@@ -210,14 +210,7 @@ impl Diagnosis {
     /// held, those between the voltage and the flux; where it is held or corrected with a gain
     /// above [`NOISY_FLUX_GAIN`], those a noisy flux input biases.
     pub fn not_fitted(&self) -> Vec<&'static str> {
-        let mut v: Vec<&'static str> = Vec::new();
-        if self.flux_held {
-            v.extend(candidates::VOLTAGE_TO_FLUX);
-        }
-        if self.flux_held || self.flux_gain > NOISY_FLUX_GAIN {
-            v.extend(candidates::INPUT_NOISE_ATTENUATORS);
-        }
-        v
+        not_fitted(self.flux_held, self.flux_gain)
     }
     /// The channels that carried the decision: those whose held-out NRMSE the updated model
     /// lowers by more than 10 %, with the factor (before / after), largest first; empty when
@@ -1385,6 +1378,20 @@ fn voltage_at_its_limit(rec: &Record) -> bool {
 /// at 1 kHz, where an accelerometer gain is to be found, 0.54–0.67).
 pub const NOISY_FLUX_GAIN: f64 = 0.75;
 
+/// The library effects a record cannot show with its flux held (`held`) or corrected at
+/// `gain`: where held, those between the voltage and the flux; where held or corrected above
+/// [`NOISY_FLUX_GAIN`], those a noisy flux input biases.
+fn not_fitted(held: bool, gain: f64) -> Vec<&'static str> {
+    let mut v: Vec<&'static str> = Vec::new();
+    if held {
+        v.extend(candidates::VOLTAGE_TO_FLUX);
+    }
+    if held || gain > NOISY_FLUX_GAIN {
+        v.extend(candidates::INPUT_NOISE_ATTENUATORS);
+    }
+    v
+}
+
 /// Whether a record's windows get the flux correction, judged on the Hall noise model `hall`
 /// estimated from the residuals of the model `m`.
 struct FluxGate {
@@ -1403,12 +1410,12 @@ struct FluxGate {
 
 fn flux_gate(m: &Model, d: &Data, hall: &noise::ChannelNoise) -> FluxGate {
     let walk = unlogged_walk(m, d);
-    let unlogged_flux = (walk * d.setup.len as f64 * d.rec.dt).sqrt() / hall.sigma;
-    let gain = shoot::flux_gain(hall, d.rec.dt);
     let window = d.setup.len as f64 * d.rec.dt;
     if hall.corner(d.rec.dt) * window < 1.0 {
         return slow_hall_gate(d, hall, walk, window);
     }
+    let unlogged_flux = (walk * window).sqrt() / hall.sigma;
+    let gain = shoot::flux_gain(hall, d.rec.dt);
     let walks = gain > 0.0 && unlogged_flux > UNLOGGED_FLUX_MIN && hall.q <= UNLOGGED_WALK_MAX * walk && hall.q >= UNLOGGED_WALK_MIN * walk;
     let made = walks && gain <= FLUX_GAIN_MAX;
     // No walk at all where the voltage between the samples could move the flux by several
@@ -1681,12 +1688,8 @@ fn diagnose_excluding(
     // 3. Name.
     let t = Instant::now();
     let mut lib = candidates::library(base, rec, n_fit);
-    if d.flux_held {
-        lib.retain(|c| !candidates::VOLTAGE_TO_FLUX.contains(&c.effect) && !candidates::INPUT_NOISE_ATTENUATORS.contains(&c.effect));
-    }
-    if d.flux_gain > NOISY_FLUX_GAIN {
-        lib.retain(|c| !candidates::INPUT_NOISE_ATTENUATORS.contains(&c.effect));
-    }
+    let unseen = not_fitted(d.flux_held, d.flux_gain);
+    lib.retain(|c| !unseen.contains(&c.effect));
     let pb = progress_bar(lib.len(), opts.progress, "fitting candidates");
     let chains: Vec<Chain> = lib.iter().map(|c| Chain { head: c, before: Vec::new() }).collect();
     let mut results = fit_round(&chains, base, &d, &windows, (base_bic, base_screen_bic), &pb);
