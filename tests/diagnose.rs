@@ -202,6 +202,69 @@ fn records_without_the_channels_a_rig_does_not_log() {
     }
 }
 
+/// A rig's own log: neither the track states nor the weight's force (seed 000: the track is
+/// not measured; nobody logs a dropped weight's force). The weight lands at 11.2/12 of the
+/// record and stays on the track: its aftermath (the track's load and mass) is as unlogged as
+/// its impact, so the held-out part ends where the impact stands out (a stiffer track was named
+/// on effect-free records of every firmware below 10 kHz and of the shipped FL at 10 kHz; the
+/// others came back `unexplained` at held-out ρ 1.2–1.4). Effect-free records of the four
+/// firmwares at 1, 2, 5 and 10 kHz, white or coloured noise, are `none`; effects are named at
+/// their size.
+#[test]
+fn a_rig_log_without_the_track_states_and_the_weights_force() {
+    use synth::Controller::{Fl, FlShipped, Pd, PdFast};
+    let cases: [(&str, u64, synth::Controller, f64, Option<f64>); 11] = [
+        ("none", 41, Fl, 5e3, None),
+        ("none", 42, Fl, 2e3, Some(500.0)),
+        ("none", 41, Pd, 5e3, Some(500.0)),
+        ("none", 42, Pd, 1e3, None),
+        ("none", 41, PdFast, 2e3, None),
+        ("none", 42, FlShipped, 1e3, None),
+        ("none", 41, FlShipped, 1e4, Some(500.0)),
+        ("none", 42, FlShipped, 2e3, None),
+        ("sensor_bias", 101, Fl, 1e4, None),
+        ("core_reluctance", 102, Pd, 5e3, Some(500.0)),
+        ("flux_leakage", 103, FlShipped, 2e3, None),
+    ];
+    let drop = ["z_track", "v_track", "F_track"];
+    let out: Vec<_> = cases
+        .par_iter()
+        .map(|&(effect, seed, controller, rate, noise_corner)| {
+            let o = synth::Options {
+                effect: effect.into(),
+                seed,
+                duration: (DURATION * (1e4 / rate).sqrt()).round(),
+                controller,
+                noise_corner,
+                logger: synth::DataLogger { rate, drop: drop.iter().map(|c| c.to_string()).collect() },
+                ..Default::default()
+            };
+            (o.duration, synth_diagnosed(&o))
+        })
+        .collect();
+    let mut wrong = Vec::new();
+    for (&(effect, seed, controller, rate, corner), (duration, (s, dg))) in cases.iter().zip(&out) {
+        let what = format!("{effect} seed {seed} {controller:?} {rate} Hz noise corner {corner:?}");
+        println!("{what}: {} ({}); truth {:?}; excluded {:?}", dg.effect, dg.reason, s.effect_params, dg.excluded);
+        let t_drop = duration * 11.2 / 12.0;
+        match dg.excluded.last() {
+            Some(&(a, b)) if (a - t_drop).abs() < 0.1 && b > duration - 0.05 => {}
+            last => wrong.push(format!("{what}: left out last {last:?}, not the weight's landing at {t_drop:.2} s to the end")),
+        }
+        if dg.effect != effect {
+            wrong.push(format!("{what}: {} ({})", dg.effect, dg.reason));
+            continue;
+        }
+        for (name, t) in &s.effect_params {
+            match dg.effects.first().and_then(|e| e.params.iter().find(|p| &p.name == name)) {
+                Some(p) if ((p.value - t) / t).abs() < 0.02 => {}
+                p => wrong.push(format!("{what}: {name} fitted {:?}, true {t:e}", p.map(|p| p.value))),
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
 /// Without the track states the track estimate starts from the static deflection under the
 /// first sample's force; a record that starts with the track in motion (an effect-free record
 /// cut 10 ms after its first gap step, the track away from its deflection and moving, as the

@@ -1492,9 +1492,12 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     // which is the part an unlogged disturbance that stays spoils.
     let better = |c: &&CandidateResult| c.error.is_none() && c.delta_bic < 0.0;
     let by_bic = |a: &&CandidateResult, b: &&CandidateResult| nan_last(a.delta_bic).total_cmp(&nan_last(b.delta_bic));
+    // Where none fits better than the base, the base model is that best fit (an effect-free
+    // record without the track channels and `F_track`: every candidate at ΔBIC > 0, the
+    // weight's aftermath left the held-out part at 1.29 times the noise).
     let best = first.candidates.iter().filter(better).filter(|c| c.refined).min_by(by_bic);
-    let Some(best) = best.or_else(|| first.candidates.iter().filter(better).min_by(by_bic)) else { return Ok(first) };
-    let Ok(m) = model_of(&best.fitted) else { return Ok(first) };
+    let best = best.or_else(|| first.candidates.iter().filter(better).min_by(by_bic));
+    let Ok(m) = model_of(best.map_or(base, |c| &c.fitted)) else { return Ok(first) };
     // The record as the first pass compared it (its noise models and excluded ranges).
     let d1 = first.data(rec);
     let before = d1.excluded.clone();
@@ -1524,6 +1527,10 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     // the effect).
     let mut extended = ranges.clone();
     d1.extend_sustained(&shoot::predict(&m, &d1, 0, rec.len(), &d1.setup), &mut extended);
+    if extended == ranges {
+        let n_fit = ((1.0 - opts.holdout) * rec.len() as f64).round() as usize;
+        d1.extend_lasting(n_fit, &mut extended);
+    }
     if extended.is_empty() || extended == before {
         return Ok(first);
     }

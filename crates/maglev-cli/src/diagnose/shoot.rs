@@ -334,6 +334,23 @@ impl<'a> Data<'a> {
         }
     }
 
+    /// A disturbance that lasts at least [`LASTING_SPAN`] within the held-out part (from
+    /// `n_fit` on) is extended to the end of the record (and the ranges after it dropped):
+    /// where the record does not log the track force, the aftermath of a weight that lands on
+    /// the track is as unlogged as its impact (its load and mass stay on the track), and a track
+    /// candidate that the fitting part does not ask for takes it up on the held-out part (a
+    /// stiffer track named on effect-free records without the track channels: held-out ρ 1.13–1.45
+    /// with the base model, 0.95–1.25 with a stiffness the fitting part changed by ΔBIC −10 to
+    /// −60). The fitting part's ranges are judged by their level after them alone
+    /// ([`Data::extend_sustained`]).
+    pub fn extend_lasting(&self, n_fit: usize, out: &mut Vec<(usize, usize)>) {
+        let least = (LASTING_SPAN / self.rec.dt).round() as usize;
+        if let Some(k) = out.iter().position(|&(a, b)| a >= n_fit && b - a >= least) {
+            out.truncate(k + 1);
+            out[k].1 = self.rec.len();
+        }
+    }
+
     /// Excluded ranges closer than this [samples] are one ([`OUTLIER_BRIDGE`]).
     pub fn bridge(&self) -> usize {
         (OUTLIER_BRIDGE / self.rec.dt).round() as usize
@@ -465,6 +482,10 @@ pub const OUTLIER_BRIDGE: f64 = 0.1;
 /// after it (from [`OUTLIER_BRIDGE`] on) is above [`SUSTAINED_FACTOR`] times that of the span
 /// before it.
 pub const SUSTAIN_SPAN: f64 = 0.5;
+/// The shortest disturbance [s] in the held-out part taken to last ([`Data::extend_lasting`]):
+/// five windows (a weight's impact stood out over 0.12–0.52 s, a set-point step's transient over
+/// one or two windows).
+pub const LASTING_SPAN: f64 = 0.1;
 pub const SUSTAINED_FACTOR: f64 = 1.5;
 
 /// Window start indices: from `from` to `to` (exclusive end of the last window) every `spacing`.
