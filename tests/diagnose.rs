@@ -661,6 +661,41 @@ fn a_flux_loop_faster_than_the_logger_holds_the_flux() {
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
+/// A logger slower than the loop, the flux not corrected: after a set-point step the loop's
+/// voltage moves within a logger sample, faster than the line between two samples follows.
+/// Where that alone leaves an effect-free record `unexplained` (the fast PD at 5 kHz: 1.11–1.19
+/// times the noise on the fitting part, the windows at the steps at 4.7; the slow PD at 1 kHz
+/// with coloured noise: 1.10–1.13), the second pass without the steps' transients answers
+/// `none`.
+#[test]
+fn a_slow_logger_leaves_the_steps_out_where_they_alone_disagree() {
+    use synth::Controller::{Pd, PdFast};
+    // Seed, firmware, logger rate, noise corner, channels left out.
+    type Case = (u64, synth::Controller, f64, Option<f64>, &'static [&'static str]);
+    let cases: [Case; 3] = [(41, PdFast, 5e3, None, &[]), (42, PdFast, 5e3, Some(500.0), &["F_track"]), (41, Pd, 1e3, Some(500.0), &[])];
+    let out: Vec<_> = cases
+        .par_iter()
+        .map(|&(seed, controller, rate, noise_corner, drop)| {
+            let o = synth::Options {
+                seed,
+                duration: (DURATION * (1e4 / rate).sqrt()).round(),
+                controller,
+                noise_corner,
+                logger: synth::DataLogger { rate, drop: drop.iter().map(|c| c.to_string()).collect() },
+                ..Default::default()
+            };
+            synth_diagnosed(&o).1
+        })
+        .collect();
+    for (&(seed, controller, rate, corner, drop), dg) in cases.iter().zip(&out) {
+        let what = format!("seed {seed} {controller:?} {rate} Hz noise corner {corner:?} without {drop:?}");
+        println!("{what}: {} ({}); steps left out {}, flux gain {}", dg.effect, dg.reason, dg.transients.len(), dg.flux_gain);
+        assert_eq!(dg.effect, "none", "{what}: {}", dg.reason);
+        assert!(dg.transients.len() >= 5, "{what}: the steps were not left out ({:?})", dg.transients);
+        assert_eq!(dg.flux_gain, 0.0, "{what}: the flux was corrected, the steps left out on the first pass");
+    }
+}
+
 /// A generated record and its diagnosis against the record's base model, with the default
 /// options (a panic naming the effect where either fails).
 fn synth_diagnosed(o: &synth::Options) -> (synth::Synth, diagnose::Diagnosis) {

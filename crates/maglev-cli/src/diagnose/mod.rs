@@ -1478,9 +1478,32 @@ fn unlogged_walk(m: &Model, d: &Data) -> f64 {
 /// (a weight left on the track: [`Data::extend_sustained`], excluded to the record's end: a
 /// second track mode otherwise takes up the weight's aftermath). If the ranges change, the
 /// diagnosis is run again without them.
+///
+/// Where a logger slower than the control loop leaves the record `unexplained` with the
+/// set-point's steps compared, it is diagnosed again without their transients
+/// ([`shoot::Data::exclude_setpoint_steps`], as where the flux is corrected), and that answer
+/// taken where it is one: the loop's voltage moves within a logger sample after a step, faster
+/// than the line between two samples follows (effect-free records of the fast PD at 5 kHz came
+/// out at 1.11–1.19 times the noise on the fitting part, its windows at the steps at 4.7; of
+/// the slow PD at 1 kHz with coloured noise at 1.10–1.13; `none` without the transients).
 pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diagnosis, DiagnoseError> {
-    let first = diagnose_excluding(rec, base, opts, None, None)?;
-    let (first, gated_by) = regate_flux(rec, base, opts, first)?;
+    let first = diagnose_passes(rec, base, opts, false)?;
+    if first.effect != "unexplained" || !first.transients.is_empty() || rec.dt < 1.5 * shoot::MAX_STEP {
+        return Ok(first);
+    }
+    match diagnose_passes(rec, base, opts, true) {
+        Ok(mut again) if again.effect != "unexplained" => {
+            again.count_earlier(&first, &first.data(rec), "pass with the steps");
+            Ok(again)
+        }
+        _ => Ok(first),
+    }
+}
+
+/// The passes of [`diagnose`], with the set-point's step transients left out or not (`steps`).
+fn diagnose_passes(rec: &Record, base: &PlantParams, opts: &Options, steps: bool) -> Result<Diagnosis, DiagnoseError> {
+    let first = diagnose_excluding(rec, base, opts, None, None, steps)?;
+    let (first, gated_by) = regate_flux(rec, base, opts, first, steps)?;
     let gated_by = gated_by.as_ref();
     // With an answer, only a disturbance that stays is looked for (below), where one stood out.
     let answered = first.effect != "unexplained";
@@ -1534,13 +1557,13 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     if extended.is_empty() || extended == before {
         return Ok(first);
     }
-    let again = match diagnose_excluding(rec, base, opts, Some(extended.clone()), gated_by) {
+    let again = match diagnose_excluding(rec, base, opts, Some(extended.clone()), gated_by, steps) {
         // Too little left after the extension: the ranges as they stood out, if they are new.
         Err(DiagnoseError::TooShort { .. }) if extended != ranges => {
             if ranges == before {
                 return Ok(first);
             }
-            diagnose_excluding(rec, base, opts, Some(ranges), gated_by)
+            diagnose_excluding(rec, base, opts, Some(ranges), gated_by, steps)
         }
         r => r,
     };
@@ -1564,6 +1587,7 @@ fn regate_flux(
     base: &PlantParams,
     opts: &Options,
     first: Diagnosis,
+    steps: bool,
 ) -> Result<(Diagnosis, Option<PlantParams>), DiagnoseError> {
     if first.effect != "unexplained" || first.flux_gain > 0.0 || first.flux_held || !noise::random_walk_possible(rec.dt) {
         return Ok((first, None));
@@ -1580,7 +1604,7 @@ fn regate_flux(
         return Ok((first, None));
     }
     let gated_by = best.fitted.clone();
-    let mut again = diagnose_excluding(rec, base, opts, None, Some(&gated_by))?;
+    let mut again = diagnose_excluding(rec, base, opts, None, Some(&gated_by), steps)?;
     again.flux_gated_by = Some(best.label());
     again.count_earlier(&first, &d, "uncorrected pass");
     Ok((again, Some(gated_by)))
@@ -1592,6 +1616,7 @@ fn diagnose_excluding(
     opts: &Options,
     preset: Option<Vec<(usize, usize)>>,
     gated_by: Option<&PlantParams>,
+    steps: bool,
 ) -> Result<Diagnosis, DiagnoseError> {
     let t_all = Instant::now();
     let mut seconds = Vec::new();
@@ -1658,6 +1683,8 @@ fn diagnose_excluding(
     }
     if let Some(gain) = gain {
         d.flux_gain = gain;
+    }
+    if gain.is_some() || steps {
         d.exclude_setpoint_steps();
         first = shoot::predict_from(&base_model, &d, 0, n, &setup, &first);
         d.set_noise(noise_from_residuals(&d, &first));
