@@ -1254,8 +1254,13 @@ pub fn decide(
     // logger's input gains some hundreds); without such a candidate the answer is `none`,
     // white residuals or not (the whiteness of a coloured noise's whitened residuals is itself
     // an estimate).
+    // The far more decisive path is open wherever the held-out part is within the noise (as for
+    // a further effect of the forward selection): a 5 % step below the noise is not there to be
+    // made (a 0.83 ms sensor delay without the track states and `F_track`, the base model at
+    // 1.106 on the fitting part and 0.988 held out: ΔBIC −3003, held out 0.977).
     let within = base_rho_fit <= RHO_NONE && base_rho_hold <= RHO_NONE;
-    let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], within, base_rho_hold)).collect();
+    let hold_within = base_rho_hold <= RHO_NONE;
+    let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], hold_within, base_rho_hold)).collect();
     if within && qualified.is_empty() {
         let white = if base_white {
             "the residuals are white, and".to_string()
@@ -1272,7 +1277,12 @@ pub fn decide(
         );
     }
     let Some(chosen) = parsimonious(ranked, &qualified) else {
-        return ("unexplained".into(), None, format!("the base model misses the record (normalized RMS {base_rho_hold:.3} held out) and no candidate improves the fit decisively (ΔBIC < {DBIC_MIN}) and the held-out part (by {:.0} %)", 100.0 * (1.0 - RHO_STEP)), None);
+        let strong = if hold_within {
+            format!(", or, the held-out part within the noise, ΔBIC < {DBIC_STRONG} and by {:.1} %", 100.0 * (1.0 - RHO_SMALL_STEP))
+        } else {
+            String::new()
+        };
+        return ("unexplained".into(), None, format!("the base model misses the record (normalized RMS {base_rho_fit:.3} fit, {base_rho_hold:.3} held out) and no candidate improves the fit decisively (ΔBIC < {DBIC_MIN}) and the held-out part (by {:.0} %{strong})", 100.0 * (1.0 - RHO_STEP)), None);
     };
     let c = &ranked[chosen];
     if c.rho_holdout > RHO_UNEXPLAINED {
@@ -1374,9 +1384,11 @@ fn voltage_at_its_limit(rec: &Record) -> bool {
 /// Where the flux correction's gain is above this, the flux is mostly the reading and the
 /// reading's noise enters the predictions as where it is held: the effects that it biases
 /// ([`candidates::INPUT_NOISE_ATTENUATORS`]) are not fitted (the shipped FL at 5 kHz with 500 Hz
-/// sensor noise, gain 0.82: an accelerometer gain named beside a gap-sensor gain; the fast PD
-/// at 1 kHz, where an accelerometer gain is to be found, 0.54–0.67).
-pub const NOISY_FLUX_GAIN: f64 = 0.75;
+/// sensor noise, gain 0.82: an accelerometer gain named beside a gap-sensor gain; at 0.70–0.71 on
+/// other seeds, an accelerometer gain named on an effect-free record without `F_track` and
+/// beside a gap-sensor gain without the track states and `F_track`; the fast PD at 1 kHz,
+/// where an accelerometer gain is to be found, 0.54–0.67).
+pub const NOISY_FLUX_GAIN: f64 = 0.69;
 
 /// The library effects a record cannot show with its flux held (`held`) or corrected at
 /// `gain`: where held, those between the voltage and the flux; where held or corrected above
