@@ -230,15 +230,7 @@ fn a_rig_log_without_the_track_states_and_the_weights_force() {
     let out: Vec<_> = cases
         .par_iter()
         .map(|&(effect, seed, controller, rate, noise_corner)| {
-            let o = synth::Options {
-                effect: effect.into(),
-                seed,
-                duration: (DURATION * (1e4 / rate).sqrt()).round(),
-                controller,
-                noise_corner,
-                logger: synth::DataLogger { rate, drop: drop.iter().map(|c| c.to_string()).collect() },
-                ..Default::default()
-            };
+            let o = rig_log(effect, seed, controller, rate, noise_corner, &drop);
             (o.duration, synth_diagnosed(&o))
         })
         .collect();
@@ -255,12 +247,7 @@ fn a_rig_log_without_the_track_states_and_the_weights_force() {
             wrong.push(format!("{what}: {} ({})", dg.effect, dg.reason));
             continue;
         }
-        for (name, t) in &s.effect_params {
-            match dg.effects.first().and_then(|e| e.params.iter().find(|p| &p.name == name)) {
-                Some(p) if ((p.value - t) / t).abs() < 0.02 => {}
-                p => wrong.push(format!("{what}: {name} fitted {:?}, true {t:e}", p.map(|p| p.value))),
-            }
-        }
+        params_within(&what, &s.effect_params, dg, 0.02, &mut wrong);
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
@@ -469,12 +456,7 @@ fn rig_like_records_coloured_noise_any_rate_any_firmware() {
             continue;
         }
         // The hidden effect's parameters within 3 % (the first effect's values).
-        for (name, t) in s.effect_params.iter().filter(|(n, _)| n.as_str() != "force_model") {
-            match dg.effects[0].params.iter().find(|p| &p.name == name) {
-                Some(p) if ((p.value - t) / t).abs() < 0.03 => {}
-                p => wrong.push(format!("{what}: {name} fitted {:?}, true {t:e}", p.map(|p| p.value))),
-            }
-        }
+        params_within(&what, s.effect_params.iter().filter(|(n, _)| n.as_str() != "force_model"), dg, 0.03, &mut wrong);
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
@@ -570,12 +552,7 @@ fn a_logger_slower_than_a_fast_control_loop() {
             wrong.push(format!("{what}: flux correction judged on {:?}", dg.flux_gated_by));
         }
         let tolerance = if judged_on_candidate { 0.12 } else { 0.03 };
-        for (name, t) in &s.effect_params {
-            match dg.effects[0].params.iter().find(|p| &p.name == name) {
-                Some(p) if ((p.value - t) / t).abs() < tolerance => {}
-                p => wrong.push(format!("{what}: {name} fitted {:?}, true {t:e}", p.map(|p| p.value))),
-            }
-        }
+        params_within(&what, &s.effect_params, dg, tolerance, &mut wrong);
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
@@ -610,17 +587,7 @@ fn a_flux_loop_faster_than_the_logger_holds_the_flux() {
     ];
     let out: Vec<_> = cases
         .par_iter()
-        .map(|&(effect, seed, rate)| {
-            let o = synth::Options {
-                effect: effect.into(),
-                seed,
-                duration: (DURATION * (1e4 / rate).sqrt()).round(),
-                controller: synth::Controller::FlShipped,
-                logger: synth::DataLogger { rate, drop: Vec::new() },
-                ..Default::default()
-            };
-            synth_diagnosed(&o)
-        })
+        .map(|&(effect, seed, rate)| synth_diagnosed(&rig_log(effect, seed, synth::Controller::FlShipped, rate, None, &[])))
         .collect();
     let mut wrong = Vec::new();
     for (&(effect, seed, rate), (s, dg)) in cases.iter().zip(&out) {
@@ -651,12 +618,7 @@ fn a_flux_loop_faster_than_the_logger_holds_the_flux() {
             wrong.push(format!("{what}: {} ({})", dg.effect, dg.reason));
             continue;
         }
-        for (name, t) in &s.effect_params {
-            match dg.effects.first().and_then(|e| e.params.iter().find(|p| &p.name == name)) {
-                Some(p) if ((p.value - t) / t).abs() < 0.01 => {}
-                p => wrong.push(format!("{what}: {name} fitted {:?}, true {t:e}", p.map(|p| p.value))),
-            }
-        }
+        params_within(&what, &s.effect_params, dg, 0.01, &mut wrong);
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
@@ -676,15 +638,7 @@ fn a_slow_logger_leaves_the_steps_out_where_they_alone_disagree() {
     let out: Vec<_> = cases
         .par_iter()
         .map(|&(seed, controller, rate, noise_corner, drop)| {
-            let o = synth::Options {
-                seed,
-                duration: (DURATION * (1e4 / rate).sqrt()).round(),
-                controller,
-                noise_corner,
-                logger: synth::DataLogger { rate, drop: drop.iter().map(|c| c.to_string()).collect() },
-                ..Default::default()
-            };
-            synth_diagnosed(&o).1
+            synth_diagnosed(&rig_log("none", seed, controller, rate, noise_corner, drop)).1
         })
         .collect();
     for (&(seed, controller, rate, corner, drop), dg) in cases.iter().zip(&out) {
@@ -693,6 +647,38 @@ fn a_slow_logger_leaves_the_steps_out_where_they_alone_disagree() {
         assert_eq!(dg.effect, "none", "{what}: {}", dg.reason);
         assert!(dg.transients.len() >= 5, "{what}: the steps were not left out ({:?})", dg.transients);
         assert_eq!(dg.flux_gain, 0.0, "{what}: the flux was corrected, the steps left out on the first pass");
+    }
+}
+
+/// Each true parameter of the hidden effect, fitted in the first effect named within
+/// `tolerance` (relative), or a line in `wrong` saying which is not.
+fn params_within<'a>(
+    what: &str,
+    truth: impl IntoIterator<Item = (&'a String, &'a f64)>,
+    dg: &diagnose::Diagnosis,
+    tolerance: f64,
+    wrong: &mut Vec<String>,
+) {
+    for (name, t) in truth {
+        match dg.effects.first().and_then(|e| e.params.iter().find(|p| &p.name == name)) {
+            Some(p) if ((p.value - t) / t).abs() < tolerance => {}
+            p => wrong.push(format!("{what}: {name} fitted {:?}, true {t:e}", p.map(|p| p.value))),
+        }
+    }
+}
+
+/// A generated record's options as a rig logs it: at `rate` (as long as [`DURATION`] times
+/// √(10 kHz / rate): a slower logger logs longer, about the same evidence), sensor noise
+/// low-passed at `noise_corner` (`None`: white), the channels in `drop` left out.
+fn rig_log(effect: &str, seed: u64, controller: synth::Controller, rate: f64, noise_corner: Option<f64>, drop: &[&str]) -> synth::Options {
+    synth::Options {
+        effect: effect.into(),
+        seed,
+        duration: (DURATION * (1e4 / rate).sqrt()).round(),
+        controller,
+        noise_corner,
+        logger: synth::DataLogger { rate, drop: drop.iter().map(|c| c.to_string()).collect() },
+        ..Default::default()
     }
 }
 
