@@ -490,7 +490,7 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
     // the record does not contain (the fast PD's voltage is fitted so at 2–5 kHz with
     // 0.05–0.08 ms). A longer one is: a 0.54 ms lag at 2 kHz screens at 0.45 ms.
     // And never below [`SMOOTHING_LAG_MAX`] there.
-    if rec.dt > 1.5 * super::shoot::MAX_STEP {
+    if super::shoot::slower_than_the_loop(rec.dt) {
         for c in v.iter_mut().filter(|c| c.effect == "amplifier_lag") {
             c.params[0].resolvable = Some((
                 (0.5 * rec.dt).max(SMOOTHING_LAG_MAX),

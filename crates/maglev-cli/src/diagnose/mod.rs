@@ -246,10 +246,10 @@ impl Diagnosis {
         d.transients = samples(&self.transients);
         d
     }
-    /// Counts an earlier pass's work in this one's: its predictions and those run on `d`
-    /// since, and its total time as `label`.
-    fn count_earlier(&mut self, earlier: &Diagnosis, d: &Data, label: &'static str) {
-        self.predictions += earlier.predictions + d.predictions.load(std::sync::atomic::Ordering::Relaxed);
+    /// Counts an earlier pass's work in this one's: its predictions and those run on its data
+    /// since (`d`, where any were), and its total time as `label`.
+    fn count_earlier(&mut self, earlier: &Diagnosis, d: Option<&Data>, label: &'static str) {
+        self.predictions += earlier.predictions + d.map_or(0, |d| d.predictions.load(std::sync::atomic::Ordering::Relaxed));
         self.seconds.extend(earlier.seconds.iter().filter(|(k, _)| *k == "total").map(|&(_, v)| (label, v)));
     }
     /// The effects' labels joined by ` + ` (empty when none was named).
@@ -1500,12 +1500,12 @@ fn unlogged_walk(m: &Model, d: &Data) -> f64 {
 /// the slow PD at 1 kHz with coloured noise at 1.10–1.13; `none` without the transients).
 pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diagnosis, DiagnoseError> {
     let first = diagnose_passes(rec, base, opts, false)?;
-    if first.effect != "unexplained" || !first.transients.is_empty() || rec.dt < 1.5 * shoot::MAX_STEP {
+    if first.effect != "unexplained" || !first.transients.is_empty() || !shoot::slower_than_the_loop(rec.dt) {
         return Ok(first);
     }
     match diagnose_passes(rec, base, opts, true) {
         Ok(mut again) if again.effect != "unexplained" => {
-            again.count_earlier(&first, &first.data(rec), "pass with the steps");
+            again.count_earlier(&first, None, "pass with the steps");
             Ok(again)
         }
         _ => Ok(first),
@@ -1563,8 +1563,7 @@ fn diagnose_passes(rec: &Record, base: &PlantParams, opts: &Options, steps: bool
     let mut extended = ranges.clone();
     d1.extend_sustained(&shoot::predict(&m, &d1, 0, rec.len(), &d1.setup), &mut extended);
     if extended == ranges {
-        let n_fit = ((1.0 - opts.holdout) * rec.len() as f64).round() as usize;
-        d1.extend_lasting(n_fit, &mut extended);
+        d1.extend_lasting(first.n_fit, &mut extended);
     }
     if extended.is_empty() || extended == before {
         return Ok(first);
@@ -1581,7 +1580,7 @@ fn diagnose_passes(rec: &Record, base: &PlantParams, opts: &Options, steps: bool
     };
     let mut again = again?;
     again.flux_gated_by = first.flux_gated_by.clone();
-    again.count_earlier(&first, &d1, "first pass");
+    again.count_earlier(&first, Some(&d1), "first pass");
     Ok(again)
 }
 
@@ -1618,7 +1617,7 @@ fn regate_flux(
     let gated_by = best.fitted.clone();
     let mut again = diagnose_excluding(rec, base, opts, None, Some(&gated_by), steps)?;
     again.flux_gated_by = Some(best.label());
-    again.count_earlier(&first, &d, "uncorrected pass");
+    again.count_earlier(&first, Some(&d), "uncorrected pass");
     Ok((again, Some(gated_by)))
 }
 
@@ -1656,7 +1655,8 @@ fn diagnose_excluding(
     // third (the noise model needs a sample of the record, not all of it).
     let every = if rec.f_track_applied().is_some() { NOISE_SAMPLE_EVERY } else { 1 };
     let mut first = shoot::predict_every(&base_model, &d, 0, n, &setup, every);
-    let mut excluded = match preset.clone() {
+    let preset_given = preset.is_some();
+    let mut excluded = match preset {
         Some(r) => {
             d.excluded = r.clone();
             r
@@ -1685,7 +1685,7 @@ fn diagnose_excluding(
         d.hold_flux();
         first = shoot::predict_every(&base_model, &d, 0, n, &setup, every);
         d.set_noise(noise_from_residuals(&d, &first));
-        if preset.is_none() && rec.f_track_applied().is_none() {
+        if !preset_given && rec.f_track_applied().is_none() {
             d.excluded.clear();
             first = shoot::predict_every(&base_model, &d, 0, n, &setup, every);
             excluded = d.exclude_unlogged(&first);

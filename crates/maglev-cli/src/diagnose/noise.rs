@@ -125,7 +125,7 @@ pub fn lags(dt: f64) -> Vec<usize> {
 /// A logger at the control rate (10 kHz) holds every change of the voltage: no random walk
 /// is fitted there (it would compete with strongly low-passed measurement noise).
 pub fn random_walk_possible(dt: f64) -> bool {
-    dt > 1.5e-4
+    super::shoot::slower_than_the_loop(dt)
 }
 
 /// Estimate the noise of a channel from `segments` of a series (each contiguous: a whole

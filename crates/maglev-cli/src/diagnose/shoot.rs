@@ -442,6 +442,12 @@ pub struct Setup {
 pub const WINDOW: f64 = 0.02;
 pub const RESIDUAL_SPACING: f64 = 1e-3;
 pub const LOCAL_FIT: f64 = 2e-3;
+/// Whether a logger of sample period `dt` [s] is slower than the rig's control loop (10 kHz):
+/// its logged voltage is then one sample of a faster signal.
+pub fn slower_than_the_loop(dt: f64) -> bool {
+    dt > 1.5e-4
+}
+
 /// The largest RK4 step [s] of a prediction (a sample is split into equal substeps).
 pub const MAX_STEP: f64 = 1e-4;
 
