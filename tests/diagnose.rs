@@ -886,6 +886,17 @@ fn bad_input_is_refused_with_file_line_and_column() {
             "line 4: short row: 5 fields, the header has 6 (column 6 'i' onwards missing)",
         ),
         ("empty", String::new(), "the file is empty"),
+        (
+            // A gap of 1e300 m once sent the localization's 0.5 mm gap bins out of memory.
+            "huge",
+            good.replacen("0.0002,0.005,4.8,0.005,", "0.0002,0.005,4.8,1e300,", 1),
+            "line 4, column 4 ('gap'): 1e300 m is beyond what this channel can measure (at most 1 m in magnitude)",
+        ),
+        (
+            "millimetres",
+            good.replacen("0.0003,0.005,4.8,0.005,", "0.0003,0.005,4.8,5.0,", 1),
+            "line 5, column 4 ('gap'): 5 m is beyond what this channel can measure",
+        ),
     ];
     for (name, text, expect) in cases {
         let csv = dir.join(format!("{name}.csv"));
@@ -929,6 +940,19 @@ fn bad_input_is_refused_with_file_line_and_column() {
         );
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A base model whose prediction overflows on the record (k1 = 1e300 in its parameter file)
+/// is an error saying so, not an `unexplained` answer at a normalized RMS of NaN.
+#[test]
+fn a_base_model_that_overflows_is_an_error() {
+    let s = synth::synth(&synth::Options { effect: "none".into(), seed: 5, duration: 4.0, ..Default::default() }).unwrap();
+    let mut base = s.base.clone();
+    base.set("k1", 1e300).unwrap();
+    let e = diagnose::diagnose(&s.record, &base, &diagnose::Options::default()).err().expect("an overflowing base model is refused");
+    assert!(e.to_string().starts_with("the base model's prediction of the record is not finite"), "{e}");
+    // The same record against the plain base model is answered.
+    assert!(diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).is_ok());
 }
 
 /// The CLI writes the report and the updated FMU; the FMU loads in the built-in master with the
@@ -1168,4 +1192,28 @@ fn acceptance_matrix_over_random_rig_conditions() {
     assert!(right as f64 >= MATRIX_FLOOR * with as f64, "named the hidden effects in {right}/{with} records:\n{}", wrong.join("\n"));
     assert_eq!(false_alarms, 0, "effect-free records named:\n{}", wrong.join("\n"));
     assert!(median <= 1.0 / 3.0, "median held-out NRMSE after/before {median:.3}");
+}
+
+/// Without the track states a payload and a force law weaker by the same factor give the
+/// magnet the same equation of motion (the docs' identifiability note): whichever is named,
+/// the other is reported beside it as explaining the record as well, with what would tell them
+/// apart. With the track states logged the payload is named alone.
+#[test]
+fn a_payload_without_the_track_states_is_reported_beside_the_weaker_force_law() {
+    let o = rig_log("mass_offset", 164, synth::Controller::FlShipped, 1e4, Some(500.0), &["z_track", "v_track"]);
+    let (_, dg) = synth_diagnosed(&o);
+    let alt: Vec<&str> = dg.alternatives().iter().map(|(c, _)| c.effect).collect();
+    println!("without the track states: {} beside {alt:?}", dg.effect);
+    let other = match dg.effect.as_str() {
+        "mass_offset" => "flux_leakage",
+        "flux_leakage" => "mass_offset",
+        e => panic!("named {e}, neither the payload nor the force law"),
+    };
+    assert!(alt.contains(&other), "{other} not reported as an alternative: {alt:?}");
+    assert!(diagnose::why_alike(&dg.effect, other).is_some());
+    let (_, dg) = synth_diagnosed(&synth::Options { logger: synth::DataLogger::default(), ..o });
+    let alt: Vec<&str> = dg.alternatives().iter().map(|(c, _)| c.effect).collect();
+    println!("with them: {} beside {alt:?}", dg.effect);
+    assert_eq!(dg.effect, "mass_offset");
+    assert!(alt.is_empty(), "{alt:?}");
 }

@@ -75,6 +75,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             println!("  {} = {:e} {} (standard error {:.2e})", p.name, p.value, p.unit, p.se);
         }
     }
+    for (c, dbic) in diag.alternatives() {
+        println!(
+            "  as good on this record: {} (BIC {dbic:+.0} against it, held out {:.3}): the record does not tell them apart",
+            c.label(),
+            c.rho_holdout
+        );
+    }
     println!(
         "held-out NRMSE of {}: {:.4} (base) -> {:.4} (updated); all channels: {:.4} -> {:.4}; residual/noise {:.3} -> {:.3}",
         diag.nrmse_channel.name(),

@@ -26,6 +26,9 @@ pub enum DiagnoseError {
     TooShort { file: PathBuf, holdout: f64, window_ms: f64 },
     #[error("base model: {0}")]
     BaseModel(ParamError),
+    /// The base model's prediction of the record overflows (a parameter far from any rig's).
+    #[error("the base model's prediction of the record is not finite (normalized RMS {rho_fit} fitting, {rho_hold} held out): is a parameter of the base model far from any rig's?")]
+    BaseNotFinite { rho_fit: f64, rho_hold: f64 },
     /// The updated model (the chosen candidate's, by its label) is refused.
     #[error("updated model ({candidate}): {error}")]
     UpdatedModel { candidate: String, error: ParamError },

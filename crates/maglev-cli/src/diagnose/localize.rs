@@ -176,12 +176,20 @@ fn segments(window_rho: &[(f64, f64)], setup: &Setup, dt: f64) -> (Vec<Segment>,
     (segments, above as f64 / window_rho.len().max(1) as f64)
 }
 
-/// Gap bin edges every 0.5 mm over the measured range.
+/// Gap bin edges every 0.5 mm over the measured range (wider where the range would need more
+/// than [`MAX_GAP_BINS`]).
 fn gap_edges(gap: &[f64]) -> Vec<f64> {
     let gmin = (gap.iter().fold(f64::INFINITY, |a, b| a.min(*b)) * 2000.0).floor() / 2000.0;
     let gmax = (gap.iter().fold(f64::NEG_INFINITY, |a, b| a.max(*b)) * 2000.0).ceil() / 2000.0;
-    (0..).map(|k| gmin + k as f64 * 5e-4).take_while(|e| *e <= gmax + 1e-12).collect()
+    if !(gmax >= gmin) {
+        return Vec::new();
+    }
+    let width = 5e-4_f64.max((gmax - gmin) / MAX_GAP_BINS as f64);
+    (0..=MAX_GAP_BINS).map(|k| gmin + k as f64 * width).take_while(|e| *e <= gmax + 1e-12).collect()
 }
+
+/// The most gap bins the localization tabulates.
+const MAX_GAP_BINS: usize = 200;
 
 /// The base model's magnet force at the measured flux and gap [N].
 fn magnet_force(rec: &Record, m: &Model) -> Vec<f64> {

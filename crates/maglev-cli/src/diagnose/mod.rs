@@ -75,6 +75,29 @@ pub const LEADERS_PREDICTED: usize = 3;
 /// the one with the lowest BIC among them is preferred (parsimony).
 pub const RHO_TIE: f64 = 1.02;
 
+/// A candidate of another effect whose BIC is within this of the first effect named, and whose
+/// held-out normalized RMS within [`RHO_TIE`] of it, explains the record as well: the record
+/// does not tell the two apart, and the report says so.
+pub const DBIC_ALTERNATIVE: f64 = 100.0;
+
+/// Effects that explain a record alike, and what would tell them apart (the report's note
+/// beside an alternative, [`Diagnosis::alternatives`]).
+pub const ALIKE: [(&str, &str, &str); 1] = [(
+    "mass_offset",
+    "flux_leakage",
+    "a payload and a force law weaker by the same factor (k1) give the magnet the same equation of motion; only the track, which carries the payload's weight and not the weaker force's, tells them apart (log z_track and v_track)",
+)];
+
+/// A candidate fitted in full whose values are all there.
+fn usable(c: &CandidateResult) -> bool {
+    c.refined && c.error.is_none() && c.bic.is_finite() && c.rho_holdout.is_finite()
+}
+
+/// What tells effects `a` and `b` apart where they explain a record alike ([`ALIKE`]).
+pub fn why_alike(a: &str, b: &str) -> Option<&'static str> {
+    ALIKE.iter().find(|(x, y, _)| (*x == a && *y == b) || (*x == b && *y == a)).map(|(_, _, why)| *why)
+}
+
 /// One fitted candidate.
 #[derive(Debug, Clone)]
 pub struct CandidateResult {
@@ -192,7 +215,8 @@ pub struct Diagnosis {
     pub nrmse_before_channel: Vec<(Channel, f64)>,
     pub nrmse_after_channel: Vec<(Channel, f64)>,
     pub base_pred: Prediction,
-    pub updated_pred: Prediction,
+    /// The updated model's prediction; `None` where no effect is named (it is `base_pred`).
+    updated_pred: Option<Prediction>,
     pub localization: localize::Localization,
     pub seconds: Vec<(&'static str, f64)>,
     /// Window predictions run (every pass), each `setup.len` samples: the work done.
@@ -201,6 +225,10 @@ pub struct Diagnosis {
 }
 
 impl Diagnosis {
+    /// The updated model's prediction (the base model's where no effect is named).
+    pub fn updated_pred(&self) -> &Prediction {
+        self.updated_pred.as_ref().unwrap_or(&self.base_pred)
+    }
     /// Held-out residuals in noise units of the updated model (the chosen candidate's; the
     /// base model's when none was chosen).
     pub fn rho_holdout_after(&self) -> f64 {
@@ -227,6 +255,26 @@ impl Diagnosis {
             .filter(|(_, r)| *r > 1.1)
             .collect();
         v.sort_by(|a, b| b.1.partial_cmp(&a.1).unwrap_or(std::cmp::Ordering::Equal));
+        v
+    }
+    /// The first effect named as the first round fitted it alone.
+    pub fn first_named(&self) -> Option<&CandidateResult> {
+        let first = self.effects.first()?;
+        self.candidates.iter().find(|c| usable(c) && c.effect == first.effect && c.variant == first.variant)
+    }
+    /// The first round's candidates of other effects that explain the record as well as the
+    /// first effect named ([`DBIC_ALTERNATIVE`], [`RHO_TIE`]), best BIC first; with the BIC's
+    /// difference to the named effect's (positive: above it).
+    pub fn alternatives(&self) -> Vec<(&CandidateResult, f64)> {
+        let Some(named) = self.first_named() else { return Vec::new() };
+        let mut v: Vec<(&CandidateResult, f64)> = self
+            .candidates
+            .iter()
+            .filter(|c| usable(c) && c.effect != named.effect && c.rho_holdout <= RHO_TIE * named.rho_holdout)
+            .map(|c| (c, c.bic - named.bic))
+            .filter(|(_, d)| d.abs() <= DBIC_ALTERNATIVE)
+            .collect();
+        v.sort_by(|a, b| a.1.total_cmp(&b.1));
         v
     }
     /// The record prepared as the diagnosis compared it: its noise models and excluded ranges
@@ -1722,6 +1770,9 @@ fn diagnose_excluding(
     let base_bic = bic(base_fit.ss.iter().sum(), base_fit.n_data, base_fit.n_states);
     let base_screen_bic = windows.screen_bic(&base_model, &d, 0);
     let base_hold_eval = windows.eval(&windows.hold, &base_model, &d);
+    if !(base_fit.rho().is_finite() && base_hold_eval.rho().is_finite()) {
+        return Err(DiagnoseError::BaseNotFinite { rho_fit: base_fit.rho(), rho_hold: base_hold_eval.rho() });
+    }
     let base_lag1 = lag1(&base_hold_eval, &d, &setup);
     let base_white = base_lag1.iter().all(|(_, r)| r.abs() < WHITE_MAX_LAG1);
     seconds.push(("compare", t.elapsed().as_secs_f64()));
@@ -1804,10 +1855,13 @@ fn diagnose_excluding(
     let updated_model = model_of(&updated)
         .map_err(|error| DiagnoseError::UpdatedModel { candidate: if names.is_empty() { "base".into() } else { names.clone() }, error })?;
     let rho_after = chosen_result.map(|_| (after_fit, after_hold));
-    let updated_pred = join(shoot::predict(&updated_model, &d, 0, n_fit, &setup), shoot::predict(&updated_model, &d, n_fit, n, &setup));
+    // No effect named: the updated model is the base model, and so is its prediction.
+    let updated_pred = chosen_result
+        .map(|_| join(shoot::predict(&updated_model, &d, 0, n_fit, &setup), shoot::predict(&updated_model, &d, n_fit, n, &setup)));
+    let updated_ref = updated_pred.as_ref().unwrap_or(&base_pred);
     let per = |p: &Prediction| d.channels.iter().map(|&c| (c, p.nrmse_channel(&d, c, n_fit, n))).collect::<Vec<_>>();
     let nrmse_before_channel = per(&base_pred);
-    let nrmse_after_channel = per(&updated_pred);
+    let nrmse_after_channel = per(updated_ref);
     let mean = |v: &[(Channel, f64)]| v.iter().map(|x| x.1).sum::<f64>() / v.len() as f64;
     seconds.push(("update", t.elapsed().as_secs_f64()));
     seconds.push(("total", t_all.elapsed().as_secs_f64()));
@@ -1842,7 +1896,7 @@ fn diagnose_excluding(
         base_bic,
         nrmse_channel: dom,
         nrmse_before: base_pred.nrmse_channel(&d, dom, n_fit, n),
-        nrmse_after: updated_pred.nrmse_channel(&d, dom, n_fit, n),
+        nrmse_after: updated_ref.nrmse_channel(&d, dom, n_fit, n),
         nrmse_mean_before: mean(&nrmse_before_channel),
         nrmse_mean_after: mean(&nrmse_after_channel),
         nrmse_before_channel,

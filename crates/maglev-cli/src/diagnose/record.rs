@@ -18,6 +18,20 @@ pub const MIN_DURATION: f64 = 0.5;
 /// Longest sample period the short-horizon prediction accepts [s].
 pub const MAX_SAMPLE_PERIOD: f64 = 1e-3;
 
+/// The largest magnitude each channel can take in SI units, far beyond any rig's (a value
+/// past it is a unit mistake or a corrupt row, not a measurement): column, bound, unit.
+pub const PLAUSIBLE: [(&str, f64, &str); 9] = [
+    ("gap_ref", 1.0, "m"),
+    ("u", 1e4, "V"),
+    ("gap", 1.0, "m"),
+    ("B", 10.0, "T"),
+    ("i", 1e4, "A"),
+    ("F_track", 1e7, "N"),
+    ("a_magnet", 1e4, "m/s2"),
+    ("z_track", 1.0, "m"),
+    ("v_track", 100.0, "m/s"),
+];
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Record {
     /// Where it was read from (for messages and the report).
@@ -233,8 +247,19 @@ pub enum Problem {
     PeriodTooLong { period: f64 },
     #[error("the record lasts {duration} s; the diagnosis needs at least {MIN_DURATION} s")]
     TooShort { duration: f64 },
+    #[error("{} {unit} is beyond what this channel can measure (at most {limit} {unit} in magnitude): the columns are in SI units (a gap in metres, not millimetres)", shown(*value))]
+    Implausible { value: f64, limit: f64, unit: &'static str },
     #[error("{0}")]
     Csv(csv::Error),
+}
+
+/// A number as a message shows it: plain, or in exponent form where plain would be long.
+fn shown(v: f64) -> String {
+    if v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
 }
 
 /// A record that cannot be read: where, and what is wrong (`Display`: `FILE[: line N[, column
@@ -484,6 +509,13 @@ pub fn parse(text: &str, path: &Path) -> Result<Record, RecordError> {
     let names = header(&mut rdr, &at)?;
     let (mut cols, first_line) = columns(&mut rdr, &names, &at)?;
     let idx = |name: &str| names.iter().position(|n| n == name);
+    for (name, limit, unit) in PLAUSIBLE {
+        let Some(j) = idx(name) else { continue };
+        if let Some(k) = cols[j].iter().position(|v| v.abs() > limit) {
+            let value = cols[j][k];
+            return Err(at.cell(first_line + k as u64, j + 1, Some(name)).error(Problem::Implausible { value, limit, unit }));
+        }
+    }
     let mut take = |name: &str| idx(name).map(|j| std::mem::take(&mut cols[j]));
     let tcol = idx("time").expect("required") + 1;
     let time = take("time").expect("required");
@@ -518,6 +550,13 @@ mod tests {
             s.push_str(&format!("{:.4},0.005,4.8,0.005,0.152,1.46\n", k as f64 * 1e-4));
         }
         s
+    }
+
+    #[test]
+    fn a_gap_in_millimetres_is_refused_where_it_is() {
+        let text = rows(6000).replacen("\n0.0002,0.005,4.8,0.005,", "\n0.0002,0.005,4.8,5.0,", 1);
+        let e = p(&text).unwrap_err();
+        assert!(e.contains("rec.csv: line 4, column 4 ('gap'): 5 m is beyond what this channel can measure (at most 1 m"), "{e}");
     }
 
     #[test]

@@ -27,6 +27,10 @@ pub struct Report<'a> {
     /// Every effect named, in order of importance (forward selection), with the values of
     /// their joint fit; `effect` is the first's.
     pub effects: Vec<EffectReport>,
+    /// Other effects that explain the record as well as the first effect named (BIC within
+    /// `decision_rule.dbic_alternative`, held-out normalized RMS within `rho_tie`): the record
+    /// does not tell them apart.
+    pub alternatives: Vec<AlternativeReport>,
     /// The forward selection's rounds after the first.
     pub selection: Vec<StepReport<'a>>,
     /// The channels that carried the decision: held-out NRMSE before / after, for those the
@@ -115,6 +119,19 @@ pub struct EffectReport {
 }
 
 #[derive(Debug, Serialize)]
+pub struct AlternativeReport {
+    pub name: &'static str,
+    pub variant: &'static str,
+    pub label: String,
+    /// Its BIC less the first effect's (negative: lower; the simpler was preferred).
+    pub bic_above_named: f64,
+    pub rho_holdout: f64,
+    pub parameters: Parameters,
+    /// What would tell the two apart, where known.
+    pub why: Option<&'static str>,
+}
+
+#[derive(Debug, Serialize)]
 pub struct RevisionReport<'a> {
     /// The effect taken out.
     pub removed: &'a str,
@@ -182,6 +199,9 @@ pub struct DecisionRule {
     pub candidate_needs_delta_bic_below: f64,
     pub unexplained_if_best_rho_holdout_above: f64,
     pub rho_tie_factor: f64,
+    /// Another effect within this of the named one's BIC (and `rho_tie_factor` of its
+    /// held-out rho) is listed in `alternatives`.
+    pub dbic_alternative: f64,
     pub ranking: &'static str,
 }
 
@@ -442,6 +462,19 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
             .iter()
             .map(|e| EffectReport { name: e.effect, variant: e.variant, label: e.label(), parameters: parameters(&e.params) })
             .collect(),
+        alternatives: diag
+            .alternatives()
+            .into_iter()
+            .map(|(c, dbic)| AlternativeReport {
+                name: c.effect,
+                variant: c.variant,
+                label: c.label(),
+                bic_above_named: dbic,
+                rho_holdout: c.rho_holdout,
+                parameters: parameters(&c.params),
+                why: diag.effects.first().and_then(|e| crate::diagnose::why_alike(e.effect, c.effect)),
+            })
+            .collect(),
         selection: diag
             .steps
             .iter()
@@ -495,6 +528,7 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
             candidate_needs_delta_bic_below: crate::diagnose::DBIC_MIN,
             unexplained_if_best_rho_holdout_above: crate::diagnose::RHO_UNEXPLAINED,
             rho_tie_factor: crate::diagnose::RHO_TIE,
+            dbic_alternative: crate::diagnose::DBIC_ALTERNATIVE,
             ranking: "by rho_holdout, the held-out normalized RMS (prediction error in units of the noise, all channels); only candidates fitted in full (refined) are chosen",
         },
         localization: localization_report(&diag.localization),

@@ -45,8 +45,32 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             }
         }
         s.push('\n');
+        for (c, dbic) in diag.alternatives() {
+            let values = c.params.iter().map(|p| format!("`{}` = {}", p.name, fmt_val(p.value, &p.unit))).collect::<Vec<_>>().join(", ");
+            let why = crate::diagnose::why_alike(diag.effects[0].effect, c.effect).map_or(String::new(), |w| format!(": {w}"));
+            s.push_str(&format!(
+                "**{}** explains the record as well ({values}; BIC {:.0} {} {}'s, held out {:.3} against {:.3}): this record does not tell the two apart{why}.\n\n",
+                c.label(),
+                dbic.abs(),
+                if dbic >= 0.0 { "above" } else { "below" },
+                diag.effects[0].label(),
+                c.rho_holdout,
+                diag.first_named().map_or(f64::NAN, |n| n.rho_holdout),
+            ));
+        }
     }
-    s.push_str(&format!(
+    if diag.effects.is_empty() {
+        s.push_str(&format!(
+            "On the held-out part ({:.2}-{:.2} s, never used for fitting) the base model's NRMSE of `{}`, the channel where it disagrees most, is **{:.4}**; averaged over all channels {:.4}; the residuals are {:.2} times the noise. No effect is named, so the updated model is the base model.\n\n",
+            diag.n_fit as f64 * dt,
+            diag.n as f64 * dt,
+            diag.nrmse_channel.name(),
+            diag.nrmse_before,
+            diag.nrmse_mean_before,
+            diag.base_rho_holdout,
+        ));
+    } else {
+        s.push_str(&format!(
         "On the held-out part ({:.2}-{:.2} s, never used for fitting) the NRMSE of `{}`, the channel where the base model disagrees most, goes from **{:.4}** (base) to **{:.4}** (updated); averaged over all channels from {:.4} to {:.4}; the residuals from {:.2} to {:.2} times the noise.\n\n",
         diag.n_fit as f64 * dt,
         diag.n as f64 * dt,
@@ -58,6 +82,7 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         diag.base_rho_holdout,
         diag.rho_holdout_after()
     ));
+    }
     let by = diag.decided_by();
     if !by.is_empty() {
         s.push_str(&format!(

@@ -45,20 +45,23 @@ fn ch_scale(c: Channel) -> (f64, &'static str) {
     }
 }
 
-/// A panel of the base model's curve and the updated model's.
-fn base_and_updated<'a>(ylabel: String, base: (&'a [f64], &'a [f64]), updated: (&'a [f64], &'a [f64])) -> Panel<'a> {
-    Panel {
-        ylabel,
-        series: vec![
+/// A panel of the base model's curve and the updated model's; where no effect was named the
+/// updated model is the base model, and its one curve is labelled so.
+fn base_and_updated<'a>(diag: &Diagnosis, ylabel: String, base: (&'a [f64], &'a [f64]), updated: (&'a [f64], &'a [f64])) -> Panel<'a> {
+    let series = if diag.effects.is_empty() {
+        vec![Series { label: "base (no effect named)".into(), x: base.0, y: base.1, color: COLORS[BASE], dashed: false, points: false }]
+    } else {
+        vec![
             Series { label: "base".into(), x: base.0, y: base.1, color: COLORS[BASE], dashed: false, points: false },
             Series { label: "updated".into(), x: updated.0, y: updated.1, color: COLORS[UPDATED], dashed: false, points: false },
-        ],
-    }
+        ]
+    };
+    Panel { ylabel, series }
 }
 
 /// Panels of a base and an updated curve per channel (or input).
-fn curve_panels<'a, K>(curves: &'a [(K, Curve, Curve)], ylabel: impl Fn(&K) -> String) -> Vec<Panel<'a>> {
-    curves.iter().map(|(k, b, u)| base_and_updated(ylabel(k), (&b.0, &b.1), (&u.0, &u.1))).collect()
+fn curve_panels<'a, K>(diag: &Diagnosis, curves: &'a [(K, Curve, Curve)], ylabel: impl Fn(&K) -> String) -> Vec<Panel<'a>> {
+    curves.iter().map(|(k, b, u)| base_and_updated(diag, ylabel(k), (&b.0, &b.1), (&u.0, &u.1))).collect()
 }
 
 /// The held-out stretch of 0.2 s from the window where the base model is worst: samples
@@ -82,7 +85,7 @@ fn worst_holdout_stretch(diag: &Diagnosis, dt: f64, n: usize) -> (usize, usize) 
 fn plot_compare(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), DiagnoseError> {
     let rec = d.rec;
     let (a, b) = worst_holdout_stretch(diag, rec.dt, rec.len());
-    let (bp, up) = (&diag.base_pred, &diag.updated_pred);
+    let (bp, up) = (&diag.base_pred, diag.updated_pred());
     let scaled = |y: &[f64], sc: f64| -> Vec<f64> { y[a..b].iter().map(|v| v * sc).collect() };
     let traces: Vec<(Vec<f64>, Vec<f64>, Vec<f64>, &str)> = d
         .channels
@@ -101,16 +104,23 @@ fn plot_compare(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), DiagnoseE
                 Series { label: "measured".into(), x: tt, y: m, color: COLORS[MEASURED], dashed: false, points: false },
                 Series { label: "base".into(), x: tt, y: yb, color: COLORS[BASE], dashed: true, points: false },
                 Series { label: "updated".into(), x: tt, y: yu, color: COLORS[UPDATED], dashed: false, points: false },
-            ],
+            ]
+            .into_iter()
+            .filter(|s| !(diag.effects.is_empty() && s.label == "updated"))
+            .collect(),
         })
         .collect();
-    let title = format!(
-        "Held out: measured, base and updated ({}); NRMSE of {} {:.4} -> {:.4}",
-        diag.effect,
-        diag.nrmse_channel.name(),
-        diag.nrmse_before,
-        diag.nrmse_after
-    );
+    let title = if diag.effects.is_empty() {
+        format!("Held out: measured and base ({}); NRMSE of {} {:.4}", diag.effect, diag.nrmse_channel.name(), diag.nrmse_before)
+    } else {
+        format!(
+            "Held out: measured, base and updated ({}); NRMSE of {} {:.4} -> {:.4}",
+            diag.effect,
+            diag.nrmse_channel.name(),
+            diag.nrmse_before,
+            diag.nrmse_after
+        )
+    };
     draw(path, &title, "time [s]", &panels)
 }
 
@@ -120,7 +130,7 @@ fn plot_residual_time(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), Dia
     let rec = d.rec;
     let dt = rec.dt;
     let time = &rec.time;
-    let (bp, up) = (&diag.base_pred, &diag.updated_pred);
+    let (bp, up) = (&diag.base_pred, diag.updated_pred());
     let gap_mm: Vec<f64> = rec.gap.iter().map(|v| v * 1e3).collect();
     let ref_mm: Vec<f64> = rec.gap_ref.iter().map(|v| v * 1e3).collect();
     let centres = |p: &Prediction| -> Vec<f64> { p.starts.iter().map(|k| (*k as f64 + diag.setup.len as f64 / 2.0) * dt).collect() };
@@ -129,7 +139,7 @@ fn plot_residual_time(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), Dia
     let (rb, ru) = (bp.normalized(d, dom), up.normalized(d, dom));
     let split = vec![diag.n_fit as f64 * dt; 2];
     let split_y = vec![0.0, bp.eval.window_rho.iter().fold(1.0f64, |m, v| m.max(*v))];
-    let mut windows = base_and_updated("window RMS [noise sigma]".into(), (&wt, &bp.eval.window_rho), (&wu, &up.eval.window_rho));
+    let mut windows = base_and_updated(diag, "window RMS [noise sigma]".into(), (&wt, &bp.eval.window_rho), (&wu, &up.eval.window_rho));
     windows.series.push(Series {
         label: "start of held-out part".into(),
         x: &split,
@@ -147,7 +157,7 @@ fn plot_residual_time(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), Dia
             ],
         },
         windows,
-        base_and_updated(format!("{} residual [sigma]", dom.name()), (time, &rb), (time, &ru)),
+        base_and_updated(diag, format!("{} residual [sigma]", dom.name()), (time, &rb), (time, &ru)),
     ];
     draw(path, "Residual against time", "time [s]", &panels)
 }
@@ -190,11 +200,11 @@ fn plot_residual_gap(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), Diag
         .channels
         .par_iter()
         .map(|&c| {
-            let (b, u) = rayon::join(|| rms_by_gap(d, &diag.base_pred, c, &edges), || rms_by_gap(d, &diag.updated_pred, c, &edges));
+            let (b, u) = rayon::join(|| rms_by_gap(d, &diag.base_pred, c, &edges), || rms_by_gap(d, diag.updated_pred(), c, &edges));
             (c, b, u)
         })
         .collect();
-    let panels = curve_panels(&curves, |c| format!("{} RMS [sigma]", c.name()));
+    let panels = curve_panels(diag, &curves, |c| format!("{} RMS [sigma]", c.name()));
     draw(path, "Residual against measured gap (RMS per 0.25 mm bin, 1 = noise)", "gap [mm]", &panels)
 }
 
@@ -223,11 +233,11 @@ fn plot_residual_spectrum(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(),
         .channels
         .par_iter()
         .map(|&c| {
-            let (b, u) = rayon::join(|| spectrum(d, &diag.base_pred, c, len), || spectrum(d, &diag.updated_pred, c, len));
+            let (b, u) = rayon::join(|| spectrum(d, &diag.base_pred, c, len), || spectrum(d, diag.updated_pred(), c, len));
             (c, b, u)
         })
         .collect();
-    let panels = curve_panels(&curves, |c| format!("{} log10 PSD/white", c.name()));
+    let panels = curve_panels(diag, &curves, |c| format!("{} log10 PSD/white", c.name()));
     draw(path, "Residual spectrum (periodogram of the 20 ms windows; 0 = white noise of the channel's sigma)", "frequency [Hz]", &panels)
 }
 
@@ -236,7 +246,7 @@ fn plot_xcorr(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), DiagnoseErr
     let rec = d.rec;
     let len = diag.setup.len;
     let dom = diag.localization.dominant;
-    let (rb, ru) = (diag.base_pred.normalized(d, dom), diag.updated_pred.normalized(d, dom));
+    let (rb, ru) = (diag.base_pred.normalized(d, dom), diag.updated_pred().normalized(d, dom));
     // (lag [ms], correlation).
     let curve = |r_hp: &[f64], xh: &[f64]| -> Curve {
         localize::lagged_correlation(r_hp, xh, rec.dt).into_iter().map(|(l, v)| (l * 1e3, v)).unzip()
@@ -251,6 +261,6 @@ fn plot_xcorr(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), DiagnoseErr
             (name, b, u)
         })
         .collect();
-    let panels = curve_panels(&curves, |name| format!("corr({} residual, {name})", dom.name()));
+    let panels = curve_panels(diag, &curves, |name| format!("corr({} residual, {name})", dom.name()));
     draw(path, "Residual-input cross-correlation, both high-passed over 20 ms (positive lag: residual after input)", "lag [ms]", &panels)
 }
