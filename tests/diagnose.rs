@@ -1217,3 +1217,21 @@ fn a_payload_without_the_track_states_is_reported_beside_the_weaker_force_law() 
     assert_eq!(dg.effect, "mass_offset");
     assert!(alt.is_empty(), "{alt:?}");
 }
+
+/// A misfit many times the noise is not noise: an amplifier lag of 1.36 ms under the rig FL at
+/// 5 kHz with the sensor noise low-passed at 300 Hz left the base model at 25 times the noise,
+/// and the noise models estimated from those residuals took the Hall and current noise for a
+/// random walk at σ ≈ 0, so the lag itself left 2.7 times the noise (`unexplained`). Estimated
+/// again from the lag's residuals, the lag is named alone at its size.
+#[test]
+fn the_noise_models_from_a_model_that_explains_the_misfit() {
+    let (s, dg) = synth_diagnosed(&rig_log("amplifier_lag", 1108, synth::Controller::Fl, 5e3, Some(300.0), &[]));
+    let named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
+    println!("{} {named:?}: {} (noise from {:?})", dg.effect, dg.reason, dg.noise_judged_on);
+    assert_eq!(named, ["amplifier_lag"], "{}", dg.reason);
+    assert_eq!(dg.noise_judged_on.as_deref(), Some("amplifier_lag"));
+    let mut wrong = Vec::new();
+    params_within("amplifier_lag", &s.effect_params, &dg, 0.06, &mut wrong);
+    assert!(wrong.is_empty(), "{wrong:?}");
+    assert!(dg.rho_holdout_after() < diagnose::RHO_NONE, "held out at {:.2} times the noise", dg.rho_holdout_after());
+}

@@ -197,6 +197,9 @@ pub struct Diagnosis {
     /// The candidate on whose residuals the flux correction was judged, where not the base
     /// model's ([`regate_flux`]).
     pub flux_gated_by: Option<String>,
+    /// The candidate from whose residuals the noise models were estimated, where not the base
+    /// model's ([`renoise`]).
+    pub noise_judged_on: Option<String>,
     pub n_fit: usize,
     pub n: usize,
     pub dt: f64,
@@ -1547,11 +1550,12 @@ fn unlogged_walk(m: &Model, d: &Data) -> f64 {
 /// out at 1.11–1.19 times the noise on the fitting part, its windows at the steps at 4.7; of
 /// the slow PD at 1 kHz with coloured noise at 1.10–1.13; `none` without the transients).
 pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diagnosis, DiagnoseError> {
-    let first = diagnose_passes(rec, base, opts, false)?;
+    let first = diagnose_passes(rec, base, opts, false, None)?;
+    let first = renoise(rec, base, opts, first)?;
     if first.effect != "unexplained" || !first.transients.is_empty() || !shoot::slower_than_the_loop(rec.dt) {
         return Ok(first);
     }
-    match diagnose_passes(rec, base, opts, true) {
+    match diagnose_passes(rec, base, opts, true, None) {
         Ok(mut again) if again.effect != "unexplained" => {
             again.count_earlier(&first, None, "pass with the steps");
             Ok(again)
@@ -1560,10 +1564,48 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
     }
 }
 
+/// A record left `unexplained` where the best candidate (fitted in full, by the held-out
+/// normalized RMS) removes at least [`RENOISE_SHARE`] of the base model's held-out misfit is
+/// diagnosed again with the noise models estimated from that candidate's residuals, and that
+/// answer taken where it is one: the base model's misfit, many times the noise, is then what
+/// the noise models were estimated from (an amplifier lag of 1.1–1.4 ms under the rig FL at
+/// 5 kHz with the noise low-passed at 300 Hz: the Hall and current noise taken for a random
+/// walk of the unlogged voltage at σ ≈ 0, the lag then leaving 2.1–2.7 times the noise).
+fn renoise(rec: &Record, base: &PlantParams, opts: &Options, first: Diagnosis) -> Result<Diagnosis, DiagnoseError> {
+    if first.effect != "unexplained" {
+        return Ok(first);
+    }
+    let best = first
+        .candidates
+        .iter()
+        .filter(|c| c.refined && c.error.is_none() && c.rho_holdout.is_finite())
+        .min_by(|a, b| a.rho_holdout.total_cmp(&b.rho_holdout));
+    let Some(best) = best.filter(|c| c.rho_holdout < RENOISE_SHARE * first.base_rho_holdout) else { return Ok(first) };
+    let noise_by = best.fitted.clone();
+    match diagnose_passes(rec, base, opts, false, Some(&noise_by)) {
+        Ok(mut again) if again.effect != "unexplained" => {
+            again.noise_judged_on = Some(best.label());
+            again.count_earlier(&first, None, "pass under the base model's noise models");
+            Ok(again)
+        }
+        _ => Ok(first),
+    }
+}
+
+/// [`renoise`] where the best candidate leaves at most this share of the base model's held-out
+/// normalized RMS.
+pub const RENOISE_SHARE: f64 = 0.5;
+
 /// The passes of [`diagnose`], with the set-point's step transients left out or not (`steps`).
-fn diagnose_passes(rec: &Record, base: &PlantParams, opts: &Options, steps: bool) -> Result<Diagnosis, DiagnoseError> {
-    let first = diagnose_excluding(rec, base, opts, None, None, steps)?;
-    let (first, gated_by) = regate_flux(rec, base, opts, first, steps)?;
+fn diagnose_passes(
+    rec: &Record,
+    base: &PlantParams,
+    opts: &Options,
+    steps: bool,
+    noise_by: Option<&PlantParams>,
+) -> Result<Diagnosis, DiagnoseError> {
+    let first = diagnose_excluding(rec, base, opts, None, None, steps, noise_by)?;
+    let (first, gated_by) = regate_flux(rec, base, opts, first, steps, noise_by)?;
     let gated_by = gated_by.as_ref();
     // With an answer, only a disturbance that stays is looked for (below), where one stood out.
     let answered = first.effect != "unexplained";
@@ -1616,18 +1658,19 @@ fn diagnose_passes(rec: &Record, base: &PlantParams, opts: &Options, steps: bool
     if extended.is_empty() || extended == before {
         return Ok(first);
     }
-    let again = match diagnose_excluding(rec, base, opts, Some(extended.clone()), gated_by, steps) {
+    let again = match diagnose_excluding(rec, base, opts, Some(extended.clone()), gated_by, steps, noise_by) {
         // Too little left after the extension: the ranges as they stood out, if they are new.
         Err(DiagnoseError::TooShort { .. }) if extended != ranges => {
             if ranges == before {
                 return Ok(first);
             }
-            diagnose_excluding(rec, base, opts, Some(ranges), gated_by, steps)
+            diagnose_excluding(rec, base, opts, Some(ranges), gated_by, steps, noise_by)
         }
         r => r,
     };
     let mut again = again?;
     again.flux_gated_by = first.flux_gated_by.clone();
+    again.noise_judged_on = first.noise_judged_on.clone();
     again.count_earlier(&first, Some(&d1), "first pass");
     Ok(again)
 }
@@ -1647,6 +1690,7 @@ fn regate_flux(
     opts: &Options,
     first: Diagnosis,
     steps: bool,
+    noise_by: Option<&PlantParams>,
 ) -> Result<(Diagnosis, Option<PlantParams>), DiagnoseError> {
     if first.effect != "unexplained" || first.flux_gain > 0.0 || first.flux_held || !noise::random_walk_possible(rec.dt) {
         return Ok((first, None));
@@ -1663,7 +1707,7 @@ fn regate_flux(
         return Ok((first, None));
     }
     let gated_by = best.fitted.clone();
-    let mut again = diagnose_excluding(rec, base, opts, None, Some(&gated_by), steps)?;
+    let mut again = diagnose_excluding(rec, base, opts, None, Some(&gated_by), steps, noise_by)?;
     again.flux_gated_by = Some(best.label());
     again.count_earlier(&first, Some(&d), "uncorrected pass");
     Ok((again, Some(gated_by)))
@@ -1676,6 +1720,7 @@ fn diagnose_excluding(
     preset: Option<Vec<(usize, usize)>>,
     gated_by: Option<&PlantParams>,
     steps: bool,
+    noise_by: Option<&PlantParams>,
 ) -> Result<Diagnosis, DiagnoseError> {
     let t_all = Instant::now();
     let mut seconds = Vec::new();
@@ -1748,6 +1793,16 @@ fn diagnose_excluding(
         d.exclude_setpoint_steps();
         first = shoot::predict_from(&base_model, &d, 0, n, &setup, &first);
         d.set_noise(noise_from_residuals(&d, &first));
+    }
+    if let Some(p) = noise_by {
+        // The noise models from the residuals of a model that explains the record better than
+        // the base model ([`renoise`]); the base model's prediction again under them.
+        let m = model_of(p).map_err(DiagnoseError::BaseModel)?;
+        for _ in 0..2 {
+            let p = shoot::predict_every(&m, &d, 0, n, &setup, NOISE_SAMPLE_EVERY);
+            d.set_noise(noise_from_residuals(&d, &p));
+        }
+        first = shoot::predict_every(&base_model, &d, 0, n, &setup, NOISE_SAMPLE_EVERY);
     }
     let fit_starts = d.windows(0, n_fit, spacing);
     if fit_starts.len() < 10 || d.windows(n_fit, n, setup.len).len() < 5 {
@@ -1886,6 +1941,7 @@ fn diagnose_excluding(
         flux_held: d.flux_held,
         unlogged_flux,
         flux_gated_by: None,
+        noise_judged_on: None,
         sigma_u: d.sigma_u,
         n_fit,
         n,

@@ -319,6 +319,11 @@ pub struct Method {
     /// not within its conditions (its misfit was the walk) and the first pass answered
     /// `unexplained` (null: judged on the base model's).
     pub flux_correction_judged_on: Option<String>,
+    /// The candidate whose residuals the noise models were estimated from, where not the base
+    /// model's (a first pass under the base model's was `unexplained` and that candidate
+    /// removed at least `renoise_share` of its held-out misfit).
+    pub noise_judged_on: Option<String>,
+    pub renoise_share: f64,
     /// The Hall reading taken as the model's flux (an input; the Hall channel not compared)
     /// where the gain would be above `flux_gain_max`.
     pub flux_held: bool,
@@ -424,6 +429,8 @@ fn method(diag: &Diagnosis) -> Method {
         unlogged_flux: diag.unlogged_flux,
         flux_correction_gain: diag.flux_gain,
         flux_correction_judged_on: diag.flux_gated_by.clone(),
+        noise_judged_on: diag.noise_judged_on.clone(),
+        renoise_share: crate::diagnose::RENOISE_SHARE,
         flux_held: diag.flux_held,
         not_fitted: diag.not_fitted(),
         noisy_flux_gain: crate::diagnose::NOISY_FLUX_GAIN,

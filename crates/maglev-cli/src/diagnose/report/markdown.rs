@@ -129,6 +129,11 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         ));
     }
     s.push_str(&format!("| u (input; its sample-to-sample content, noise and control activity) | {:.3e} V | | |\n\n", diag.sigma_u));
+    if let Some(c) = &diag.noise_judged_on {
+        s.push_str(&format!(
+            "Under noise models estimated from the base model's residuals the record was `unexplained`: the base model's misfit, many times the noise, was taken for noise. The noise models were estimated again from the residuals of that pass's best candidate, {c}, and the record diagnosed again under them.\n\n"
+        ));
+    }
     if diag.flux_gain > 0.0 {
         s.push_str(&format!(
             "The logger is slower than the control loop and the voltage between its samples can move the flux over a window by {:.1} times the Hall sensor's noise: each window's flux was corrected towards the Hall reading at every sample (gain {:.3}, the steady-state Kalman gain of the random walk in the base model's Hall residuals), and the residuals are the readings against the flux predicted from the sample before.\n\n",
