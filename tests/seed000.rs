@@ -188,6 +188,11 @@ fn force_fit_on_plant_fmu_static_data_recovers_k1_k2_and_ranks_eq21_first() {
     let e = fit_force::read_csv(&path, None).unwrap_err().to_string();
     assert!(e.contains(&path.display().to_string()) && e.contains("empty file"), "{e}");
     std::fs::remove_file(&path).ok();
+    // No readings, or a negative noise, is an error, not an empty or a meaningless table.
+    let e = fit_force::static_data_from_plant(&f.plant, &gaps, 0, 0.005, 3, 1).unwrap_err().to_string();
+    assert!(e.contains("0 readings per gap"), "{e}");
+    let e = fit_force::static_data_from_plant(&f.plant, &gaps, 400, -0.005, 3, 1).unwrap_err().to_string();
+    assert!(e.contains("relative noise -0.005 must be finite and at least 0"), "{e}");
 }
 
 #[test]

@@ -270,6 +270,8 @@ pub fn static_data_from_plant(
     seed: u64,
 ) -> anyhow::Result<StaticData> {
     use crate::master::System;
+    anyhow::ensure!(samples >= 1, "static data: {samples} readings per gap; at least 1 is needed");
+    anyhow::ensure!(noise.is_finite() && noise >= 0.0, "static data: relative noise {noise} must be finite and at least 0");
     let mut rng = Noise::new(seed);
     let mut d = StaticData::default();
     for &g in gaps {

@@ -97,6 +97,13 @@ mod tests {
         let e = synth::synth(&synth::Options { effect: "nope".into(), ..Default::default() }).err().unwrap();
         assert!(matches!(&e, DiagnoseError::UnknownEffect { effect } if effect == "nope"));
         assert!(e.to_string().starts_with("unknown effect 'nope'; expected none or one of flux_leakage, core_reluctance"), "{e}");
+        // A logger the rig cannot have is said at once, not after every draw of the effect.
+        let o = synth::Options { logger: synth::DataLogger { rate: 3000.0, drop: Vec::new() }, ..Default::default() };
+        let e = synth::synth(&o).err().unwrap();
+        assert_eq!(
+            e.to_string(),
+            "logger rate 3000 Hz: the rig's control runs at 10 kHz, so the rate must divide it (1, 2, 2.5, 5 or 10 kHz)"
+        );
         let e = DiagnoseError::from(PlantParams::base("rig-nope").unwrap_err());
         assert_eq!(e.to_string(), "--base 'rig-nope': expected rig-empirical, rig-fitted or a parameter file PARAMS.toml");
         let e = PlantParams::parse_toml("[MaglevPlant]\nk1 = true\n").unwrap_err();

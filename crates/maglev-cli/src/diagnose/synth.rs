@@ -259,20 +259,28 @@ fn set_ctrl(v: &mut CVars, name: &str, x: f64) {
     assert!(ok);
 }
 
+/// The rig's control period [s].
+const CONTROL_DT: f64 = 1e-4;
+
+/// Control periods per logged sample; an error for a rate that does not divide the control's
+/// or a channel that cannot be left out.
+fn logger_every(logger: &DataLogger) -> Result<usize, DiagnoseError> {
+    let every = (1.0 / (logger.rate * CONTROL_DT)).round() as usize;
+    if !(every >= 1 && (every as f64 * CONTROL_DT * logger.rate - 1.0).abs() < 1e-9) {
+        return Err(DiagnoseError::LoggerRate(logger.rate));
+    }
+    if let Some(c) = logger.drop.iter().find(|c| !super::record::OPTIONAL.contains(&c.as_str())) {
+        return Err(DiagnoseError::UnknownChannel(c.clone()));
+    }
+    Ok(every)
+}
+
 /// Run the rig closed loop and log it.
 pub fn closed_loop(truth: &PlantParams, opts: &Options, rng: &mut Rng) -> Result<Record, DiagnoseError> {
     let (controller, duration, noise, disturbance) = (opts.controller, opts.duration, &opts.noise, opts.disturbance);
     let log = Logger::silent();
-    let dt = 1e-4;
-    let every = (1.0 / (opts.logger.rate * dt)).round() as usize;
-    if !(every >= 1 && (every as f64 * dt * opts.logger.rate - 1.0).abs() < 1e-9) {
-        return Err(DiagnoseError::LoggerRate(opts.logger.rate));
-    }
-    for c in &opts.logger.drop {
-        if !super::record::OPTIONAL.contains(&c.as_str()) {
-            return Err(DiagnoseError::UnknownChannel(c.clone()));
-        }
-    }
+    let dt = CONTROL_DT;
+    let every = logger_every(&opts.logger)?;
     let mut pv = truth.vars()?;
     pv.gap0 = 5e-3;
     pv.start_in_equilibrium = true;
@@ -405,6 +413,8 @@ pub fn synth(opts: &Options) -> Result<Synth, DiagnoseError> {
         }
     });
     let base = PlantParams::base(&base_name)?;
+    // The logger's settings are no draw's fault.
+    logger_every(&opts.logger)?;
     // A draw whose closed loop leaves the operating range (the rig would have been stopped)
     // is replaced by the next draw of the same seeded stream.
     let mut last = None;
