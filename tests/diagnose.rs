@@ -1235,3 +1235,51 @@ fn the_noise_models_from_a_model_that_explains_the_misfit() {
     assert!(wrong.is_empty(), "{wrong:?}");
     assert!(dg.rho_holdout_after() < diagnose::RHO_NONE, "held out at {:.2} times the noise", dg.rho_holdout_after());
 }
+
+/// A batch's summary says which records another effect explains as well: the payload without
+/// the track states (seed 164, as above) lists the force law or the payload beside the effect
+/// named, an effect-free record nothing.
+#[test]
+fn a_batch_summary_lists_the_effects_a_record_does_not_tell_apart() {
+    let dir = tmpdir("batch-alt");
+    let recs = dir.join("records");
+    std::fs::create_dir_all(&recs).unwrap();
+    for (name, effect, seed, drop) in [("payload", "mass_offset", "164", true), ("nothing", "none", "41", false)] {
+        let csv = recs.join(format!("{name}.csv"));
+        let mut args = vec!["synth-record", "--effect", effect, "--seed", seed, "--controller", "fl-shipped", "--noise-corner", "500"];
+        args.extend(["--duration", "8", "--out", csv.to_str().unwrap()]);
+        if drop {
+            args.extend(["--drop", "z_track", "--drop", "v_track"]);
+        }
+        let r = maglev(&args);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    let out = dir.join("diag");
+    let pattern = format!("{}/*.csv", recs.display());
+    let r = maglev(&["diagnose", "--data", &pattern, "--base", "rig-fitted", "--out", out.to_str().unwrap(), "--no-build", "--quiet"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let mut rows = csv.lines();
+    let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "alternatives").expect("an alternatives column");
+    let effect_col = header.iter().position(|h| *h == "effect").unwrap();
+    for row in rows {
+        // The fields are quoted where they may hold commas; these rows' do not.
+        let f: Vec<&str> = row.split(',').collect();
+        let (effect, alt) = (f[effect_col], f[col].trim_matches('"'));
+        println!("{row}");
+        if row.contains("payload.csv") {
+            let other = match effect {
+                "mass_offset" => "flux_leakage",
+                "flux_leakage" => "mass_offset",
+                e => panic!("named {e}: {row}"),
+            };
+            assert!(alt.contains(other), "{row}");
+        } else {
+            assert_eq!((effect, alt), ("none", ""), "{row}");
+        }
+    }
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(md.contains("as well (not told apart)"), "{md}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

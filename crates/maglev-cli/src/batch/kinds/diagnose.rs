@@ -56,6 +56,10 @@ pub struct Output {
     pub nrmse_mean_before: f64,
     #[serde(with = "float")]
     pub nrmse_mean_after: f64,
+    /// Other effects that explain the record as well as the first named
+    /// ([`crate::diagnose::Diagnosis::alternatives`]).
+    #[serde(default)]
+    pub alternatives: Vec<String>,
 }
 
 /// The report folder name of a record: its file name without `.csv` / `.csv.gz`.
@@ -115,6 +119,7 @@ impl Kind for Diagnose {
             nrmse_after: diag.nrmse_after,
             nrmse_mean_before: diag.nrmse_mean_before,
             nrmse_mean_after: diag.nrmse_mean_after,
+            alternatives: diag.alternatives().iter().map(|(c, _)| c.label()).collect(),
         })
     }
 
@@ -125,12 +130,12 @@ impl Kind for Diagnose {
     fn gather(&self, outcomes: &[(Task, Outcome<Output>)]) -> anyhow::Result<Vec<PathBuf>> {
         let mut md = format!(
             "# Batch diagnosis against {}\n\n{} records; each report is in its folder (`<record>/report.md`). NRMSE: held-out, of the channel where the base model disagrees most (before: base model, after: updated).\n\n\
-             | record | effect | parameters (± standard error) | channel | NRMSE before | NRMSE after | mean NRMSE before | mean NRMSE after |\n|---|---|---|---|---|---|---|---|\n",
+             | record | effect | parameters (± standard error) | channel | NRMSE before | NRMSE after | mean NRMSE before | mean NRMSE after | as well (not told apart) |\n|---|---|---|---|---|---|---|---|---|\n",
             self.base,
             outcomes.len()
         );
         let mut csv = String::from(
-            "record,report,effect,parameters,nrmse_channel,nrmse_before,nrmse_after,nrmse_mean_before,nrmse_mean_after,error\n",
+            "record,report,effect,parameters,nrmse_channel,nrmse_before,nrmse_after,nrmse_mean_before,nrmse_mean_after,alternatives,error\n",
         );
         let q = |s: &str| format!("\"{}\"", s.replace('"', "'"));
         for (t, o) in outcomes {
@@ -138,8 +143,9 @@ impl Kind for Diagnose {
             match o {
                 Outcome::Done(o) => {
                     let p = params_text(&o.parameters);
+                    let alt = o.alternatives.join("; ");
                     md.push_str(&format!(
-                        "| [`{rec}`]({}/report.md) | `{}` | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} |\n",
+                        "| [`{rec}`]({}/report.md) | `{}` | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {} |\n",
                         t.name,
                         o.effect,
                         if p.is_empty() { "-".to_string() } else { p.clone() },
@@ -147,10 +153,11 @@ impl Kind for Diagnose {
                         o.nrmse_before,
                         o.nrmse_after,
                         o.nrmse_mean_before,
-                        o.nrmse_mean_after
+                        o.nrmse_mean_after,
+                        if alt.is_empty() { "-".to_string() } else { alt.clone() }
                     ));
                     csv.push_str(&format!(
-                        "{},{},{},{},{},{:e},{:e},{:e},{:e},\"\"\n",
+                        "{},{},{},{},{},{:e},{:e},{:e},{:e},{},\"\"\n",
                         q(&rec),
                         q(&t.name),
                         o.effect,
@@ -159,13 +166,19 @@ impl Kind for Diagnose {
                         o.nrmse_before,
                         o.nrmse_after,
                         o.nrmse_mean_before,
-                        o.nrmse_mean_after
+                        o.nrmse_mean_after,
+                        q(&alt)
                     ));
                 }
                 Outcome::Failed(e) | Outcome::Missing(e) => {
                     let what = if matches!(o, Outcome::Failed(_)) { "failed" } else { "no result" };
-                    md.push_str(&format!("| `{rec}` | **missing** | {what}: {} | | | | | |\n", e.replace('|', "/").replace('\n', " ")));
-                    csv.push_str(&format!("{},{},missing,\"\",,NaN,NaN,NaN,NaN,{}\n", q(&rec), q(&t.name), q(&format!("{what}: {e}"))));
+                    md.push_str(&format!("| `{rec}` | **missing** | {what}: {} | | | | | | |\n", e.replace('|', "/").replace('\n', " ")));
+                    csv.push_str(&format!(
+                        "{},{},missing,\"\",,NaN,NaN,NaN,NaN,\"\",{}\n",
+                        q(&rec),
+                        q(&t.name),
+                        q(&format!("{what}: {e}"))
+                    ));
                 }
             }
         }
