@@ -59,29 +59,20 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             ));
         }
     }
+    let (ch, part) = (
+        diag.nrmse_channel.name(),
+        format!("On the held-out part ({:.2}-{:.2} s, never used for fitting)", diag.n_fit as f64 * dt, diag.n as f64 * dt),
+    );
     if diag.effects.is_empty() {
         s.push_str(&format!(
-            "On the held-out part ({:.2}-{:.2} s, never used for fitting) the base model's NRMSE of `{}`, the channel where it disagrees most, is **{:.4}**; averaged over all channels {:.4}; the residuals are {:.2} times the noise. No effect is named, so the updated model is the base model.\n\n",
-            diag.n_fit as f64 * dt,
-            diag.n as f64 * dt,
-            diag.nrmse_channel.name(),
-            diag.nrmse_before,
-            diag.nrmse_mean_before,
-            diag.base_rho_holdout,
+            "{part} the base model's NRMSE of `{ch}`, the channel where it disagrees most, is **{:.4}**; averaged over all channels {:.4}; the residuals are {:.2} times the noise. No effect is named, so the updated model is the base model.\n\n",
+            diag.nrmse_before, diag.nrmse_mean_before, diag.base_rho_holdout,
         ));
     } else {
         s.push_str(&format!(
-        "On the held-out part ({:.2}-{:.2} s, never used for fitting) the NRMSE of `{}`, the channel where the base model disagrees most, goes from **{:.4}** (base) to **{:.4}** (updated); averaged over all channels from {:.4} to {:.4}; the residuals from {:.2} to {:.2} times the noise.\n\n",
-        diag.n_fit as f64 * dt,
-        diag.n as f64 * dt,
-        diag.nrmse_channel.name(),
-        diag.nrmse_before,
-        diag.nrmse_after,
-        diag.nrmse_mean_before,
-        diag.nrmse_mean_after,
-        diag.base_rho_holdout,
-        diag.rho_holdout_after()
-    ));
+            "{part} the NRMSE of `{ch}`, the channel where the base model disagrees most, goes from **{:.4}** (base) to **{:.4}** (updated); averaged over all channels from {:.4} to {:.4}; the residuals from {:.2} to {:.2} times the noise.\n\n",
+            diag.nrmse_before, diag.nrmse_after, diag.nrmse_mean_before, diag.nrmse_mean_after, diag.base_rho_holdout, diag.rho_holdout_after()
+        ));
     }
     let by = diag.decided_by();
     if !by.is_empty() {
