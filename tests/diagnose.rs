@@ -953,6 +953,11 @@ fn a_base_model_that_overflows_is_an_error() {
     assert!(e.to_string().starts_with("the base model's prediction of the record is not finite"), "{e}");
     // The same record against the plain base model is answered.
     assert!(diagnose::diagnose(&s.record, &s.base, &diagnose::Options::default()).is_ok());
+    // A record longer than the memory available is refused before the work, with how long a
+    // part can be (40 000 samples need 20 MB; with 10 MB, parts of 2 s).
+    let e = diagnose::fits_in_memory(&s.record, Some(10e6)).unwrap_err().to_string();
+    assert!(e.ends_with("40000 samples need about 0.0 GB to diagnose and this machine has 0.0 GB available: diagnose the record in parts (at most 2 s each)"), "{e}");
+    assert!(diagnose::fits_in_memory(&s.record, Some(1e9)).is_ok() && diagnose::fits_in_memory(&s.record, None).is_ok());
 }
 
 /// The CLI writes the report and the updated FMU; the FMU loads in the built-in master with the

@@ -26,6 +26,14 @@ pub enum DiagnoseError {
     TooShort { file: PathBuf, holdout: f64, window_ms: f64 },
     #[error("base model: {0}")]
     BaseModel(ParamError),
+    /// The record is longer than this machine's memory can diagnose at once.
+    #[error(
+        "{}: {samples} samples need about {:.1} GB to diagnose and this machine has {:.1} GB available: diagnose the record in parts (at most {max_s:.0} s each)",
+        file.display(),
+        need / 1e9,
+        available / 1e9
+    )]
+    TooLong { file: PathBuf, samples: usize, need: f64, available: f64, max_s: f64 },
     /// The base model's prediction of the record overflows (a parameter far from any rig's).
     #[error("the base model's prediction of the record is not finite (normalized RMS {rho_fit} fitting, {rho_hold} held out): is a parameter of the base model far from any rig's?")]
     BaseNotFinite { rho_fit: f64, rho_hold: f64 },

@@ -1550,6 +1550,7 @@ fn unlogged_walk(m: &Model, d: &Data) -> f64 {
 /// out at 1.11–1.19 times the noise on the fitting part, its windows at the steps at 4.7; of
 /// the slow PD at 1 kHz with coloured noise at 1.10–1.13; `none` without the transients).
 pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diagnosis, DiagnoseError> {
+    fits_in_memory(rec, available_memory())?;
     let first = diagnose_passes(rec, base, opts, false, None)?;
     let first = renoise(rec, base, opts, first)?;
     if first.effect != "unexplained" || !first.transients.is_empty() || !shoot::slower_than_the_loop(rec.dt) {
@@ -1562,6 +1563,34 @@ pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diag
         }
         _ => Ok(first),
     }
+}
+
+/// Peak memory of a diagnosis per sample of the record [bytes]: 2.34 GB for a 600 s record at
+/// 10 kHz with every channel (6e6 samples; 24 Dec), with a margin.
+pub const BYTES_PER_SAMPLE: f64 = 500.0;
+
+/// An error where the record needs more memory than is `available` (bytes; `None`: not known,
+/// not checked) rather than the process being killed for it part way.
+pub fn fits_in_memory(rec: &Record, available: Option<f64>) -> Result<(), DiagnoseError> {
+    let need = BYTES_PER_SAMPLE * rec.len() as f64;
+    match available {
+        Some(available) if need > available => Err(DiagnoseError::TooLong {
+            file: rec.source.clone(),
+            samples: rec.len(),
+            need,
+            available,
+            max_s: available / BYTES_PER_SAMPLE * rec.dt,
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// The memory this machine has available [bytes] (Linux: `MemAvailable` of /proc/meminfo).
+fn available_memory() -> Option<f64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
 }
 
 /// A record left `unexplained` where the best candidate (fitted in full, by the held-out
@@ -1814,12 +1843,14 @@ fn diagnose_excluding(
     }
     // The base model's prediction, and the fitting and held-out windows refined with it (the
     // prediction's windows where they are the same).
-    let base_pred = join(
+    let mut base_pred = join(
         shoot::predict_from(&base_model, &d, 0, n_fit, &setup, &first),
         shoot::predict_from(&base_model, &d, n_fit, n, &setup, &first),
     );
     let frozen_fit = shoot::Frozen::from_prediction(&base_model, &d, &fit_starts, &setup, &base_pred);
     let frozen_hold = shoot::Frozen::from_prediction(&base_model, &d, &d.windows(n_fit, n, setup.len), &setup, &base_pred);
+    base_pred.shed();
+    drop(first);
     let windows = Windows::new(frozen_fit, frozen_hold);
     let base_fit = windows.eval(&windows.fit, &base_model, &d);
     let base_bic = bic(base_fit.ss.iter().sum(), base_fit.n_data, base_fit.n_states);
@@ -1911,8 +1942,11 @@ fn diagnose_excluding(
         .map_err(|error| DiagnoseError::UpdatedModel { candidate: if names.is_empty() { "base".into() } else { names.clone() }, error })?;
     let rho_after = chosen_result.map(|_| (after_fit, after_hold));
     // No effect named: the updated model is the base model, and so is its prediction.
-    let updated_pred = chosen_result
-        .map(|_| join(shoot::predict(&updated_model, &d, 0, n_fit, &setup), shoot::predict(&updated_model, &d, n_fit, n, &setup)));
+    let updated_pred = chosen_result.map(|_| {
+        let mut p = join(shoot::predict(&updated_model, &d, 0, n_fit, &setup), shoot::predict(&updated_model, &d, n_fit, n, &setup));
+        p.shed();
+        p
+    });
     let updated_ref = updated_pred.as_ref().unwrap_or(&base_pred);
     let per = |p: &Prediction| d.channels.iter().map(|&c| (c, p.nrmse_channel(&d, c, n_fit, n))).collect::<Vec<_>>();
     let nrmse_before_channel = per(&base_pred);

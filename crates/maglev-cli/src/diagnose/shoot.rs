@@ -1498,6 +1498,15 @@ fn predict_with(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup, step
 }
 
 impl Prediction {
+    /// Let go of each window's residuals and sensitivities (kept: its refined initial state):
+    /// what the frozen windows are made from, not needed once they are (a 600 s record at 10
+    /// kHz holds some hundreds of MB of them per prediction).
+    pub fn shed(&mut self) {
+        for f in &mut self.fits {
+            f.r = Vec::new();
+            f.sens = None;
+        }
+    }
     /// NRMSE of channel `c` over samples `[from, to)` where predicted:
     /// `RMS(prediction − measurement) / std(measurement)`.
     pub fn nrmse_channel(&self, d: &Data, c: Channel, from: usize, to: usize) -> f64 {
