@@ -260,6 +260,13 @@ impl Diagnosis {
         v.sort_by(|a, b| b.1.partial_cmp(&a.1).unwrap_or(std::cmp::Ordering::Equal));
         v
     }
+    /// The first round's candidate (fitted in full) with the lowest held-out normalized RMS.
+    pub fn best_held_out(&self) -> Option<&CandidateResult> {
+        self.candidates
+            .iter()
+            .filter(|c| c.refined && c.error.is_none() && c.rho_holdout.is_finite())
+            .min_by(|a, b| a.rho_holdout.total_cmp(&b.rho_holdout))
+    }
     /// The first effect named as the first round fitted it alone.
     pub fn first_named(&self) -> Option<&CandidateResult> {
         let first = self.effects.first()?;
@@ -1604,12 +1611,7 @@ fn renoise(rec: &Record, base: &PlantParams, opts: &Options, first: Diagnosis) -
     if first.effect != "unexplained" {
         return Ok(first);
     }
-    let best = first
-        .candidates
-        .iter()
-        .filter(|c| c.refined && c.error.is_none() && c.rho_holdout.is_finite())
-        .min_by(|a, b| a.rho_holdout.total_cmp(&b.rho_holdout));
-    let Some(best) = best.filter(|c| c.rho_holdout < RENOISE_SHARE * first.base_rho_holdout) else { return Ok(first) };
+    let Some(best) = first.best_held_out().filter(|c| c.rho_holdout < RENOISE_SHARE * first.base_rho_holdout) else { return Ok(first) };
     let noise_by = best.fitted.clone();
     match diagnose_passes(rec, base, opts, false, Some(&noise_by)) {
         Ok(mut again) if again.effect != "unexplained" => {
@@ -1724,12 +1726,7 @@ fn regate_flux(
     if first.effect != "unexplained" || first.flux_gain > 0.0 || first.flux_held || !noise::random_walk_possible(rec.dt) {
         return Ok((first, None));
     }
-    let best = first
-        .candidates
-        .iter()
-        .filter(|c| c.refined && c.error.is_none() && c.rho_holdout.is_finite())
-        .min_by(|a, b| a.rho_holdout.total_cmp(&b.rho_holdout));
-    let Some(best) = best.filter(|c| c.rho_holdout < first.base_rho_holdout) else { return Ok((first, None)) };
+    let Some(best) = first.best_held_out().filter(|c| c.rho_holdout < first.base_rho_holdout) else { return Ok((first, None)) };
     let Ok(m) = model_of(&best.fitted) else { return Ok((first, None)) };
     let d = first.data(rec);
     if flux_gate_on_residuals(&m, &d).gain.is_none() {
