@@ -843,6 +843,11 @@ fn maglev(args: &[&str]) -> std::process::Output {
     Command::new(common::maglev_bin()).args(args).output().expect("run maglev")
 }
 
+/// `maglev diagnose --data DATA --base BASE --out OUT --no-build --quiet`.
+fn maglev_diagnose(data: &str, base: &str, out: &Path) -> std::process::Output {
+    maglev(&["diagnose", "--data", data, "--base", base, "--out", out.to_str().unwrap(), "--no-build", "--quiet"])
+}
+
 fn tmpdir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("maglev-diagnose-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -902,17 +907,8 @@ fn bad_input_is_refused_with_file_line_and_column() {
         let csv = dir.join(format!("{name}.csv"));
         std::fs::write(&csv, text).unwrap();
         let out = dir.join(format!("out_{name}"));
-        let r = maglev(&[
-            "diagnose",
-            "--data",
-            csv.to_str().unwrap(),
-            "--base",
-            "rig-fitted",
-            "--out",
-            out.to_str().unwrap(),
-            "--no-build",
-            "--quiet",
-        ]);
+        let diagnose = || maglev_diagnose(csv.to_str().unwrap(), "rig-fitted", &out);
+        let r = diagnose();
         let err = String::from_utf8_lossy(&r.stderr);
         assert!(!r.status.success(), "{name}: accepted");
         assert!(err.contains(&format!("{}: {expect}", csv.display())), "{name}: error does not name file, line and column:\n{err}");
@@ -920,17 +916,7 @@ fn bad_input_is_refused_with_file_line_and_column() {
         // An existing DIR is left as it was.
         std::fs::create_dir_all(&out).unwrap();
         std::fs::write(out.join("keep.txt"), "earlier result").unwrap();
-        let r = maglev(&[
-            "diagnose",
-            "--data",
-            csv.to_str().unwrap(),
-            "--base",
-            "rig-fitted",
-            "--out",
-            out.to_str().unwrap(),
-            "--no-build",
-            "--quiet",
-        ]);
+        let r = diagnose();
         assert!(!r.status.success());
         let left: Vec<_> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(left, vec![std::ffi::OsString::from("keep.txt")], "{name}: DIR changed");
@@ -971,17 +957,7 @@ fn updated_fmu_carries_the_fitted_parameters() {
     let r = maglev(&["synth-record", "--effect", "sensor_bias", "--seed", "7", "--duration", "6", "--out", csv.to_str().unwrap()]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let out = dir.join("diag");
-    let r = maglev(&[
-        "diagnose",
-        "--data",
-        csv.to_str().unwrap(),
-        "--base",
-        "rig-fitted",
-        "--out",
-        out.to_str().unwrap(),
-        "--no-build",
-        "--quiet",
-    ]);
+    let r = maglev_diagnose(csv.to_str().unwrap(), "rig-fitted", &out);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     for f in [
         "report.json",
@@ -1020,17 +996,7 @@ fn updated_fmu_carries_the_fitted_parameters() {
     }
     // Against the updated parameters nothing is left to explain.
     let again = dir.join("again");
-    let r = maglev(&[
-        "diagnose",
-        "--data",
-        csv.to_str().unwrap(),
-        "--base",
-        out.join("params.toml").to_str().unwrap(),
-        "--out",
-        again.to_str().unwrap(),
-        "--no-build",
-        "--quiet",
-    ]);
+    let r = maglev_diagnose(csv.to_str().unwrap(), out.join("params.toml").to_str().unwrap(), &again);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let j2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(again.join("report.json")).unwrap()).unwrap();
     assert_eq!(j2["effect"], "none", "{}", j2["reason"]);
@@ -1261,7 +1227,7 @@ fn a_batch_summary_lists_the_effects_a_record_does_not_tell_apart() {
     }
     let out = dir.join("diag");
     let pattern = format!("{}/*.csv", recs.display());
-    let r = maglev(&["diagnose", "--data", &pattern, "--base", "rig-fitted", "--out", out.to_str().unwrap(), "--no-build", "--quiet"]);
+    let r = maglev_diagnose(&pattern, "rig-fitted", &out);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
     let mut rows = csv.lines();

@@ -91,7 +91,7 @@ pub fn localize(d: &Data, m: &Model, p: &Prediction, setup: &Setup, n_fit: usize
     let dominant = dominant(&channel_rho);
     let window_rho = window_rho(p, setup, dt);
     let (segments, frac_windows_above) = segments(&window_rho, setup, dt);
-    let gap_edges = gap_edges(&rec.gap);
+    let gap_edges = gap_edges(&rec.gap, GAP_BIN);
     let load = magnet_force(rec, m);
     let residual_dominant = &r.iter().find(|(c, _)| *c == dominant).expect("dominant").1;
     // The independent parts side by side.
@@ -176,20 +176,23 @@ fn segments(window_rho: &[(f64, f64)], setup: &Setup, dt: f64) -> (Vec<Segment>,
     (segments, above as f64 / window_rho.len().max(1) as f64)
 }
 
-/// Gap bin edges every 0.5 mm over the measured range (wider where the range would need more
-/// than [`MAX_GAP_BINS`]).
-fn gap_edges(gap: &[f64]) -> Vec<f64> {
-    let gmin = (gap.iter().fold(f64::INFINITY, |a, b| a.min(*b)) * 2000.0).floor() / 2000.0;
-    let gmax = (gap.iter().fold(f64::NEG_INFINITY, |a, b| a.max(*b)) * 2000.0).ceil() / 2000.0;
+/// Gap bin edges every `width` [m] over the measured range (wider where the range would need
+/// more than [`MAX_GAP_BINS`]).
+pub fn gap_edges(gap: &[f64], width: f64) -> Vec<f64> {
+    let gmin = (gap.iter().fold(f64::INFINITY, |a, b| a.min(*b)) / width).floor() * width;
+    let gmax = (gap.iter().fold(f64::NEG_INFINITY, |a, b| a.max(*b)) / width).ceil() * width;
     if !(gmax >= gmin) {
         return Vec::new();
     }
-    let width = 5e-4_f64.max((gmax - gmin) / MAX_GAP_BINS as f64);
+    let width = width.max((gmax - gmin) / MAX_GAP_BINS as f64);
     (0..=MAX_GAP_BINS).map(|k| gmin + k as f64 * width).take_while(|e| *e <= gmax + 1e-12).collect()
 }
 
-/// The most gap bins the localization tabulates.
+/// The most gap bins tabulated or plotted.
 const MAX_GAP_BINS: usize = 200;
+
+/// The localization's gap bins [m].
+const GAP_BIN: f64 = 5e-4;
 
 /// The base model's magnet force at the measured flux and gap [N].
 fn magnet_force(rec: &Record, m: &Model) -> Vec<f64> {

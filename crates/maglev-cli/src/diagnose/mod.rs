@@ -262,10 +262,7 @@ impl Diagnosis {
     }
     /// The first round's candidate (fitted in full) with the lowest held-out normalized RMS.
     pub fn best_held_out(&self) -> Option<&CandidateResult> {
-        self.candidates
-            .iter()
-            .filter(|c| c.refined && c.error.is_none() && c.rho_holdout.is_finite())
-            .min_by(|a, b| a.rho_holdout.total_cmp(&b.rho_holdout))
+        self.candidates.iter().filter(|c| usable(c)).min_by(|a, b| a.rho_holdout.total_cmp(&b.rho_holdout))
     }
     /// The first effect named as the first round fitted it alone.
     pub fn first_named(&self) -> Option<&CandidateResult> {
@@ -1558,17 +1555,36 @@ fn unlogged_walk(m: &Model, d: &Data) -> f64 {
 /// the slow PD at 1 kHz with coloured noise at 1.10–1.13; `none` without the transients).
 pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diagnosis, DiagnoseError> {
     fits_in_memory(rec, available_memory())?;
-    let first = diagnose_passes(rec, base, opts, false, None)?;
-    let first = renoise(rec, base, opts, first)?;
+    let first = diagnose_passes(rec, base, opts, Pass::default())?;
+    let first = renoise(rec, base, opts, first);
     if first.effect != "unexplained" || !first.transients.is_empty() || !shoot::slower_than_the_loop(rec.dt) {
         return Ok(first);
     }
-    match diagnose_passes(rec, base, opts, true, None) {
+    let again = diagnose_passes(rec, base, opts, Pass { steps: true, ..Pass::default() });
+    Ok(answered_again(first, again, "pass with the steps"))
+}
+
+/// How a pass of the diagnosis differs from the first.
+#[derive(Clone, Copy, Default)]
+struct Pass<'a> {
+    /// The set-point's step transients left out ([`shoot::Data::exclude_setpoint_steps`]).
+    steps: bool,
+    /// The candidate (label, values) on whose residuals the flux correction is judged
+    /// ([`regate_flux`]).
+    gated_by: Option<(&'a str, &'a PlantParams)>,
+    /// The candidate (label, values) whose residuals the noise models come from ([`renoise`]).
+    noise_by: Option<(&'a str, &'a PlantParams)>,
+}
+
+/// A second pass's answer where it is one (not `unexplained`; the first pass's work counted
+/// with it), else the first pass's.
+fn answered_again(first: Diagnosis, again: Result<Diagnosis, DiagnoseError>, label: &'static str) -> Diagnosis {
+    match again {
         Ok(mut again) if again.effect != "unexplained" => {
-            again.count_earlier(&first, None, "pass with the steps");
-            Ok(again)
+            again.count_earlier(&first, None, label);
+            again
         }
-        _ => Ok(first),
+        _ => first,
     }
 }
 
@@ -1607,37 +1623,26 @@ fn available_memory() -> Option<f64> {
 /// the noise models were estimated from (an amplifier lag of 1.1–1.4 ms under the rig FL at
 /// 5 kHz with the noise low-passed at 300 Hz: the Hall and current noise taken for a random
 /// walk of the unlogged voltage at σ ≈ 0, the lag then leaving 2.1–2.7 times the noise).
-fn renoise(rec: &Record, base: &PlantParams, opts: &Options, first: Diagnosis) -> Result<Diagnosis, DiagnoseError> {
+fn renoise(rec: &Record, base: &PlantParams, opts: &Options, first: Diagnosis) -> Diagnosis {
     if first.effect != "unexplained" {
-        return Ok(first);
+        return first;
     }
-    let Some(best) = first.best_held_out().filter(|c| c.rho_holdout < RENOISE_SHARE * first.base_rho_holdout) else { return Ok(first) };
-    let noise_by = best.fitted.clone();
-    match diagnose_passes(rec, base, opts, false, Some(&noise_by)) {
-        Ok(mut again) if again.effect != "unexplained" => {
-            again.noise_judged_on = Some(best.label());
-            again.count_earlier(&first, None, "pass under the base model's noise models");
-            Ok(again)
-        }
-        _ => Ok(first),
-    }
+    let Some(best) = first.best_held_out().filter(|c| c.rho_holdout < RENOISE_SHARE * first.base_rho_holdout) else { return first };
+    let label = best.label();
+    let again = diagnose_passes(rec, base, opts, Pass { noise_by: Some((&label, &best.fitted)), ..Pass::default() });
+    answered_again(first, again, "pass under the base model's noise models")
 }
 
 /// [`renoise`] where the best candidate leaves at most this share of the base model's held-out
 /// normalized RMS.
 pub const RENOISE_SHARE: f64 = 0.5;
 
-/// The passes of [`diagnose`], with the set-point's step transients left out or not (`steps`).
-fn diagnose_passes(
-    rec: &Record,
-    base: &PlantParams,
-    opts: &Options,
-    steps: bool,
-    noise_by: Option<&PlantParams>,
-) -> Result<Diagnosis, DiagnoseError> {
-    let first = diagnose_excluding(rec, base, opts, None, None, steps, noise_by)?;
-    let (first, gated_by) = regate_flux(rec, base, opts, first, steps, noise_by)?;
-    let gated_by = gated_by.as_ref();
+/// The passes of [`diagnose`] as `pass` sets them up (its flux correction judged on another
+/// model where [`regate_flux`] finds one).
+fn diagnose_passes(rec: &Record, base: &PlantParams, opts: &Options, pass: Pass) -> Result<Diagnosis, DiagnoseError> {
+    let first = diagnose_excluding(rec, base, opts, None, pass)?;
+    let (first, gated_by) = regate_flux(rec, base, opts, first, pass)?;
+    let pass = Pass { gated_by: gated_by.as_ref().map(|(l, p)| (l.as_str(), p)).or(pass.gated_by), ..pass };
     // With an answer, only a disturbance that stays is looked for (below), where one stood out.
     let answered = first.effect != "unexplained";
     if rec.f_track_applied().is_some() || (answered && first.excluded.is_empty()) {
@@ -1689,19 +1694,17 @@ fn diagnose_passes(
     if extended.is_empty() || extended == before {
         return Ok(first);
     }
-    let again = match diagnose_excluding(rec, base, opts, Some(extended.clone()), gated_by, steps, noise_by) {
+    let again = match diagnose_excluding(rec, base, opts, Some(extended.clone()), pass) {
         // Too little left after the extension: the ranges as they stood out, if they are new.
         Err(DiagnoseError::TooShort { .. }) if extended != ranges => {
             if ranges == before {
                 return Ok(first);
             }
-            diagnose_excluding(rec, base, opts, Some(ranges), gated_by, steps, noise_by)
+            diagnose_excluding(rec, base, opts, Some(ranges), pass)
         }
         r => r,
     };
     let mut again = again?;
-    again.flux_gated_by = first.flux_gated_by.clone();
-    again.noise_judged_on = first.noise_judged_on.clone();
     again.count_earlier(&first, Some(&d1), "first pass");
     Ok(again)
 }
@@ -1720,9 +1723,8 @@ fn regate_flux(
     base: &PlantParams,
     opts: &Options,
     first: Diagnosis,
-    steps: bool,
-    noise_by: Option<&PlantParams>,
-) -> Result<(Diagnosis, Option<PlantParams>), DiagnoseError> {
+    pass: Pass,
+) -> Result<(Diagnosis, Option<(String, PlantParams)>), DiagnoseError> {
     if first.effect != "unexplained" || first.flux_gain > 0.0 || first.flux_held || !noise::random_walk_possible(rec.dt) {
         return Ok((first, None));
     }
@@ -1732,11 +1734,10 @@ fn regate_flux(
     if flux_gate_on_residuals(&m, &d).gain.is_none() {
         return Ok((first, None));
     }
-    let gated_by = best.fitted.clone();
-    let mut again = diagnose_excluding(rec, base, opts, None, Some(&gated_by), steps, noise_by)?;
-    again.flux_gated_by = Some(best.label());
+    let (label, values) = (best.label(), best.fitted.clone());
+    let mut again = diagnose_excluding(rec, base, opts, None, Pass { gated_by: Some((&label, &values)), ..pass })?;
     again.count_earlier(&first, Some(&d), "uncorrected pass");
-    Ok((again, Some(gated_by)))
+    Ok((again, Some((label, values))))
 }
 
 fn diagnose_excluding(
@@ -1744,9 +1745,7 @@ fn diagnose_excluding(
     base: &PlantParams,
     opts: &Options,
     preset: Option<Vec<(usize, usize)>>,
-    gated_by: Option<&PlantParams>,
-    steps: bool,
-    noise_by: Option<&PlantParams>,
+    pass: Pass,
 ) -> Result<Diagnosis, DiagnoseError> {
     let t_all = Instant::now();
     let mut seconds = Vec::new();
@@ -1792,8 +1791,8 @@ fn diagnose_excluding(
     // (where that walk is what the voltage between the samples can do, not a model error).
     // The walk judged from the base model's residuals, or from the model of a first pass's
     // best candidate ([`diagnose`]: the base model's misfit was the walk).
-    let gate = match gated_by {
-        Some(p) => flux_gate_on_residuals(&model_of(p).map_err(DiagnoseError::BaseModel)?, &d),
+    let gate = match pass.gated_by {
+        Some((_, p)) => flux_gate_on_residuals(&model_of(p).map_err(DiagnoseError::BaseModel)?, &d),
         None => flux_gate(&base_model, &d, &d.noise[Channel::B as usize]),
     };
     let (unlogged_flux, gain) = (gate.unlogged_flux, gate.gain);
@@ -1815,18 +1814,18 @@ fn diagnose_excluding(
     if let Some(gain) = gain {
         d.flux_gain = gain;
     }
-    if gain.is_some() || steps {
+    if gain.is_some() || pass.steps {
         d.exclude_setpoint_steps();
         first = shoot::predict_from(&base_model, &d, 0, n, &setup, &first);
         d.set_noise(noise_from_residuals(&d, &first));
     }
-    if let Some(p) = noise_by {
+    if let Some((_, p)) = pass.noise_by {
         // The noise models from the residuals of a model that explains the record better than
         // the base model ([`renoise`]); the base model's prediction again under them.
         let m = model_of(p).map_err(DiagnoseError::BaseModel)?;
         for _ in 0..2 {
-            let p = shoot::predict_every(&m, &d, 0, n, &setup, NOISE_SAMPLE_EVERY);
-            d.set_noise(noise_from_residuals(&d, &p));
+            let pred = shoot::predict_every(&m, &d, 0, n, &setup, NOISE_SAMPLE_EVERY);
+            d.set_noise(noise_from_residuals(&d, &pred));
         }
         first = shoot::predict_every(&base_model, &d, 0, n, &setup, NOISE_SAMPLE_EVERY);
     }
@@ -1971,8 +1970,8 @@ fn diagnose_excluding(
         flux_gain: d.flux_gain,
         flux_held: d.flux_held,
         unlogged_flux,
-        flux_gated_by: None,
-        noise_judged_on: None,
+        flux_gated_by: pass.gated_by.map(|(l, _)| l.to_string()),
+        noise_judged_on: pass.noise_by.map(|(l, _)| l.to_string()),
         sigma_u: d.sigma_u,
         n_fit,
         n,

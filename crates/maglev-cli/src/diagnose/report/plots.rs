@@ -192,10 +192,7 @@ fn rms_by_gap(d: &Data, p: &Prediction, c: Channel, edges: &[f64]) -> Curve {
 
 /// residual_gap.png: residual RMS per 0.25 mm gap bin, per channel.
 fn plot_residual_gap(diag: &Diagnosis, d: &Data, path: &Path) -> Result<(), DiagnoseError> {
-    let gap = &d.rec.gap;
-    let gmin = (gap.iter().fold(f64::INFINITY, |a, b| a.min(*b)) * 4000.0).floor() / 4000.0;
-    let gmax = gap.iter().fold(f64::NEG_INFINITY, |a, b| a.max(*b));
-    let edges: Vec<f64> = (0..).map(|k| gmin + k as f64 * 2.5e-4).take_while(|e| *e <= gmax + 2.5e-4).collect();
+    let edges = localize::gap_edges(&d.rec.gap, 2.5e-4);
     let curves: Vec<(Channel, Curve, Curve)> = d
         .channels
         .par_iter()
