@@ -1007,7 +1007,8 @@ fn updated_fmu_carries_the_fitted_parameters() {
 /// for each record the hidden effect (every library effect twice with its own random size,
 /// two effects at once, or none), the rig's firmware (FL, slow PD, fast PD, the shipped FL),
 /// the logger's rate (1, 2, 5, 10 kHz), the noise (white, or low-passed at 300 or 500 Hz) and
-/// a channel left out (none, the track states, the impact force, the accelerometer); 8 s at
+/// the channels left out (none, the track states, the impact force, the accelerometer, or the
+/// track states and the impact force together, as a rig's own log); 8 s at
 /// 10 kHz, longer at a slower logger (8 s × √(10 kHz / rate): 25 s at 1 kHz). Left out of the
 /// draw are the combinations docs/diagnosis.md lists as limits: the shipped FL below 10 kHz
 /// (its flux held to the Hall reading) with an effect such a record cannot show,
@@ -1026,7 +1027,7 @@ fn acceptance_matrix_over_random_rig_conditions() {
     let controllers = [Fl, Pd, PdFast, FlShipped];
     let rates = [1e3, 2e3, 5e3, 1e4];
     let corners = [None, Some(300.0), Some(500.0)];
-    let drops: [&[&str]; 4] = [&[], &["z_track", "v_track"], &["F_track"], &["a_magnet"]];
+    let drops: [&[&str]; 5] = [&[], &["z_track", "v_track"], &["F_track"], &["a_magnet"], &["z_track", "v_track", "F_track"]];
     struct Case {
         effect: String,
         seed: u64,
@@ -1062,7 +1063,7 @@ fn acceptance_matrix_over_random_rig_conditions() {
                     controller: controllers[pick(&mut rng, 4)],
                     rate: rates[pick(&mut rng, 4)],
                     corner: corners[pick(&mut rng, 3)],
-                    drop: drops[pick(&mut rng, 4)],
+                    drop: drops[pick(&mut rng, 5)],
                     effect: effect.clone(),
                 };
                 let limit = (c.controller == FlShipped && c.rate < 1e4 && unseen_held)
@@ -1253,4 +1254,28 @@ fn a_batch_summary_lists_the_effects_a_record_does_not_tell_apart() {
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(md.contains("as well (not told apart)"), "{md}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A sensor delay on a rig's own log (no track states, no `F_track`): the held-out part's small
+/// set-point steps cannot confirm it, the windows between the fitting windows do (a 0.73 ms
+/// delay under the rig FL at 10 kHz with 500 Hz noise: ΔBIC above the strong path's, the
+/// held-out ρ less than 5 % lower); the same log without the delay stays `none`.
+#[test]
+fn a_sensor_delay_is_confirmed_between_the_fitting_windows() {
+    let drop = ["z_track", "v_track", "F_track"];
+    let (s, dg) = synth_diagnosed(&rig_log("sensor_delay", 379, synth::Controller::Fl, 1e4, Some(500.0), &drop));
+    let named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
+    println!("{named:?}: {}", dg.reason);
+    assert_eq!(named, ["sensor_delay"], "{}", dg.reason);
+    assert!(dg.between_counts, "unlogged flux {:.2}", dg.unlogged_flux);
+    let c = &dg.candidates[dg.chosen.expect("a first effect")];
+    assert!(c.delta_ss_between < diagnose::DSS_BETWEEN, "between {:.0}", c.delta_ss_between);
+    // Neither path through the held-out part alone names it.
+    assert!(c.delta_bic > diagnose::DBIC_STRONG, "ΔBIC {:.0}", c.delta_bic);
+    assert!(c.rho_holdout > diagnose::RHO_STEP * dg.base_rho_holdout, "held out {:.3} (base {:.3})", c.rho_holdout, dg.base_rho_holdout);
+    let mut wrong = Vec::new();
+    params_within("sensor_delay", &s.effect_params, &dg, 0.08, &mut wrong);
+    assert!(wrong.is_empty(), "{wrong:?}");
+    let (_, none) = synth_diagnosed(&rig_log("none", 315, synth::Controller::Fl, 1e4, Some(500.0), &drop));
+    assert_eq!(none.effect, "none", "{}", none.reason);
 }

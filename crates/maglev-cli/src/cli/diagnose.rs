@@ -93,8 +93,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         diag.rho_holdout_after()
     );
     println!(
-        "{:<32} {:>9} {:>10} {:>8} {:>10} {:>10} {:>7}  (screened: rho and dBIC on every third window)",
-        "candidate", "rho hold", "dBIC", "rho fit", "NRMSE", "mean NRMSE", "time"
+        "{:<32} {:>9} {:>10} {:>10} {:>8} {:>10} {:>10} {:>7}  (screened: rho and dBIC on every third window; between: whitened squares between the fitting windows)",
+        "candidate", "rho hold", "dBIC", "between", "rho fit", "NRMSE", "mean NRMSE", "time"
     );
     for c in &diag.candidates {
         println!("{}", candidate_row(&format!("{:<32}", c.label()), c));
@@ -183,9 +183,10 @@ fn run_batch(a: Args) -> anyhow::Result<()> {
 /// time, and whether it was only screened.
 fn candidate_row(label: &str, c: &diagnose::CandidateResult) -> String {
     format!(
-        "{label} {:>9.3} {:>10.0} {:>8.3} {:>10.5} {:>10.5} {:>6.1}s{}",
+        "{label} {:>9.3} {:>10.0} {:>10.0} {:>8.3} {:>10.5} {:>10.5} {:>6.1}s{}",
         c.rho_holdout,
         c.delta_bic,
+        c.delta_ss_between,
         c.rho_fit,
         c.nrmse_holdout,
         c.nrmse_mean_holdout,

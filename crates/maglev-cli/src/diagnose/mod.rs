@@ -118,6 +118,9 @@ pub struct CandidateResult {
     pub delta_bic: f64,
     pub rho_fit: f64,
     pub rho_holdout: f64,
+    /// Whitened squares on the fitting part's windows between the fitting windows, less the
+    /// reference model's there (never fitted: out of sample).
+    pub delta_ss_between: f64,
     /// Held-out NRMSE of the channel where the base model disagrees most (the headline).
     pub nrmse_holdout: f64,
     /// Held-out NRMSE averaged over the channels present.
@@ -194,6 +197,8 @@ pub struct Diagnosis {
     pub flux_held: bool,
     /// [`unlogged_flux`] of the record.
     pub unlogged_flux: f64,
+    /// The windows between the fitting windows counted for the decision ([`UNLOGGED_BETWEEN_MAX`]).
+    pub between_counts: bool,
     /// The candidate on whose residuals the flux correction was judged, where not the base
     /// model's ([`regate_flux`]).
     pub flux_gated_by: Option<String>,
@@ -391,6 +396,16 @@ pub const RHO_SMALL_STEP: f64 = 0.995;
 /// has absorbed part of any misfit, and small gains of the likelihood are no longer evidence
 /// (a lag candidate that only smooths the input of a slow logger gains some hundreds).
 pub const DBIC_STRONG: f64 = -1000.0;
+/// ... or decisive on the fitting part ([`DBIC_BETWEEN`]) and as decisive out of sample on
+/// the fitting part's windows between the fitting windows ([`DSS_BETWEEN`] whitened squares),
+/// the held-out part no worse than noise can make it ([`RHO_NOT_WORSE`]).
+pub const DBIC_BETWEEN: f64 = -300.0;
+pub const DSS_BETWEEN: f64 = -300.0;
+pub const RHO_NOT_WORSE: f64 = 1.002;
+/// The windows between count only where the voltage between the logger's samples can move the
+/// flux over a window by at most this many times the Hall sensor's noise
+/// ([`Diagnosis::unlogged_flux`]).
+pub const UNLOGGED_BETWEEN_MAX: f64 = 2.0;
 /// At most this many revisions ([`Search::revise`]).
 pub const MAX_REVISIONS: usize = 3;
 
@@ -414,7 +429,8 @@ impl<'a> Round<'a> {
         dn.set_noise(noise_from_residuals(d, &shoot::predict_every(m, d, 0, d.rec.len(), &setup, NOISE_SAMPLE_EVERY)));
         let fit = shoot::Frozen::new(m, &dn, fit_starts, &setup);
         let hold = shoot::Frozen::new(m, &dn, &dn.windows(n_fit, dn.rec.len(), setup.len), &setup);
-        let w = Windows::new(fit, hold);
+        let between = shoot::Frozen::new(m, &dn, &between_starts(&dn, fit_starts, n_fit), &setup);
+        let w = Windows::new(fit, hold, between, m, &dn);
         let e = w.eval(&w.fit, m, &dn);
         let bic = bic(e.ss.iter().sum(), e.n_data, n_params as f64 + e.n_states);
         let screen_bic = w.screen_bic(m, &dn, n_params);
@@ -476,6 +492,8 @@ struct Search<'c, 'd> {
     n_fit: usize,
     /// The headline channel.
     dom: Channel,
+    /// The windows between the fitting windows count ([`qualifies`]).
+    between_counts: bool,
     progress: bool,
 }
 
@@ -525,7 +543,7 @@ impl<'c> Search<'c, '_> {
             .into_iter()
             .unzip();
             pb.finish_and_clear();
-            let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], round.rho <= RHO_NONE, round.rho)).collect();
+            let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], round.rho, self.between_counts)).collect();
             let Some(pick) = parsimonious(&ranked, &qualified) else {
                 sel.stopped = ranked;
                 break;
@@ -675,10 +693,13 @@ impl<'c> Search<'c, '_> {
 /// says so as clearly ([`RHO_STEP`]: an accelerometer gain of 1.074 under the shipped FL with
 /// ΔBIC −881 lowered the held-out ρ from 1.061 to 0.980). The same rule for the first effect
 /// and for every further one of the forward selection.
-fn qualifies(c: &CandidateResult, within_noise: bool, ref_rho: f64) -> bool {
+fn qualifies(c: &CandidateResult, ref_rho: f64, between_counts: bool) -> bool {
     let above = c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_STEP * ref_rho;
     let strong = c.delta_bic < DBIC_STRONG && c.rho_holdout < RHO_SMALL_STEP * ref_rho;
-    c.refined && c.error.is_none() && c.rho_holdout.is_finite() && if within_noise { above || strong } else { above }
+    let between =
+        between_counts && c.delta_bic < DBIC_BETWEEN && c.delta_ss_between < DSS_BETWEEN && c.rho_holdout < RHO_NOT_WORSE * ref_rho;
+    let within_noise = ref_rho <= RHO_NONE;
+    c.refined && c.error.is_none() && c.rho_holdout.is_finite() && if within_noise { above || strong || between } else { above }
 }
 
 /// Among the qualified candidates (indices into `ranked`, best held-out ρ first), the one with
@@ -794,14 +815,19 @@ pub struct Windows {
     /// Every [`SCREEN_EVERY`]-th fitting and held-out window (the screening's).
     pub screen: shoot::Frozen,
     pub hold_screen: shoot::Frozen,
+    /// The fitting part's windows between the fitting windows, and the reference model's
+    /// whitened squares there.
+    pub between: shoot::Frozen,
+    pub between_ss: f64,
 }
 
 /// The screening fits and judges a candidate on every this many windows.
 pub const SCREEN_EVERY: usize = 3;
 
 impl Windows {
-    fn new(fit: shoot::Frozen, hold: shoot::Frozen) -> Windows {
-        Windows { screen: fit.subset(SCREEN_EVERY), hold_screen: hold.subset(SCREEN_EVERY), fit, hold }
+    fn new(fit: shoot::Frozen, hold: shoot::Frozen, between: shoot::Frozen, m: &Model, d: &Data) -> Windows {
+        let between_ss = eval_on(&between, m, d).ss.iter().sum();
+        Windows { screen: fit.subset(SCREEN_EVERY), hold_screen: hold.subset(SCREEN_EVERY), fit, hold, between, between_ss }
     }
     fn eval(&self, f: &shoot::Frozen, m: &Model, d: &Data) -> shoot::Eval {
         eval_on(f, m, d)
@@ -811,6 +837,14 @@ impl Windows {
         let e = eval_on(&self.screen, m, d);
         bic(e.ss.iter().sum(), e.n_data, p as f64 + e.n_states)
     }
+}
+
+/// The fitting part's windows that no fitting window overlaps (between them).
+fn between_starts(d: &Data, fit_starts: &[usize], n_fit: usize) -> Vec<usize> {
+    let len = d.setup.len;
+    let mut v = d.windows(0, n_fit, len);
+    v.retain(|&b| fit_starts.iter().all(|&s| b + len <= s || b >= s + len));
+    v
 }
 
 /// Evaluate on frozen windows; a model that refines other initial-state entries than the
@@ -1171,7 +1205,10 @@ fn refine_in_full(chain: &Chain, base: &PlantParams, d: &Data, w: &Windows, ref_
     let m = model(&fit.theta).ok()?;
     let hold_w = w.hold.warm(&m, d, &setup);
     let se = fit.std_errors();
-    Some(finish_chain(chain, base, d, &fit, fit.theta.clone(), se, &fit_w, &hold_w, ref_bic, true, t0))
+    let mut out = finish_chain(chain, base, d, &fit, fit.theta.clone(), se, &fit_w, &hold_w, ref_bic, true, t0);
+    let between = w.between.warm(&m, d, &setup);
+    out.delta_ss_between = eval_on(&between, &m, d).ss.iter().sum::<f64>() - w.between_ss;
+    Some(out)
 }
 
 /// A leader left behind after the first stage: screened, with the first stage's values
@@ -1252,6 +1289,7 @@ fn finish_chain(
         delta_bic: f64::INFINITY,
         rho_fit: f64::NAN,
         rho_holdout: f64::NAN,
+        delta_ss_between: f64::NAN,
         nrmse_holdout: f64::NAN,
         nrmse_mean_holdout: f64::NAN,
         lag1: Vec::new(),
@@ -1301,6 +1339,7 @@ pub fn decide(
     base_rho_hold: f64,
     base_white: bool,
     base_nrmse: f64,
+    between_counts: bool,
     ranked: &[CandidateResult],
 ) -> (String, Option<usize>, String, Option<usize>) {
     // Within the noise, an effect must be far more decisive than above it ([`DBIC_STRONG`] and
@@ -1315,18 +1354,23 @@ pub fn decide(
     // 1.106 on the fitting part and 0.988 held out: ΔBIC −3003, held out 0.977).
     let within = base_rho_fit <= RHO_NONE && base_rho_hold <= RHO_NONE;
     let hold_within = base_rho_hold <= RHO_NONE;
-    let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], hold_within, base_rho_hold)).collect();
+    let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], base_rho_hold, between_counts)).collect();
     if within && qualified.is_empty() {
         let white = if base_white {
             "the residuals are white, and".to_string()
         } else {
             format!("the residuals are not white (lag-1 autocorrelation at least {WHITE_MAX_LAG1} in a channel), but")
         };
+        let between = if between_counts {
+            format!(", or ΔBIC < {DBIC_BETWEEN} and {:.0} whitened squares better on the windows between the fitting windows, held out at most {RHO_NOT_WORSE} times", -DSS_BETWEEN)
+        } else {
+            String::new()
+        };
         return (
             "none".into(),
             None,
             format!(
-                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, {white} no candidate is decisively better (ΔBIC < {DBIC_STRONG} and held out {RHO_SMALL_STEP} times the base's, or ΔBIC < {DBIC_MIN} and {RHO_STEP} times)"
+                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, {white} no candidate is decisively better (ΔBIC < {DBIC_STRONG} and held out {RHO_SMALL_STEP} times the base's, or ΔBIC < {DBIC_MIN} and {RHO_STEP} times{between})"
             ),
             None,
         );
@@ -1356,13 +1400,14 @@ pub fn decide(
         c.effect.to_string(),
         Some(chosen),
         format!(
-            "{} predicts the held-out part best: residuals at {:.2} times the noise (base {:.2}), NRMSE {:.4} (base {:.4}), ΔBIC = {:.0}",
+            "{} predicts the held-out part best: residuals at {:.2} times the noise (base {:.2}), NRMSE {:.4} (base {:.4}), ΔBIC = {:.0} on the fitting windows and {:.0} in whitened squares on the windows between them",
             c.label(),
             c.rho_holdout,
             base_rho_hold,
             c.nrmse_holdout,
             base_nrmse,
-            c.delta_bic
+            c.delta_bic,
+            c.delta_ss_between
         ),
         Some(chosen),
     )
@@ -1796,6 +1841,7 @@ fn diagnose_excluding(
         None => flux_gate(&base_model, &d, &d.noise[Channel::B as usize]),
     };
     let (unlogged_flux, gain) = (gate.unlogged_flux, gate.gain);
+    let between_counts = unlogged_flux <= UNLOGGED_BETWEEN_MAX;
     if gate.held {
         // With the flux held the base model's residuals are another's: the noise model from
         // them, and the windows an unlogged disturbance spoils looked for again under it (the
@@ -1845,9 +1891,10 @@ fn diagnose_excluding(
     );
     let frozen_fit = shoot::Frozen::from_prediction(&base_model, &d, &fit_starts, &setup, &base_pred);
     let frozen_hold = shoot::Frozen::from_prediction(&base_model, &d, &d.windows(n_fit, n, setup.len), &setup, &base_pred);
+    let frozen_between = shoot::Frozen::from_prediction(&base_model, &d, &between_starts(&d, &fit_starts, n_fit), &setup, &base_pred);
     base_pred.shed();
     drop(first);
-    let windows = Windows::new(frozen_fit, frozen_hold);
+    let windows = Windows::new(frozen_fit, frozen_hold, frozen_between, &base_model, &d);
     let base_fit = windows.eval(&windows.fit, &base_model, &d);
     let base_bic = bic(base_fit.ss.iter().sum(), base_fit.n_data, base_fit.n_states);
     let base_screen_bic = windows.screen_bic(&base_model, &d, 0);
@@ -1881,11 +1928,12 @@ fn diagnose_excluding(
     }
     seconds.push(("fit candidates", t.elapsed().as_secs_f64()));
     let base_nrmse_hold = base_pred.nrmse_channel(&d, dom, n_fit, n);
-    let (mut effect, chosen, mut reason, pick) = decide(base_fit.rho(), base_hold_eval.rho(), base_white, base_nrmse_hold, &results);
+    let (mut effect, chosen, mut reason, pick) =
+        decide(base_fit.rho(), base_hold_eval.rho(), base_white, base_nrmse_hold, between_counts, &results);
 
     // 3b. Forward selection: more effects while the model chosen so far misses the record.
     let t = Instant::now();
-    let search = Search { lib: &lib, base, d: &d, fit_starts: &fit_starts, n_fit, dom, progress: opts.progress };
+    let search = Search { lib: &lib, base, d: &d, fit_starts: &fit_starts, n_fit, dom, between_counts, progress: opts.progress };
     let sel = pick.and_then(|i| search.select_more(&results[i]));
     seconds.push(("forward selection", t.elapsed().as_secs_f64()));
     let (steps, stopped, revisions, mut effects, last) = match sel {
@@ -1970,6 +2018,7 @@ fn diagnose_excluding(
         flux_gain: d.flux_gain,
         flux_held: d.flux_held,
         unlogged_flux,
+        between_counts,
         flux_gated_by: pass.gated_by.map(|(l, _)| l.to_string()),
         noise_judged_on: pass.noise_by.map(|(l, _)| l.to_string()),
         sigma_u: d.sigma_u,

@@ -169,6 +169,9 @@ pub struct CandidateReport<'a> {
     pub n_params: usize,
     pub rho_fit: f64,
     pub rho_holdout: f64,
+    /// Whitened squares on the windows between the fitting windows, less the model before
+    /// it (`decision_rule.between_windows`; null where only screened).
+    pub delta_ss_between: f64,
     pub white: bool,
     pub lag1_autocorrelation: ByChannel,
     pub parameters: Parameters,
@@ -202,6 +205,16 @@ pub struct DecisionRule {
     /// Another effect within this of the named one's BIC (and `rho_tie_factor` of its
     /// held-out rho) is listed in `alternatives`.
     pub dbic_alternative: f64,
+    /// Where the held-out part is within the noise, also enough: delta_bic below
+    /// `between_delta_bic_below`, `delta_ss_between` below `between_delta_ss_below` and a
+    /// held-out rho at most `between_rho_factor` times the base's — where `between_counts`
+    /// (`method.unlogged_flux` at most `between_if_unlogged_flux_at_most`).
+    pub between_delta_bic_below: f64,
+    pub between_delta_ss_below: f64,
+    pub between_rho_factor: f64,
+    pub between_if_unlogged_flux_at_most: f64,
+    pub between_counts: bool,
+    pub between_windows: &'static str,
     pub ranking: &'static str,
 }
 
@@ -356,6 +369,7 @@ fn candidate_report(rank: usize, c: &CandidateResult) -> CandidateReport<'_> {
         n_params: c.n_params,
         rho_fit: c.rho_fit,
         rho_holdout: c.rho_holdout,
+        delta_ss_between: c.delta_ss_between,
         white: c.white(),
         lag1_autocorrelation: by_channel(&c.lag1),
         parameters: parameters(&c.params),
@@ -536,6 +550,12 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
             unexplained_if_best_rho_holdout_above: crate::diagnose::RHO_UNEXPLAINED,
             rho_tie_factor: crate::diagnose::RHO_TIE,
             dbic_alternative: crate::diagnose::DBIC_ALTERNATIVE,
+            between_delta_bic_below: crate::diagnose::DBIC_BETWEEN,
+            between_delta_ss_below: crate::diagnose::DSS_BETWEEN,
+            between_rho_factor: crate::diagnose::RHO_NOT_WORSE,
+            between_if_unlogged_flux_at_most: crate::diagnose::UNLOGGED_BETWEEN_MAX,
+            between_counts: diag.between_counts,
+            between_windows: "the fitting part's windows between the fitting windows (which are spaced two windows apart), never fitted: delta_ss_between is a candidate's whitened sum of squares there less the base model's (or the model before it), each window's initial state refined around the model as on the held-out part",
             ranking: "by rho_holdout, the held-out normalized RMS (prediction error in units of the noise, all channels); only candidates fitted in full (refined) are chosen",
         },
         localization: localization_report(&diag.localization),

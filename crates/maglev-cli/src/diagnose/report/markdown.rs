@@ -180,10 +180,10 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             corr.join(", ")
         ));
     }
-    s.push_str("\n## Candidates\n\nEach candidate is screened (fitted by Levenberg–Marquardt on every third fitting window), the best (marked *full*) fitted in full on the fitting part, and all ranked by ρ held out, the normalized RMS of its held-out residuals over all channels (1 = noise); ΔBIC is against the base model on the fitting part (negative: better; for a candidate only screened, ρ and ΔBIC are on every third window); the held-out NRMSE is of `");
-    s.push_str(&format!("{}` and averaged over the channels; whiteness is the lag-1 autocorrelation of the held-out residuals (below {} in every channel).\n\n| rank | candidate | fit | ρ held out | ΔBIC | ρ fit | NRMSE held out | mean NRMSE | white | parameters |\n|---|---|---|---|---|---|---|---|---|---|\n", diag.nrmse_channel.name(), WHITE_MAX_LAG1));
+    s.push_str("\n## Candidates\n\nEach candidate is screened (fitted by Levenberg–Marquardt on every third fitting window), the best (marked *full*) fitted in full on the fitting part, and all ranked by ρ held out, the normalized RMS of its held-out residuals over all channels (1 = noise); ΔBIC is against the base model on the fitting part (negative: better; for a candidate only screened, ρ and ΔBIC are on every third window); Δ between is its whitened sum of squares on the fitting part's windows between the fitting windows, never fitted, less the base model's (negative: better out of sample; NaN where only screened); the held-out NRMSE is of `");
+    s.push_str(&format!("{}` and averaged over the channels; whiteness is the lag-1 autocorrelation of the held-out residuals (below {} in every channel).\n\n| rank | candidate | fit | ρ held out | ΔBIC | Δ between | ρ fit | NRMSE held out | mean NRMSE | white | parameters |\n|---|---|---|---|---|---|---|---|---|---|---|\n", diag.nrmse_channel.name(), WHITE_MAX_LAG1));
     s.push_str(&format!(
-        "| - | base model | | {:.3} | 0 | {:.3} | {:.4} | {:.4} | {} | |\n",
+        "| - | base model | | {:.3} | 0 | 0 | {:.3} | {:.4} | {:.4} | {} | |\n",
         diag.base_rho_holdout,
         diag.base_rho_fit,
         diag.nrmse_before,
@@ -194,13 +194,14 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         let ps: Vec<String> =
             c.params.iter().filter(|p| !p.unit.is_empty()).map(|p| format!("{} = {}", p.name, fmt_val(p.value, &p.unit))).collect();
         s.push_str(&format!(
-            "| {} | {}{} | {} | {:.3} | {:.0} | {:.3} | {:.4} | {:.4} | {} | {} |\n",
+            "| {} | {}{} | {} | {:.3} | {:.0} | {:.0} | {:.3} | {:.4} | {:.4} | {} | {} |\n",
             k + 1,
             c.label(),
             if Some(k) == diag.chosen { " **(chosen)**" } else { "" },
             fit_kind(c),
             c.rho_holdout,
             c.delta_bic,
+            c.delta_ss_between,
             c.rho_fit,
             c.nrmse_holdout,
             c.nrmse_mean_holdout,
@@ -246,10 +247,11 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         }
     }
     s.push_str(&format!(
-        "\nDecision rule (among the candidates fitted in full): `none` when the base model's ρ is at most {} on both parts and no candidate has ΔBIC < {} and a held-out ρ below {} times the base's (or ΔBIC < {} and {} times); otherwise the candidate with the lowest held-out ρ among those with ΔBIC < {} and a held-out ρ at most {} times the base's (within a factor {} of the best ρ, the lowest BIC, unless one with fewer parameters has a BIC at most 50 above it). Then each remaining candidate is fitted jointly with the effects chosen (forward selection, at most {} effects) and the best is added if ΔBIC < {} against the model before it and it lowers the held-out ρ below {} times that model's (where that model is within the noise: ΔBIC < {} and {} times); with two effects or more, each effect and each pair is then taken out and the rest refitted without them and with every other effect in their place, and the best change by BIC made where it has fewer parameters and a lower BIC (held-out ρ within a factor {} of the model before), or ΔBIC < {} at no higher held-out ρ (at most {} changes). `unexplained` when the final model leaves held-out ρ above {}.\n\n",
+        "\nDecision rule (among the candidates fitted in full): `none` when the base model's ρ is at most {} on both parts and no candidate has ΔBIC < {} and a held-out ρ below {} times the base's (or ΔBIC < {} and {} times, or {}); otherwise the candidate with the lowest held-out ρ among those with ΔBIC < {} and a held-out ρ at most {} times the base's (within a factor {} of the best ρ, the lowest BIC, unless one with fewer parameters has a BIC at most 50 above it). Then each remaining candidate is fitted jointly with the effects chosen (forward selection, at most {} effects) and the best is added if ΔBIC < {} against the model before it and it lowers the held-out ρ below {} times that model's (where that model is within the noise: ΔBIC < {} and {} times); with two effects or more, each effect and each pair is then taken out and the rest refitted without them and with every other effect in their place, and the best change by BIC made where it has fewer parameters and a lower BIC (held-out ρ within a factor {} of the model before), or ΔBIC < {} at no higher held-out ρ (at most {} changes). `unexplained` when the final model leaves held-out ρ above {}.\n\n",
         RHO_NONE,
         crate::diagnose::DBIC_STRONG,
         crate::diagnose::RHO_SMALL_STEP,
+        between_rule(diag),
         DBIC_MIN,
         crate::diagnose::RHO_STEP,
         DBIC_MIN,
@@ -281,5 +283,17 @@ fn fit_kind(c: &crate::diagnose::CandidateResult) -> &'static str {
         "full"
     } else {
         "screened"
+    }
+}
+
+/// The decision rule's path through the windows between the fitting windows, as it applied to
+/// this record.
+fn between_rule(diag: &Diagnosis) -> String {
+    use crate::diagnose::{DBIC_BETWEEN, DSS_BETWEEN, RHO_NOT_WORSE, UNLOGGED_BETWEEN_MAX};
+    let rule = format!("ΔBIC < {DBIC_BETWEEN}, Δ between < {DSS_BETWEEN} and a held-out ρ at most {RHO_NOT_WORSE} times");
+    if diag.between_counts {
+        format!("{rule}, the voltage between the logger's samples moving the flux over a window by {:.2} times the Hall noise, at most {UNLOGGED_BETWEEN_MAX}", diag.unlogged_flux)
+    } else {
+        format!("not here: {rule} where the voltage between the logger's samples moves the flux over a window by at most {UNLOGGED_BETWEEN_MAX} times the Hall noise, here {:.2}", diag.unlogged_flux)
     }
 }
