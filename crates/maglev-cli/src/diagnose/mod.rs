@@ -398,7 +398,8 @@ pub const RHO_SMALL_STEP: f64 = 0.995;
 pub const DBIC_STRONG: f64 = -1000.0;
 /// ... or decisive on the fitting part ([`DBIC_BETWEEN`]) and as decisive out of sample on
 /// the fitting part's windows between the fitting windows ([`DSS_BETWEEN`] whitened squares),
-/// the held-out part no worse than noise can make it ([`RHO_NOT_WORSE`]).
+/// the held-out part no worse than its own scatter makes it ([`RHO_NOT_WORSE`]; about 0.4 % on
+/// 30 000 whitened samples).
 pub const DBIC_BETWEEN: f64 = -300.0;
 pub const DSS_BETWEEN: f64 = -300.0;
 pub const RHO_NOT_WORSE: f64 = 1.002;
@@ -691,8 +692,12 @@ impl<'c> Search<'c, '_> {
 /// model estimated from its residuals absorbs part of any misfit, and a lag that only smooths
 /// a slow logger's input gains some hundreds) — or as above the noise where the held-out part
 /// says so as clearly ([`RHO_STEP`]: an accelerometer gain of 1.074 under the shipped FL with
-/// ΔBIC −881 lowered the held-out ρ from 1.061 to 0.980). The same rule for the first effect
-/// and for every further one of the forward selection.
+/// ΔBIC −881 lowered the held-out ρ from 1.061 to 0.980) — or, within the noise and where
+/// `between_counts`, decisive on the fitting part and out of sample between the fitting windows
+/// alike ([`DBIC_BETWEEN`], [`DSS_BETWEEN`]) at a held-out ρ no worse ([`RHO_NOT_WORSE`]): a
+/// sensor delay shows only while the gap moves, and the held-out part's set-point steps are
+/// small. The same rule for the first effect and for every further one of the forward
+/// selection.
 fn qualifies(c: &CandidateResult, ref_rho: f64, between_counts: bool) -> bool {
     let above = c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_STEP * ref_rho;
     let strong = c.delta_bic < DBIC_STRONG && c.rho_holdout < RHO_SMALL_STEP * ref_rho;
