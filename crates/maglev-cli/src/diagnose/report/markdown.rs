@@ -180,7 +180,7 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             corr.join(", ")
         ));
     }
-    s.push_str("\n## Candidates\n\nEach candidate is screened (fitted by Levenberg–Marquardt on every third fitting window), the best (marked *full*) fitted in full on the fitting part, and all ranked by ρ held out, the normalized RMS of its held-out residuals over all channels (1 = noise); ΔBIC is against the base model on the fitting part (negative: better; for a candidate only screened, ρ and ΔBIC are on every third window); Δ between is its whitened sum of squares on the fitting part's windows between the fitting windows, never fitted, less the base model's (negative: better out of sample; NaN where only screened); the held-out NRMSE is of `");
+    s.push_str("\n## Candidates\n\nEach candidate is screened (fitted by Levenberg–Marquardt on every third fitting window), the best (marked *full*) fitted in full on the fitting part, and all ranked by ρ held out, the normalized RMS of its held-out residuals over all channels (1 = noise); ΔBIC is against the base model on the fitting part (negative: better; for a candidate only screened, ρ and ΔBIC are on every third window); Δ between is its whitened sum of squares on the fitting part's windows between the fitting windows, never fitted, less the base model's (negative: better out of sample; — where only screened); the held-out NRMSE is of `");
     s.push_str(&format!("{}` and averaged over the channels; whiteness is the lag-1 autocorrelation of the held-out residuals (below {} in every channel).\n\n| rank | candidate | fit | ρ held out | ΔBIC | Δ between | ρ fit | NRMSE held out | mean NRMSE | white | parameters |\n|---|---|---|---|---|---|---|---|---|---|---|\n", diag.nrmse_channel.name(), WHITE_MAX_LAG1));
     s.push_str(&format!(
         "| - | base model | | {:.3} | 0 | 0 | {:.3} | {:.4} | {:.4} | {} | |\n",
@@ -194,14 +194,14 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         let ps: Vec<String> =
             c.params.iter().filter(|p| !p.unit.is_empty()).map(|p| format!("{} = {}", p.name, fmt_val(p.value, &p.unit))).collect();
         s.push_str(&format!(
-            "| {} | {}{} | {} | {:.3} | {:.0} | {:.0} | {:.3} | {:.4} | {:.4} | {} | {} |\n",
+            "| {} | {}{} | {} | {:.3} | {:.0} | {} | {:.3} | {:.4} | {:.4} | {} | {} |\n",
             k + 1,
             c.label(),
             if Some(k) == diag.chosen { " **(chosen)**" } else { "" },
             fit_kind(c),
             c.rho_holdout,
             c.delta_bic,
-            c.delta_ss_between,
+            if c.delta_ss_between.is_finite() { format!("{:.0}", c.delta_ss_between) } else { "—".into() },
             c.rho_fit,
             c.nrmse_holdout,
             c.nrmse_mean_holdout,
