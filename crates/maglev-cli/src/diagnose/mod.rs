@@ -844,11 +844,16 @@ impl Windows {
     }
 }
 
-/// The fitting part's windows that no fitting window overlaps (between them).
+/// The fitting part's windows that no fitting window overlaps (between them; `fit_starts` in
+/// increasing order).
 fn between_starts(d: &Data, fit_starts: &[usize], n_fit: usize) -> Vec<usize> {
     let len = d.setup.len;
     let mut v = d.windows(0, n_fit, len);
-    v.retain(|&b| fit_starts.iter().all(|&s| b + len <= s || b >= s + len));
+    // The last fitting window that starts before `b`'s end must end by `b`'s start.
+    v.retain(|&b| match fit_starts.partition_point(|&s| s < b + len) {
+        0 => true,
+        i => fit_starts[i - 1] + len <= b,
+    });
     v
 }
 
