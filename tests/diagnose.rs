@@ -979,6 +979,11 @@ fn updated_fmu_carries_the_fitted_parameters() {
     }
     let c0 = &j["candidates"][0];
     assert!(c0["name"].is_string() && c0["heldout_nrmse"].is_number() && c0["delta_bic"].is_number());
+    assert!(c0["delta_ss_between"].is_number(), "the first candidate, fitted in full, has no Δ between");
+    // report.md states each path of the decision rule with its own thresholds.
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let paths = format!("(or ΔBIC < {} and {} times, or {}", diagnose::DBIC_MIN, diagnose::RHO_STEP, diagnose::between_rule());
+    assert!(md.contains(&paths), "report.md's decision rule lacks {paths}");
     let bias = j["parameters"]["gap_sensor_bias"]["value"].as_f64().unwrap();
     assert!(j["parameters"]["gap_sensor_bias"]["se"].as_f64().unwrap() > 0.0);
     let truth = std::fs::read_to_string(dir.join("rec.truth.toml")).unwrap();
@@ -1267,7 +1272,7 @@ fn a_sensor_delay_is_confirmed_between_the_fitting_windows() {
     let named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
     println!("{named:?}: {}", dg.reason);
     assert_eq!(named, ["sensor_delay"], "{}", dg.reason);
-    assert!(dg.between_counts, "unlogged flux {:.2}", dg.unlogged_flux);
+    assert!(dg.between_counts(), "unlogged flux {:.2}", dg.unlogged_flux);
     let c = &dg.candidates[dg.chosen.expect("a first effect")];
     assert!(c.delta_ss_between < diagnose::DSS_BETWEEN, "between {:.0}", c.delta_ss_between);
     // Neither path through the held-out part alone names it.

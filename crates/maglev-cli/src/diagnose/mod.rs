@@ -197,8 +197,6 @@ pub struct Diagnosis {
     pub flux_held: bool,
     /// [`unlogged_flux`] of the record.
     pub unlogged_flux: f64,
-    /// The windows between the fitting windows counted for the decision ([`UNLOGGED_BETWEEN_MAX`]).
-    pub between_counts: bool,
     /// The candidate on whose residuals the flux correction was judged, where not the base
     /// model's ([`regate_flux`]).
     pub flux_gated_by: Option<String>,
@@ -233,6 +231,11 @@ pub struct Diagnosis {
 }
 
 impl Diagnosis {
+    /// Whether the windows between the fitting windows counted for the decision
+    /// ([`between_counts`]).
+    pub fn between_counts(&self) -> bool {
+        between_counts(self.unlogged_flux)
+    }
     /// The updated model's prediction (the base model's where no effect is named).
     pub fn updated_pred(&self) -> &Prediction {
         self.updated_pred.as_ref().unwrap_or(&self.base_pred)
@@ -407,6 +410,18 @@ pub const RHO_NOT_WORSE: f64 = 1.002;
 /// flux over a window by at most this many times the Hall sensor's noise
 /// ([`Diagnosis::unlogged_flux`]).
 pub const UNLOGGED_BETWEEN_MAX: f64 = 2.0;
+
+/// Whether the windows between the fitting windows count where the voltage between the logger's
+/// samples can move the flux over a window by `unlogged_flux` Hall noise σ
+/// ([`UNLOGGED_BETWEEN_MAX`]).
+pub fn between_counts(unlogged_flux: f64) -> bool {
+    unlogged_flux <= UNLOGGED_BETWEEN_MAX
+}
+
+/// The path of [`qualifies`] through the windows between the fitting windows, in words.
+pub fn between_rule() -> String {
+    format!("ΔBIC < {DBIC_BETWEEN}, Δ between (whitened squares on the windows between the fitting windows) < {DSS_BETWEEN} and a held-out ρ at most {RHO_NOT_WORSE} times")
+}
 /// At most this many revisions ([`Search::revise`]).
 pub const MAX_REVISIONS: usize = 3;
 
@@ -1371,11 +1386,7 @@ pub fn decide(
         } else {
             format!("the residuals are not white (lag-1 autocorrelation at least {WHITE_MAX_LAG1} in a channel), but")
         };
-        let between = if between_counts {
-            format!(", or ΔBIC < {DBIC_BETWEEN} and {:.0} whitened squares better on the windows between the fitting windows, held out at most {RHO_NOT_WORSE} times", -DSS_BETWEEN)
-        } else {
-            String::new()
-        };
+        let between = if between_counts { format!(", or {}", between_rule()) } else { String::new() };
         return (
             "none".into(),
             None,
@@ -1851,7 +1862,7 @@ fn diagnose_excluding(
         None => flux_gate(&base_model, &d, &d.noise[Channel::B as usize]),
     };
     let (unlogged_flux, gain) = (gate.unlogged_flux, gate.gain);
-    let between_counts = unlogged_flux <= UNLOGGED_BETWEEN_MAX;
+    let between_counts = between_counts(unlogged_flux);
     if gate.held {
         // With the flux held the base model's residuals are another's: the noise model from
         // them, and the windows an unlogged disturbance spoils looked for again under it (the
@@ -2028,7 +2039,6 @@ fn diagnose_excluding(
         flux_gain: d.flux_gain,
         flux_held: d.flux_held,
         unlogged_flux,
-        between_counts,
         flux_gated_by: pass.gated_by.map(|(l, _)| l.to_string()),
         noise_judged_on: pass.noise_by.map(|(l, _)| l.to_string()),
         sigma_u: d.sigma_u,
@@ -2040,7 +2050,7 @@ fn diagnose_excluding(
         base_lag1,
         base_bic,
         nrmse_channel: dom,
-        nrmse_before: base_pred.nrmse_channel(&d, dom, n_fit, n),
+        nrmse_before: base_nrmse_hold,
         nrmse_after: updated_ref.nrmse_channel(&d, dom, n_fit, n),
         nrmse_mean_before: mean(&nrmse_before_channel),
         nrmse_mean_after: mean(&nrmse_after_channel),

@@ -554,7 +554,7 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
             between_delta_ss_below: crate::diagnose::DSS_BETWEEN,
             between_rho_factor: crate::diagnose::RHO_NOT_WORSE,
             between_if_unlogged_flux_at_most: crate::diagnose::UNLOGGED_BETWEEN_MAX,
-            between_counts: diag.between_counts,
+            between_counts: diag.between_counts(),
             between_windows: "the fitting part's windows between the fitting windows (which are spaced two windows apart), never fitted: delta_ss_between is a candidate's whitened sum of squares there less the base model's (or the model before it), each window's initial state refined around the model as on the held-out part",
             ranking: "by rho_holdout, the held-out normalized RMS (prediction error in units of the noise, all channels); only candidates fitted in full (refined) are chosen",
         },

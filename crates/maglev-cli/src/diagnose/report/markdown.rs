@@ -251,9 +251,9 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         RHO_NONE,
         crate::diagnose::DBIC_STRONG,
         crate::diagnose::RHO_SMALL_STEP,
-        between_rule(diag),
         DBIC_MIN,
         crate::diagnose::RHO_STEP,
+        between_rule(diag),
         DBIC_MIN,
         crate::diagnose::RHO_STEP,
         RHO_TIE,
@@ -289,9 +289,9 @@ fn fit_kind(c: &crate::diagnose::CandidateResult) -> &'static str {
 /// The decision rule's path through the windows between the fitting windows, as it applied to
 /// this record.
 fn between_rule(diag: &Diagnosis) -> String {
-    use crate::diagnose::{DBIC_BETWEEN, DSS_BETWEEN, RHO_NOT_WORSE, UNLOGGED_BETWEEN_MAX};
-    let rule = format!("ΔBIC < {DBIC_BETWEEN}, Δ between < {DSS_BETWEEN} and a held-out ρ at most {RHO_NOT_WORSE} times");
-    if diag.between_counts {
+    use crate::diagnose::UNLOGGED_BETWEEN_MAX;
+    let rule = crate::diagnose::between_rule();
+    if diag.between_counts() {
         format!("{rule}, the voltage between the logger's samples moving the flux over a window by {:.2} times the Hall noise, at most {UNLOGGED_BETWEEN_MAX}", diag.unlogged_flux)
     } else {
         format!("not here: {rule} where the voltage between the logger's samples moves the flux over a window by at most {UNLOGGED_BETWEEN_MAX} times the Hall noise, here {:.2}", diag.unlogged_flux)
