@@ -1261,6 +1261,39 @@ fn a_batch_summary_lists_the_effects_a_record_does_not_tell_apart() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// An accelerometer gain above 1 on a rig's own log under the fast PD logged at 1 kHz: the
+/// voltage between the logger's samples moves the flux by several Hall noise σ over a window,
+/// where the windows between the fitting windows do not count for most candidates (a smaller
+/// accelerometer gain takes up part of that voltage's misfit in every window alike); a larger
+/// gain carries more of it, so they count for it. The held-out part's small set-point steps
+/// cannot confirm the gain (its held-out ρ within 0.5 % of the base's), the windows between do.
+/// The same log without the gain stays `none`.
+#[test]
+fn an_accelerometer_gain_above_one_is_confirmed_between_the_windows_of_a_slow_logger() {
+    let drop = ["z_track", "v_track", "F_track"];
+    let (s, dg) = synth_diagnosed(&rig_log("accel_gain", 601, synth::Controller::PdFast, 1e3, None, &drop));
+    let named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
+    println!("{named:?}: {}", dg.reason);
+    assert_eq!(named, ["accel_gain"], "{}", dg.reason);
+    assert!(!dg.between_counts(), "unlogged flux {:.2}", dg.unlogged_flux);
+    let c = &dg.candidates[dg.chosen.expect("a first effect")];
+    assert!(c.delta_ss_between < diagnose::DSS_BETWEEN, "between {:.0}", c.delta_ss_between);
+    // The held-out part alone does not name it.
+    assert!(
+        c.rho_holdout > diagnose::RHO_SMALL_STEP * dg.base_rho_holdout,
+        "held out {:.4} (base {:.4})",
+        c.rho_holdout,
+        dg.base_rho_holdout
+    );
+    assert!(c.nrmse_holdout < dg.nrmse_before, "held-out NRMSE {:.4} (base {:.4})", c.nrmse_holdout, dg.nrmse_before);
+    // The value: the voltage between the samples still shrinks its deviation from 1 a little.
+    let mut wrong = Vec::new();
+    params_within("accel_gain", &s.effect_params, &dg, 0.03, &mut wrong);
+    assert!(wrong.is_empty(), "{wrong:?}");
+    let (_, none) = synth_diagnosed(&rig_log("none", 702, synth::Controller::PdFast, 1e3, None, &drop));
+    assert_eq!(none.effect, "none", "{}", none.reason);
+}
+
 /// A sensor delay on a rig's own log (no track states, no `F_track`): the held-out part's small
 /// set-point steps cannot confirm it, the windows between the fitting windows do (a 0.73 ms
 /// delay under the rig FL at 10 kHz with 500 Hz noise: ΔBIC above the strong path's, the

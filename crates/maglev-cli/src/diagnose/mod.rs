@@ -408,7 +408,8 @@ pub const DSS_BETWEEN: f64 = -300.0;
 pub const RHO_NOT_WORSE: f64 = 1.002;
 /// The windows between count only where the voltage between the logger's samples can move the
 /// flux over a window by at most this many times the Hall sensor's noise
-/// ([`Diagnosis::unlogged_flux`]).
+/// ([`Diagnosis::unlogged_flux`]) — except for an accelerometer gain above the reference's
+/// ([`Between::counts_for`]).
 pub const UNLOGGED_BETWEEN_MAX: f64 = 2.0;
 
 /// Whether the windows between the fitting windows count where the voltage between the logger's
@@ -416,6 +417,29 @@ pub const UNLOGGED_BETWEEN_MAX: f64 = 2.0;
 /// ([`UNLOGGED_BETWEEN_MAX`]).
 pub fn between_counts(unlogged_flux: f64) -> bool {
     unlogged_flux <= UNLOGGED_BETWEEN_MAX
+}
+
+/// Whether the windows between the fitting windows count for a candidate ([`qualifies`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Between {
+    /// For every candidate ([`between_counts`]).
+    pub counts: bool,
+    /// The base model's accelerometer gain.
+    pub accel_gain: f64,
+}
+
+impl Between {
+    /// Beyond [`UNLOGGED_BETWEEN_MAX`] the base model misses the voltage between the samples the
+    /// same way in every window, and a candidate that takes up part of that misfit does better
+    /// between the fitting windows too: a smaller accelerometer gain, whose smaller predicted
+    /// acceleration carries less of the voltage's error (errors in variables: on the sweeps'
+    /// effect-free records every such gain decisive on both parts of the fitting data was 0.57–0.82).
+    /// A gain above the base's carries more of that error, not less: the windows between count
+    /// for it (the fast PD at 1 kHz: a gain of 1.081 fitted at 1.069, ΔBIC −2500 and Δ between
+    /// −2605, the held-out part within 0.2 % of the base's).
+    pub fn counts_for(&self, c: &CandidateResult) -> bool {
+        self.counts || (c.effect == "accel_gain" && c.fitted.get("accel_gain") > self.accel_gain)
+    }
 }
 
 /// The path of [`qualifies`] through the windows between the fitting windows, in words.
@@ -508,8 +532,8 @@ struct Search<'c, 'd> {
     n_fit: usize,
     /// The headline channel.
     dom: Channel,
-    /// The windows between the fitting windows count ([`qualifies`]).
-    between_counts: bool,
+    /// Where the windows between the fitting windows count ([`qualifies`]).
+    between: Between,
     progress: bool,
 }
 
@@ -559,14 +583,17 @@ impl<'c> Search<'c, '_> {
             .into_iter()
             .unzip();
             pb.finish_and_clear();
-            let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], round.rho, self.between_counts)).collect();
+            let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], round.rho, self.between)).collect();
             let Some(pick) = parsimonious(&ranked, &qualified) else {
                 sel.stopped = ranked;
                 break;
             };
-            for r in ranked.iter_mut().filter(|r| r.refined).take(LEADERS_PREDICTED) {
-                candidate_nrmse(r, d, self.n_fit, self.dom);
+            for (k, r) in ranked.iter_mut().enumerate().filter(|(_, r)| r.refined).take(LEADERS_PREDICTED) {
+                if k != pick {
+                    candidate_nrmse(r, d, self.n_fit, self.dom);
+                }
             }
+            candidate_nrmse(&mut ranked[pick], d, self.n_fit, self.dom);
             let chain = &chains[index[pick]];
             let r = ranked[pick].clone();
             sel.chosen = values_of(chain, &r.theta).into_iter().rev().collect();
@@ -708,16 +735,16 @@ impl<'c> Search<'c, '_> {
 /// a slow logger's input gains some hundreds) — or as above the noise where the held-out part
 /// says so as clearly ([`RHO_STEP`]: an accelerometer gain of 1.074 under the shipped FL with
 /// ΔBIC −881 lowered the held-out ρ from 1.061 to 0.980) — or, within the noise and where
-/// `between_counts`, decisive on the fitting part and out of sample between the fitting windows
-/// alike ([`DBIC_BETWEEN`], [`DSS_BETWEEN`]) at a held-out ρ no worse ([`RHO_NOT_WORSE`]): a
+/// the windows between count for it ([`Between::counts_for`]), decisive on the fitting part
+/// and out of sample between the fitting windows alike ([`DBIC_BETWEEN`], [`DSS_BETWEEN`]) at a held-out ρ no worse ([`RHO_NOT_WORSE`]): a
 /// sensor delay shows only while the gap moves, and the held-out part's set-point steps are
 /// small. The same rule for the first effect and for every further one of the forward
 /// selection.
-fn qualifies(c: &CandidateResult, ref_rho: f64, between_counts: bool) -> bool {
+fn qualifies(c: &CandidateResult, ref_rho: f64, between: Between) -> bool {
     let above = c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_STEP * ref_rho;
     let strong = c.delta_bic < DBIC_STRONG && c.rho_holdout < RHO_SMALL_STEP * ref_rho;
     let between =
-        between_counts && c.delta_bic < DBIC_BETWEEN && c.delta_ss_between < DSS_BETWEEN && c.rho_holdout < RHO_NOT_WORSE * ref_rho;
+        between.counts_for(c) && c.delta_bic < DBIC_BETWEEN && c.delta_ss_between < DSS_BETWEEN && c.rho_holdout < RHO_NOT_WORSE * ref_rho;
     let within_noise = ref_rho <= RHO_NONE;
     c.refined && c.error.is_none() && c.rho_holdout.is_finite() && if within_noise { above || strong || between } else { above }
 }
@@ -1364,7 +1391,7 @@ pub fn decide(
     base_rho_hold: f64,
     base_white: bool,
     base_nrmse: f64,
-    between_counts: bool,
+    between: Between,
     ranked: &[CandidateResult],
 ) -> (String, Option<usize>, String, Option<usize>) {
     // Within the noise, an effect must be far more decisive than above it ([`DBIC_STRONG`] and
@@ -1379,14 +1406,18 @@ pub fn decide(
     // 1.106 on the fitting part and 0.988 held out: ΔBIC −3003, held out 0.977).
     let within = base_rho_fit <= RHO_NONE && base_rho_hold <= RHO_NONE;
     let hold_within = base_rho_hold <= RHO_NONE;
-    let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], base_rho_hold, between_counts)).collect();
+    let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], base_rho_hold, between)).collect();
     if within && qualified.is_empty() {
         let white = if base_white {
             "the residuals are white, and".to_string()
         } else {
             format!("the residuals are not white (lag-1 autocorrelation at least {WHITE_MAX_LAG1} in a channel), but")
         };
-        let between = if between_counts { format!(", or {}", between_rule()) } else { String::new() };
+        let between = if between.counts {
+            format!(", or {}", between_rule())
+        } else {
+            format!(", or for an accelerometer gain above the base's {}", between_rule())
+        };
         return (
             "none".into(),
             None,
@@ -1862,7 +1893,7 @@ fn diagnose_excluding(
         None => flux_gate(&base_model, &d, &d.noise[Channel::B as usize]),
     };
     let (unlogged_flux, gain) = (gate.unlogged_flux, gate.gain);
-    let between_counts = between_counts(unlogged_flux);
+    let between = Between { counts: between_counts(unlogged_flux), accel_gain: base.get("accel_gain") };
     if gate.held {
         // With the flux held the base model's residuals are another's: the noise model from
         // them, and the windows an unlogged disturbance spoils looked for again under it (the
@@ -1942,19 +1973,23 @@ fn diagnose_excluding(
     let mut results = fit_round(&chains, base, &d, &windows, (base_bic, base_screen_bic), &pb);
     pb.finish_and_clear();
     let dom = localization.dominant;
-    // The leading candidates' held-out NRMSE by full prediction (the table's others: not
-    // predicted).
-    for c in results.iter_mut().filter(|c| c.refined).take(LEADERS_PREDICTED) {
-        candidate_nrmse(c, &d, n_fit, dom);
+    // The leading candidates' held-out NRMSE by full prediction, and any other that may be
+    // named (through the windows between, at a held-out ρ behind the leaders'); the table's
+    // others: not predicted.
+    let base_rho_hold = base_hold_eval.rho();
+    for (k, c) in results.iter_mut().filter(|c| c.refined).enumerate() {
+        if k < LEADERS_PREDICTED || qualifies(c, base_rho_hold, between) {
+            candidate_nrmse(c, &d, n_fit, dom);
+        }
     }
     seconds.push(("fit candidates", t.elapsed().as_secs_f64()));
     let base_nrmse_hold = base_pred.nrmse_channel(&d, dom, n_fit, n);
     let (mut effect, chosen, mut reason, pick) =
-        decide(base_fit.rho(), base_hold_eval.rho(), base_white, base_nrmse_hold, between_counts, &results);
+        decide(base_fit.rho(), base_hold_eval.rho(), base_white, base_nrmse_hold, between, &results);
 
     // 3b. Forward selection: more effects while the model chosen so far misses the record.
     let t = Instant::now();
-    let search = Search { lib: &lib, base, d: &d, fit_starts: &fit_starts, n_fit, dom, between_counts, progress: opts.progress };
+    let search = Search { lib: &lib, base, d: &d, fit_starts: &fit_starts, n_fit, dom, between, progress: opts.progress };
     let sel = pick.and_then(|i| search.select_more(&results[i]));
     seconds.push(("forward selection", t.elapsed().as_secs_f64()));
     let (steps, stopped, revisions, mut effects, last) = match sel {
