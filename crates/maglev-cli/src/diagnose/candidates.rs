@@ -37,6 +37,11 @@ pub const VOLTAGE_TO_FLUX: [&str; 2] = ["coil_resistance", "amplifier_lag"];
 /// gains by attenuating it (errors in variables: an accelerometer gain of 0.75 named on a
 /// coil-resistance record, ΔBIC −1423; −953 on an effect-free one).
 pub const INPUT_NOISE_ATTENUATORS: [&str; 2] = ["accel_gain", "eddy_current"];
+/// The attenuators' parameters that attenuate by coming out below the base model's value: the
+/// accelerometer's gain scales the predicted acceleration and the error any noisy input puts
+/// in it. A value above the base's carries more of that error, not less: no noisy input
+/// favours it.
+pub const ATTENUATE_BELOW_THE_BASE: [&str; 1] = ["accel_gain"];
 
 /// A fitted parameter (internal coordinates; see `Candidate::physical`).
 #[derive(Debug, Clone)]

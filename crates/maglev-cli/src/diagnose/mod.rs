@@ -421,26 +421,32 @@ pub fn between_counts(unlogged_flux: f64) -> bool {
 
 /// Whether the windows between the fitting windows count for a candidate ([`qualifies`]).
 #[derive(Debug, Clone, Copy)]
-pub struct Between {
+pub struct Between<'a> {
     /// For every candidate ([`between_counts`]).
     pub counts: bool,
-    /// The base model's accelerometer gain.
-    pub accel_gain: f64,
+    /// The base model (the values an attenuating parameter is judged against).
+    pub base: &'a PlantParams,
 }
 
-impl Between {
+impl Between<'_> {
     /// Beyond [`UNLOGGED_BETWEEN_MAX`] the base model misses the voltage between the samples the
     /// same way in every window, and a candidate that takes up part of that misfit does better
     /// between the fitting windows too: a smaller accelerometer gain, whose smaller predicted
     /// acceleration carries less of the voltage's error (errors in variables: on the sweeps'
     /// effect-free records every such gain decisive on both parts of the fitting data was 0.57–0.82).
-    /// A gain above the base's carries more of that error, not less: the windows between count
+    /// A parameter that attenuates below the base's value ([`candidates::ATTENUATE_BELOW_THE_BASE`])
+    /// but came out above it carries more of that error, not less: the windows between count
     /// for it (the fast PD at 1 kHz: a gain of 1.081 fitted at 1.069, ΔBIC −2500 and Δ between
     /// −2605, the held-out part within 0.2 % of the base's).
     pub fn counts_for(&self, c: &CandidateResult) -> bool {
-        self.counts || (c.effect == "accel_gain" && c.fitted.get("accel_gain") > self.accel_gain)
+        self.counts
+            || c.params.iter().any(|p| candidates::ATTENUATE_BELOW_THE_BASE.contains(&p.name.as_str()) && p.value > self.base.get(&p.name))
     }
 }
+
+/// Where the windows between do not count for every candidate, those they count for
+/// ([`Between::counts_for`]), in words.
+pub const BETWEEN_ABOVE_THE_BASE: &str = "for an accelerometer gain above the base's";
 
 /// The path of [`qualifies`] through the windows between the fitting windows, in words.
 pub fn between_rule() -> String {
@@ -533,7 +539,7 @@ struct Search<'c, 'd> {
     /// The headline channel.
     dom: Channel,
     /// Where the windows between the fitting windows count ([`qualifies`]).
-    between: Between,
+    between: Between<'c>,
     progress: bool,
 }
 
@@ -588,12 +594,7 @@ impl<'c> Search<'c, '_> {
                 sel.stopped = ranked;
                 break;
             };
-            for (k, r) in ranked.iter_mut().enumerate().filter(|(_, r)| r.refined).take(LEADERS_PREDICTED) {
-                if k != pick {
-                    candidate_nrmse(r, d, self.n_fit, self.dom);
-                }
-            }
-            candidate_nrmse(&mut ranked[pick], d, self.n_fit, self.dom);
+            predict_nrmse(&mut ranked, &[pick], d, self.n_fit, self.dom);
             let chain = &chains[index[pick]];
             let r = ranked[pick].clone();
             sel.chosen = values_of(chain, &r.theta).into_iter().rev().collect();
@@ -1373,6 +1374,20 @@ fn finish_chain(
     out
 }
 
+/// The held-out NRMSE by full prediction ([`candidate_nrmse`]) of the [`LEADERS_PREDICTED`]
+/// first candidates fitted in full and of those at `also` (indices into `ranked`); the table's
+/// others are not predicted.
+fn predict_nrmse(ranked: &mut [CandidateResult], also: &[usize], d: &Data, n_fit: usize, dom: Channel) {
+    let mut leaders = 0;
+    for (k, c) in ranked.iter_mut().enumerate() {
+        let leader = c.refined && leaders < LEADERS_PREDICTED;
+        leaders += usize::from(c.refined);
+        if leader || also.contains(&k) {
+            candidate_nrmse(c, d, n_fit, dom);
+        }
+    }
+}
+
 /// The held-out NRMSE of a candidate by full prediction (its window states refined anew):
 /// the headline channel's and the mean over channels.
 fn candidate_nrmse(c: &mut CandidateResult, d: &Data, n_fit: usize, dom: Channel) {
@@ -1413,11 +1428,8 @@ pub fn decide(
         } else {
             format!("the residuals are not white (lag-1 autocorrelation at least {WHITE_MAX_LAG1} in a channel), but")
         };
-        let between = if between.counts {
-            format!(", or {}", between_rule())
-        } else {
-            format!(", or for an accelerometer gain above the base's {}", between_rule())
-        };
+        let between =
+            if between.counts { format!(", or {}", between_rule()) } else { format!(", or {BETWEEN_ABOVE_THE_BASE} {}", between_rule()) };
         return (
             "none".into(),
             None,
@@ -1893,7 +1905,7 @@ fn diagnose_excluding(
         None => flux_gate(&base_model, &d, &d.noise[Channel::B as usize]),
     };
     let (unlogged_flux, gain) = (gate.unlogged_flux, gate.gain);
-    let between = Between { counts: between_counts(unlogged_flux), accel_gain: base.get("accel_gain") };
+    let between = Between { counts: between_counts(unlogged_flux), base };
     if gate.held {
         // With the flux held the base model's residuals are another's: the noise model from
         // them, and the windows an unlogged disturbance spoils looked for again under it (the
@@ -1973,15 +1985,10 @@ fn diagnose_excluding(
     let mut results = fit_round(&chains, base, &d, &windows, (base_bic, base_screen_bic), &pb);
     pb.finish_and_clear();
     let dom = localization.dominant;
-    // The leading candidates' held-out NRMSE by full prediction, and any other that may be
-    // named (through the windows between, at a held-out ρ behind the leaders'); the table's
-    // others: not predicted.
-    let base_rho_hold = base_hold_eval.rho();
-    for (k, c) in results.iter_mut().filter(|c| c.refined).enumerate() {
-        if k < LEADERS_PREDICTED || qualifies(c, base_rho_hold, between) {
-            candidate_nrmse(c, &d, n_fit, dom);
-        }
-    }
+    // Any candidate that may be named is predicted (through the windows between, at a held-out
+    // ρ behind the leaders').
+    let qualified: Vec<usize> = (0..results.len()).filter(|&i| qualifies(&results[i], base_hold_eval.rho(), between)).collect();
+    predict_nrmse(&mut results, &qualified, &d, n_fit, dom);
     seconds.push(("fit candidates", t.elapsed().as_secs_f64()));
     let base_nrmse_hold = base_pred.nrmse_channel(&d, dom, n_fit, n);
     let (mut effect, chosen, mut reason, pick) =

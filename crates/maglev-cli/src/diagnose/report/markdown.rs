@@ -294,6 +294,6 @@ fn between_rule(diag: &Diagnosis) -> String {
     if diag.between_counts() {
         format!("{rule}, the voltage between the logger's samples moving the flux over a window by {:.2} times the Hall noise, at most {UNLOGGED_BETWEEN_MAX}", diag.unlogged_flux)
     } else {
-        format!("for an accelerometer gain above the base's only here: {rule} where the voltage between the logger's samples moves the flux over a window by at most {UNLOGGED_BETWEEN_MAX} times the Hall noise, here {:.2} (a smaller gain would carry less of that voltage's misfit)", diag.unlogged_flux)
+        format!("{} only here: {rule} where the voltage between the logger's samples moves the flux over a window by at most {UNLOGGED_BETWEEN_MAX} times the Hall noise, here {:.2} (a smaller gain would carry less of that voltage's misfit)", crate::diagnose::BETWEEN_ABOVE_THE_BASE, diag.unlogged_flux)
     }
 }
