@@ -1317,3 +1317,29 @@ fn a_sensor_delay_is_confirmed_between_the_fitting_windows() {
     let (_, none) = synth_diagnosed(&rig_log("none", 315, synth::Controller::Fl, 1e4, Some(500.0), &drop));
     assert_eq!(none.effect, "none", "{}", none.reason);
 }
+
+/// Where the base model's Hall and current residuals walk in the prediction (a slow logger's
+/// sample of a voltage that is rough at the loop's rate: the rig's FL and slow PD with white
+/// sensor noise at 1 kHz), a candidate carries the accelerometer's walk at its own gain, and
+/// the gain is no longer shrunk by that voltage's error (errors in variables): the effect-free
+/// log without `F_track` stays `none` with its accelerometer gain fitted within 3 % of 1 (0.757
+/// and named, ΔBIC −1166, with the walk held at the base's), and a gain of 1.081 under the slow PD
+/// is named within 3 % (1.002, `none`, before).
+#[test]
+fn a_rough_logged_voltage_does_not_shrink_the_accelerometer_gain() {
+    let drop = ["F_track"];
+    let (_, none) = synth_diagnosed(&rig_log("none", 41, synth::Controller::Fl, 1e3, None, &drop));
+    println!("{}: walk in the input {:?}", none.effect, none.walk_in_input);
+    assert_eq!(none.effect, "none", "{}", none.reason);
+    assert!(none.walk_in_input.is_some_and(|f| f > 0.0) && none.accel_walk_scales, "{:?}", none.walk_in_input);
+    let gain =
+        none.candidates.iter().find(|c| c.effect == "accel_gain").and_then(|c| c.params.first()).expect("an accelerometer gain fitted");
+    assert!((gain.value - 1.0).abs() < 0.03, "accelerometer gain {:.3}", gain.value);
+    let (s, dg) = synth_diagnosed(&rig_log("accel_gain", 601, synth::Controller::Pd, 1e3, None, &drop));
+    let named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
+    println!("{named:?}: {}", dg.reason);
+    assert_eq!(named, ["accel_gain"], "{}", dg.reason);
+    let mut wrong = Vec::new();
+    params_within("accel_gain", &s.effect_params, &dg, 0.03, &mut wrong);
+    assert!(wrong.is_empty(), "{wrong:?}");
+}

@@ -188,6 +188,13 @@ pub struct Diagnosis {
     pub noise: Vec<(Channel, f64)>,
     /// The noise model of each channel (estimated from the base model's residuals).
     pub noise_models: Vec<(Channel, noise::ChannelNoise)>,
+    /// The accelerometer gain of the model whose residuals gave them ([`Data::walk_gain`]).
+    pub walk_gain: f64,
+    /// How much of the base model's Hall and current residuals' walk is in the prediction
+    /// ([`walk_in_input`]), and whether a model's accelerometer gain therefore scales the
+    /// accelerometer's ([`Data::accel_walk_scales`]).
+    pub walk_in_input: Option<f64>,
+    pub accel_walk_scales: bool,
     pub sigma_u: f64,
     /// The window layout for the record's sample period.
     pub setup: Setup,
@@ -300,6 +307,8 @@ impl Diagnosis {
             noise[c as usize] = n;
         }
         let mut d = Data::with_noise(rec, self.setup, noise);
+        d.walk_gain = self.walk_gain;
+        d.input_walk = self.accel_walk_scales;
         d.flux_gain = self.flux_gain;
         if self.flux_held {
             d.hold_flux();
@@ -426,6 +435,8 @@ pub struct Between<'a> {
     pub counts: bool,
     /// The base model (the values an attenuating parameter is judged against).
     pub base: &'a PlantParams,
+    /// [`Data::accel_walk_scales`].
+    pub walk_scales: bool,
 }
 
 impl Between<'_> {
@@ -438,9 +449,14 @@ impl Between<'_> {
     /// but came out above it carries more of that error, not less: the windows between count
     /// for it (the fast PD at 1 kHz: a gain of 1.081 fitted at 1.069, ΔBIC −2500 and Δ between
     /// −2605, the held-out part within 0.2 % of the base's).
+    /// Where the accelerometer's walk scales with the gain ([`Data::accel_walk_scales`]) the criterion
+    /// carries that error itself and no direction is favoured: not there.
     pub fn counts_for(&self, c: &CandidateResult) -> bool {
         self.counts
-            || c.params.iter().any(|p| candidates::ATTENUATE_BELOW_THE_BASE.contains(&p.name.as_str()) && p.value > self.base.get(&p.name))
+            || (!self.walk_scales
+                && c.params
+                    .iter()
+                    .any(|p| candidates::ATTENUATE_BELOW_THE_BASE.contains(&p.name.as_str()) && p.value > self.base.get(&p.name)))
     }
 }
 
@@ -472,7 +488,7 @@ impl<'a> Round<'a> {
     fn new(m: &Model, d: &Data<'a>, fit_starts: &[usize], n_fit: usize, n_params: usize) -> Round<'a> {
         let setup = d.setup;
         let mut dn = d.clone();
-        dn.set_noise(noise_from_residuals(d, &shoot::predict_every(m, d, 0, d.rec.len(), &setup, NOISE_SAMPLE_EVERY)));
+        dn.set_noise_from(&shoot::predict_every(m, d, 0, d.rec.len(), &setup, NOISE_SAMPLE_EVERY));
         let fit = shoot::Frozen::new(m, &dn, fit_starts, &setup);
         let hold = shoot::Frozen::new(m, &dn, &dn.windows(n_fit, dn.rec.len(), setup.len), &setup);
         let between = shoot::Frozen::new(m, &dn, &between_starts(&dn, fit_starts, n_fit), &setup);
@@ -837,7 +853,7 @@ fn join(a: Prediction, b: Prediction) -> Prediction {
     e.window_rho.extend(b.eval.window_rho);
     e.n_data += b.eval.n_data;
     e.n_states += b.eval.n_states;
-    Prediction { y, starts, fits, eval: e }
+    Prediction { y, starts, fits, eval: e, accel_gain: a.accel_gain }
 }
 
 fn model_of(p: &PlantParams) -> Result<Model, ParamError> {
@@ -1428,8 +1444,13 @@ pub fn decide(
         } else {
             format!("the residuals are not white (lag-1 autocorrelation at least {WHITE_MAX_LAG1} in a channel), but")
         };
-        let between =
-            if between.counts { format!(", or {}", between_rule()) } else { format!(", or {BETWEEN_ABOVE_THE_BASE} {}", between_rule()) };
+        let between = if between.counts {
+            format!(", or {}", between_rule())
+        } else if between.walk_scales {
+            String::new()
+        } else {
+            format!(", or {BETWEEN_ABOVE_THE_BASE} {}", between_rule())
+        };
         return (
             "none".into(),
             None,
@@ -1494,6 +1515,50 @@ pub fn noise_from_residuals(d: &Data, p: &Prediction) -> [noise::ChannelNoise; 6
         }
     }
     out
+}
+
+/// Where the random walk of channel `c`'s residuals `r = ŷ − y` is: in the prediction (the
+/// model's input carries an error the plant did not see, as a slow logger's sample of a voltage
+/// that is rough at the loop's rate: `ŷ = x + e`, `y = x + n`) or in the measurement (the plant
+/// saw content the logged input lacks: `y = ŷ + e + n`). With third differences `Δ³_L` at the
+/// noise model's spacings, `Cov(Δ³ŷ, Δ³r)` is the walk's `w(L) = 6 q Δt L` in the first case
+/// and 0 in the second (less where the measurement is rougher still); its least-squares
+/// multiple of `w(L)`, 1 or 0 (`None` without a walk).
+pub fn walk_in_prediction(d: &Data, p: &shoot::Prediction, c: Channel) -> Option<f64> {
+    let n = d.noise[c as usize];
+    if n.q <= 0.0 {
+        return None;
+    }
+    let (len, dt) = (d.setup.len, d.rec.dt);
+    let (mut num, mut den) = (0.0, 0.0);
+    for l in noise::lags(dt) {
+        let (mut sum, mut count) = (0.0, 0usize);
+        for &k0 in &p.starts {
+            let end = (k0 + len).min(d.rec.len());
+            for k in k0..end.saturating_sub(3 * l) {
+                let d3 = |y: &[f64]| y[k + 3 * l] - 3.0 * y[k + 2 * l] + 3.0 * y[k + l] - y[k];
+                let (a, b) = (d3(&p.y[c as usize]), d3(d.meas(c)));
+                if a.is_finite() && b.is_finite() {
+                    sum += a * (a - b);
+                    count += 1;
+                }
+            }
+        }
+        if count >= 50 {
+            let w = 6.0 * n.q * dt * l as f64;
+            num += sum / count as f64 * w;
+            den += w * w;
+        }
+    }
+    (den > 0.0).then(|| num / den)
+}
+
+/// [`walk_in_prediction`] on the Hall and current channels (an accelerometer gain touches
+/// neither), each bounded to `[−1, 2]` (a walk barely above the noise gives wild ratios), and
+/// averaged; `None` where neither walks.
+pub fn walk_in_input(d: &Data, p: &shoot::Prediction) -> Option<f64> {
+    let f: Vec<f64> = [Channel::B, Channel::I].iter().filter_map(|&c| walk_in_prediction(d, p, c)).map(|f| f.clamp(-1.0, 2.0)).collect();
+    (!f.is_empty()).then(|| f.iter().sum::<f64>() / f.len() as f64)
 }
 
 /// A window's flux is corrected towards the Hall reading ([`shoot::flux_gain`]) where the
@@ -1781,7 +1846,7 @@ fn diagnose_passes(rec: &Record, base: &PlantParams, opts: &Options, pass: Pass)
         }
         d.predictions = d1.predictions.clone();
         let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
-        d.set_noise(noise_from_residuals(&d, &p));
+        d.set_noise_from(&p);
         let p = shoot::predict(&m, &d, 0, rec.len(), &d.setup);
         ranges.extend(d.exclude_unlogged(&p));
         ranges.sort();
@@ -1893,7 +1958,10 @@ fn diagnose_excluding(
     if !excluded.is_empty() {
         first = shoot::predict_every(&base_model, &d, 0, n, &setup, NOISE_SAMPLE_EVERY);
     }
-    d.set_noise(noise_from_residuals(&d, &first));
+    d.set_noise_from(&first);
+    // Where the residuals' walk is (before any correction of the flux towards its reading): in
+    // the prediction, the logged voltage's error, a candidate's accelerometer gain scales it.
+    let walk_in_input = walk_in_input(&d, &first);
     // A logger slower than the control loop, and a voltage that changes between its samples by
     // more than the Hall sensor resolves: every window's flux is corrected towards the Hall
     // reading at each sample, by the gain of the random walk the base model's residuals show
@@ -1905,21 +1973,20 @@ fn diagnose_excluding(
         None => flux_gate(&base_model, &d, &d.noise[Channel::B as usize]),
     };
     let (unlogged_flux, gain) = (gate.unlogged_flux, gate.gain);
-    let between = Between { counts: between_counts(unlogged_flux), base };
     if gate.held {
         // With the flux held the base model's residuals are another's: the noise model from
         // them, and the windows an unlogged disturbance spoils looked for again under it (the
         // voltage's prediction missed everywhere, and no window stood out).
         d.hold_flux();
         first = shoot::predict_every(&base_model, &d, 0, n, &setup, every);
-        d.set_noise(noise_from_residuals(&d, &first));
+        d.set_noise_from(&first);
         if !preset_given && rec.f_track_applied().is_none() {
             d.excluded.clear();
             first = shoot::predict_every(&base_model, &d, 0, n, &setup, every);
             excluded = d.exclude_unlogged(&first);
         }
         first = shoot::predict_every(&base_model, &d, 0, n, &setup, NOISE_SAMPLE_EVERY);
-        d.set_noise(noise_from_residuals(&d, &first));
+        d.set_noise_from(&first);
     }
     if let Some(gain) = gain {
         d.flux_gain = gain;
@@ -1927,7 +1994,7 @@ fn diagnose_excluding(
     if gain.is_some() || pass.steps {
         d.exclude_setpoint_steps();
         first = shoot::predict_from(&base_model, &d, 0, n, &setup, &first);
-        d.set_noise(noise_from_residuals(&d, &first));
+        d.set_noise_from(&first);
     }
     if let Some((_, p)) = pass.noise_by {
         // The noise models from the residuals of a model that explains the record better than
@@ -1935,7 +2002,7 @@ fn diagnose_excluding(
         let m = model_of(p).map_err(DiagnoseError::BaseModel)?;
         for _ in 0..2 {
             let pred = shoot::predict_every(&m, &d, 0, n, &setup, NOISE_SAMPLE_EVERY);
-            d.set_noise(noise_from_residuals(&d, &pred));
+            d.set_noise_from(&pred);
         }
         first = shoot::predict_every(&base_model, &d, 0, n, &setup, NOISE_SAMPLE_EVERY);
     }
@@ -1960,6 +2027,12 @@ fn diagnose_excluding(
     drop(first);
     let windows = Windows::new(frozen_fit, frozen_hold, frozen_between, &base_model, &d);
     let base_fit = windows.eval(&windows.fit, &base_model, &d);
+    // Judged where the base model is near the noise: beyond `RHO_UNEXPLAINED` its misfit is in
+    // the residuals' walk as well (a gap-sensor gain of 1.073 at 1 kHz, ρ 4.0: 0.14 with noise
+    // low-passed at 500 Hz, where the voltage is smooth between the samples). The base model's
+    // windows stay as they are (its gain is the noise model's).
+    d.input_walk = walk_in_input.is_some_and(|f| f > 0.0) && base_fit.rho() <= RHO_UNEXPLAINED;
+    let between = Between { counts: between_counts(unlogged_flux), base, walk_scales: d.accel_walk_scales() };
     let base_bic = bic(base_fit.ss.iter().sum(), base_fit.n_data, base_fit.n_states);
     let base_screen_bic = windows.screen_bic(&base_model, &d, 0);
     let base_hold_eval = windows.eval(&windows.hold, &base_model, &d);
@@ -2077,6 +2150,9 @@ fn diagnose_excluding(
         candidates: results,
         noise: d.channels.iter().map(|&c| (c, d.sigma(c))).collect(),
         noise_models: d.channels.iter().map(|&c| (c, d.noise[c as usize])).collect(),
+        walk_gain: d.walk_gain,
+        walk_in_input,
+        accel_walk_scales: d.accel_walk_scales(),
         setup,
         flux_gain: d.flux_gain,
         flux_held: d.flux_held,

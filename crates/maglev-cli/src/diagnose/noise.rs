@@ -73,12 +73,22 @@ impl ChannelNoise {
     /// (`points` of them): the inverse of the lower Cholesky factor of their covariance,
     /// row-major, lower triangular. `None` when the covariance is not positive definite.
     pub fn whitening(&self, points: usize, stride: usize, dt: f64) -> Option<Vec<f64>> {
+        inverse_row_major(&self.factor(points, stride, dt)?)
+    }
+
+    /// The lower Cholesky factor of that covariance (`None` where not positive definite).
+    pub fn factor(&self, points: usize, stride: usize, dt: f64) -> Option<nalgebra::DMatrix<f64>> {
         let n = points;
         let c = nalgebra::DMatrix::from_fn(n, n, |i, j| self.covariance(i * stride, j * stride, dt));
-        let l = c.cholesky()?.l();
-        let inv = l.solve_lower_triangular(&nalgebra::DMatrix::identity(n, n))?;
-        Some((0..n * n).map(|k| inv[(k / n, k % n)]).collect())
+        Some(c.cholesky()?.l())
     }
+}
+
+/// The inverse of a lower triangular factor, row-major (a whitening matrix).
+pub fn inverse_row_major(l: &nalgebra::DMatrix<f64>) -> Option<Vec<f64>> {
+    let n = l.nrows();
+    let inv = l.solve_lower_triangular(&nalgebra::DMatrix::identity(n, n))?;
+    Some((0..n * n).map(|k| inv[(k / n, k % n)]).collect())
 }
 
 /// `Var(Δ³_L)` of the model for spacing `lag` samples (see the module documentation).

@@ -201,6 +201,14 @@ pub struct Data<'a> {
     /// The whitening matrix of each channel for [`Data::setup`]'s window points (row-major,
     /// lower triangular; `None`: white, divide by `σ`).
     whiten: [Option<Vec<f64>>; 6],
+    /// The accelerometer gain of the model whose residuals gave the noise models
+    /// ([`Data::set_noise_from`]): the accelerometer's random walk is that model's error of
+    /// the predicted acceleration, read through that gain ([`Data::accel_factor`]).
+    pub walk_gain: f64,
+    /// The residuals' walk is in the prediction, the logged input's error
+    /// ([`super::walk_in_input`] positive): a model's accelerometer gain scales the
+    /// accelerometer's ([`Data::accel_factor`]).
+    pub input_walk: bool,
     inv_sigma: [f64; 6],
     meas: [Option<&'a [f64]>; 6],
     pub sigma_u: f64,
@@ -256,6 +264,8 @@ impl<'a> Data<'a> {
             noise,
             sigma: [0.0; 6],
             whiten: Default::default(),
+            walk_gain: 1.0,
+            input_walk: false,
             inv_sigma: [0.0; 6],
             meas: measured(rec),
             sigma_u: noise_sigma(&rec.u),
@@ -399,6 +409,34 @@ impl<'a> Data<'a> {
             self.whiten[c.index()] =
                 if n.a == 0.0 && n.q == 0.0 { None } else { n.whitening(self.setup.points(), self.setup.stride, self.rec.dt) };
         }
+    }
+
+    /// The noise models from the residuals of the prediction `p` ([`noise_from_residuals`]),
+    /// with the accelerometer gain of its model.
+    pub fn set_noise_from(&mut self, p: &Prediction) {
+        self.set_noise(super::noise_from_residuals(self, p));
+        self.walk_gain = p.accel_gain;
+    }
+
+    /// Does a model's accelerometer gain scale the accelerometer's walk here (the walk in the
+    /// prediction, [`Data::input_walk`], and an accelerometer walk at all)?
+    pub fn accel_walk_scales(&self) -> bool {
+        self.input_walk && self.meas[Channel::A.index()].is_some() && self.noise[Channel::A.index()].q > 0.0
+    }
+
+    /// The lower Cholesky factor of the accelerometer's residual covariance over a window's
+    /// points for a model of accelerometer gain `gain`, where the walk scales with the gain
+    /// ([`Data::accel_walk_scales`]; `None` elsewhere): the walk is then the error of the
+    /// predicted acceleration that the logged voltage's error leaves, which the model reads
+    /// through its gain, so its variance is the noise model's times `(gain / walk_gain)²`. A
+    /// candidate gain is judged with the error it carries (errors in variables: with the walk
+    /// held, a gain below the truth carries less of the input's error and fits better).
+    fn accel_factor(&self, gain: f64) -> Option<nalgebra::DMatrix<f64>> {
+        if !self.accel_walk_scales() {
+            return None;
+        }
+        let n = self.noise[Channel::A.index()];
+        ChannelNoise { q: n.q * (gain / self.walk_gain).powi(2), ..n }.factor(self.setup.points(), self.setup.stride, self.rec.dt)
     }
 
     pub fn meas(&self, c: Channel) -> &'a [f64] {
@@ -664,7 +702,7 @@ fn output(m: &Model, t: &Traj, c: Channel, j: usize, dt: f64) -> f64 {
 
 /// Residuals at the window's points, whitened by each channel's noise model, interleaved
 /// point by point (`[p0 c0, p0 c1, …, p1 c0, …]`).
-fn residuals_into(m: &Model, d: &Data, k0: usize, setup: &Setup, t: &Traj, r: &mut Vec<f64>) {
+fn residuals_into(m: &Model, d: &Data, pre: &Pre, k0: usize, setup: &Setup, t: &Traj, r: &mut Vec<f64>) {
     r.clear();
     let (np, nch) = (setup.points(), d.channels.len());
     if !t.ok {
@@ -680,7 +718,8 @@ fn residuals_into(m: &Model, d: &Data, k0: usize, setup: &Setup, t: &Traj, r: &m
     }
     // Coloured noise: the whitening matrix on each channel's column (r holds raw/σ so far).
     for (ci, &c) in d.channels.iter().enumerate() {
-        if let Some(w) = &d.whiten[c.index()] {
+        let own = if c == Channel::A { pre.accel_whiten.as_ref() } else { None };
+        if let Some(w) = own.or(d.whiten[c.index()].as_ref()) {
             // In place from the last point down (point p needs the raw values of 0..=p only).
             let sigma = d.sigma[c.index()];
             for p in (0..np).rev() {
@@ -970,7 +1009,7 @@ fn sensitivity(
     x: &[f64; NX],
     free: &[usize],
     r0: &[f64],
-    uc: Option<&[f64]>,
+    pre: &Pre,
     traj: &mut Traj,
 ) -> nalgebra::DMatrix<f64> {
     let n = r0.len();
@@ -979,8 +1018,8 @@ fn sensitivity(
     for (col, &s) in free.iter().enumerate() {
         let mut xp = *x;
         xp[s] += X0_STEP[s];
-        simulate(m, d, k0, setup, &xp, uc, traj);
-        residuals_into(m, d, k0, setup, traj, &mut rs);
+        simulate(m, d, k0, setup, &xp, pre.uc.as_deref(), traj);
+        residuals_into(m, d, pre, k0, setup, traj, &mut rs);
         for i in 0..n {
             sens[(i, col)] = (rs[i] - r0[i]) / X0_STEP[s];
         }
@@ -1039,13 +1078,13 @@ fn fit_window_full(
     let prior_cost = |x: &[f64; NX]| free.iter().map(|&s| ((x[s] - x0g[s]) / sigma[s]).powi(2)).sum::<f64>();
     let mut x = x0g;
     simulate(m, d, k0, setup, &x, pre.uc.as_deref(), &mut traj);
-    residuals_into(m, d, k0, setup, &traj, &mut r0);
+    residuals_into(m, d, pre, k0, setup, &traj, &mut r0);
     let n = r0.len();
     let mut cost = r0.iter().map(|r| r * r).sum::<f64>();
     if let Some(xs) = start {
         // From the earlier refined state where it fits better than the measured one.
         simulate(m, d, k0, setup, &xs, pre.uc.as_deref(), &mut traj);
-        residuals_into(m, d, k0, setup, &traj, &mut rs);
+        residuals_into(m, d, pre, k0, setup, &traj, &mut rs);
         let cs = rs.iter().map(|r| r * r).sum::<f64>();
         if cs + prior_cost(&xs) < cost {
             x = xs;
@@ -1060,7 +1099,7 @@ fn fit_window_full(
     for it in 0..iterations {
         let sens = match next.take() {
             Some(s) => s,
-            None => sensitivity(m, d, k0, setup, &x, &free, &r0, pre.uc.as_deref(), &mut traj),
+            None => sensitivity(m, d, k0, setup, &x, &free, &r0, pre, &mut traj),
         };
         // Minimize |r0 + S δ|² + Σ ((x + δ − x0g)/σ)².
         let mut h = sens.tr_mul(&sens);
@@ -1078,7 +1117,7 @@ fn fit_window_full(
             xn[s] += delta[col];
         }
         simulate(m, d, k0, setup, &xn, pre.uc.as_deref(), &mut traj);
-        residuals_into(m, d, k0, setup, &traj, &mut rs);
+        residuals_into(m, d, pre, k0, setup, &traj, &mut rs);
         let cn = rs.iter().map(|r| r * r).sum::<f64>();
         if !(cn + prior_cost(&xn) < cost + prior_cost(&x)) {
             last_sens = Some(sens);
@@ -1135,6 +1174,8 @@ pub struct Frozen {
     hall: HallSensor,
     /// The reference model's track estimate (without track channels).
     track: Option<Arc<Vec<TrackState>>>,
+    /// The reference model's accelerometer gain (the whitening of its sensitivities).
+    accel_gain: f64,
 }
 
 #[derive(Clone)]
@@ -1176,7 +1217,7 @@ impl FrozenWindow {
         let sigma = prior_sigma(&m.rig, d, pre);
         let sens = sens.unwrap_or_else(|| {
             let mut traj = Traj::new(setup, false);
-            sensitivity(m, d, k0, setup, &x0, &free, r, pre.uc.as_deref(), &mut traj)
+            sensitivity(m, d, k0, setup, &x0, &free, r, pre, &mut traj)
         });
         let mut h = sens.tr_mul(&sens);
         for (col, &s) in free.iter().enumerate() {
@@ -1206,6 +1247,7 @@ impl Frozen {
             sensor: m.sensor,
             hall: m.hall,
             track: pre.track.clone(),
+            accel_gain: m.accel.gain,
         }
     }
 
@@ -1268,6 +1310,7 @@ impl Frozen {
             sensor: self.sensor,
             hall: self.hall,
             track: self.track.clone(),
+            accel_gain: self.accel_gain,
         }
     }
 
@@ -1287,6 +1330,18 @@ impl Frozen {
 /// sensor's delay and, without track channels, on the track model.
 pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
     let pre = prepare(m, d, setup);
+    // Another accelerometer gain than the reference's weighs the accelerometer's residuals
+    // otherwise ([`Data::accel_factor`]): its rows of the sensitivities are whitened anew,
+    // `W_m L_ref` on the reference's whitened rows.
+    let rewhiten = if m.accel.gain == f.accel_gain {
+        None
+    } else {
+        match (d.accel_factor(m.accel.gain), d.accel_factor(f.accel_gain)) {
+            (Some(lm), Some(lr)) => lm.solve_lower_triangular(&lr),
+            _ => None,
+        }
+    };
+    let ia = d.channels.iter().position(|&c| c == Channel::A);
     let fits: Vec<WindowFit> = f
         .starts
         .par_iter()
@@ -1303,14 +1358,22 @@ pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
                 // a fitted delay 25 % off on a generated record (0.51 ms for 0.68 ms, 0.64 without).
                 let mut x = f.moved_start(m, d, k0, w.x0, &pre);
                 simulate(m, d, k0, setup, &x, pre.uc.as_deref(), traj);
-                residuals_into(m, d, k0, setup, traj, &mut r);
-                if let Some(chol) = &w.chol {
-                    let mut g = w.sens.tr_mul(&nalgebra::DVector::from_column_slice(&r));
+                residuals_into(m, d, &pre, k0, setup, traj, &mut r);
+                let resens = match (&rewhiten, ia) {
+                    (Some(t), Some(ci)) => Some(rewhiten_rows(&w.sens, t, ci, d.channels.len(), &f.free, &f.sigma)),
+                    _ => None,
+                };
+                let (sens, chol) = match &resens {
+                    Some((s, c)) => (s, c.as_ref()),
+                    None => (&w.sens, w.chol.as_ref()),
+                };
+                if let Some(chol) = chol {
+                    let mut g = sens.tr_mul(&nalgebra::DVector::from_column_slice(&r));
                     for (col, &s) in f.free.iter().enumerate() {
                         g[col] += (x[s] - x0g[s]) / (f.sigma[s] * f.sigma[s]);
                     }
                     let delta = -chol.solve(&g);
-                    let dr = &w.sens * &delta;
+                    let dr = sens * &delta;
                     for (ri, di) in r.iter_mut().zip(dr.iter()) {
                         *ri += di;
                     }
@@ -1330,6 +1393,32 @@ pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
         e.add_window(w, &d.channels);
     }
     e
+}
+
+/// Sensitivities whose rows of channel `ci` (of `nch`, interleaved point by point) are
+/// transformed by `t` (points × points), and the Cholesky factor of `SᵀS + P` anew.
+fn rewhiten_rows(
+    sens: &nalgebra::DMatrix<f64>,
+    t: &nalgebra::DMatrix<f64>,
+    ci: usize,
+    nch: usize,
+    free: &[usize],
+    sigma: &[f64; NX],
+) -> (nalgebra::DMatrix<f64>, Option<nalgebra::Cholesky<f64, nalgebra::Dyn>>) {
+    let np = t.nrows();
+    let mut s = sens.clone();
+    for col in 0..s.ncols() {
+        for p in 0..np {
+            let v: f64 = (0..=p).map(|q| t[(p, q)] * sens[(q * nch + ci, col)]).sum();
+            s[(p * nch + ci, col)] = v;
+        }
+    }
+    let mut h = s.tr_mul(&s);
+    for (col, &k) in free.iter().enumerate() {
+        h[(col, col)] += 1.0 / (sigma[k] * sigma[k]);
+    }
+    let chol = h.cholesky();
+    (s, chol)
 }
 
 /// Residuals of a set of windows (the fitting objective and its bookkeeping).
@@ -1372,6 +1461,9 @@ struct Pre {
     /// [`track_estimate_spread`] where the windows are tied to the track estimate, else 0.
     track_spread: f64,
     uc: Option<Vec<f64>>,
+    /// The accelerometer's whitening for this model's gain where it differs from the noise
+    /// model's ([`Data::accel_factor`]).
+    accel_whiten: Option<Vec<f64>>,
 }
 
 fn prepare(m: &Model, d: &Data, setup: &Setup) -> Pre {
@@ -1380,7 +1472,9 @@ fn prepare(m: &Model, d: &Data, setup: &Setup) -> Pre {
         Some(_) if track_tied(d) => track_estimate_spread(m, d),
         _ => 0.0,
     };
-    Pre { track, track_spread, uc: coil_voltage(m, d.rec, setup.u_linear) }
+    let accel_whiten =
+        if m.accel.gain == d.walk_gain { None } else { d.accel_factor(m.accel.gain).as_ref().and_then(noise::inverse_row_major) };
+    Pre { track, track_spread, uc: coil_voltage(m, d.rec, setup.u_linear), accel_whiten }
 }
 
 impl Pre {
@@ -1430,6 +1524,8 @@ pub struct Prediction {
     /// Each window's refinement (for [`Frozen::from_prediction`]).
     pub fits: Vec<PredictedWindow>,
     pub eval: Eval,
+    /// The model's accelerometer gain (for a noise model from these residuals).
+    pub accel_gain: f64,
 }
 
 /// A window of a prediction: its refined initial state, residuals there and, when the
@@ -1494,7 +1590,7 @@ fn predict_with(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup, step
         e.add_window(&f, &d.channels);
         fits.push(PredictedWindow { x0: f.x0, r: f.r, sens });
     }
-    Prediction { y, starts, fits, eval: e }
+    Prediction { y, starts, fits, eval: e, accel_gain: m.accel.gain }
 }
 
 impl Prediction {
@@ -1553,6 +1649,48 @@ impl Prediction {
 mod tests {
     use super::*;
     use crate::diagnose::model::PlantParams;
+
+    /// The walk of a channel's residuals is told in the prediction (the model's input carries
+    /// an error the plant did not see) from in the measurement (the plant saw content the
+    /// input lacks): on a rough signal `x` (AR(1)), a walk `e` restarted at each window and white
+    /// measurement noise `n`, `ŷ = x + e, y = x + n` gives about 1 and `ŷ = x, y = x + e + n`
+    /// about 0.
+    #[test]
+    fn a_walk_in_the_prediction_is_told_from_one_in_the_measurement() {
+        use crate::diagnose::rng::Rng;
+        let (n, dt) = (20_000, 1e-3);
+        let mut rec = steady(n);
+        rec.dt = dt;
+        rec.time = (0..n).map(|k| k as f64 * dt).collect();
+        let noise = ChannelNoise { sigma: 0.5, a: 0.0, q: 0.25 / dt };
+        let setup = Setup::for_dt(dt);
+        let mut rng = Rng::new(5);
+        let mut x = vec![0.0; n];
+        for k in 1..n {
+            x[k] = 0.5 * x[k - 1] + rng.normal() + 3.0 * (2.0 * std::f64::consts::PI * 3.0 * k as f64 * dt).sin();
+        }
+        let mut e = vec![0.0; n];
+        for k in 0..n {
+            e[k] = if k % setup.len == 0 { 0.0 } else { e[k - 1] + (noise.q * dt).sqrt() * rng.normal() };
+        }
+        let meas_noise: Vec<f64> = (0..n).map(|_| noise.sigma * rng.normal()).collect();
+        for (in_prediction, expected) in [(true, 1.0), (false, 0.0)] {
+            let (pred, meas): (Vec<f64>, Vec<f64>) = (0..n)
+                .map(|k| if in_prediction { (x[k] + e[k], x[k] + meas_noise[k]) } else { (x[k], x[k] + e[k] + meas_noise[k]) })
+                .unzip();
+            rec.b = meas;
+            let mut models = [ChannelNoise::white(1.0); 6];
+            models[Channel::B.index()] = noise;
+            let d = Data::with_noise(&rec, setup, models);
+            let mut y: [Vec<f64>; 6] = std::array::from_fn(|_| vec![f64::NAN; n]);
+            y[Channel::B.index()] = pred;
+            let eval = Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::new(), n_data: 0, n_states: 0.0 };
+            let p = Prediction { y, starts: d.windows(0, n, setup.len), fits: Vec::new(), eval, accel_gain: 1.0 };
+            let f = crate::diagnose::walk_in_prediction(&d, &p, Channel::B).unwrap();
+            println!("walk in the prediction {in_prediction}: {f:.3}");
+            assert!((f - expected).abs() < 0.1, "walk in the prediction {in_prediction}: {f:.3}");
+        }
+    }
 
     /// The flux correction's gain is the steady state of the Kalman filter's Riccati
     /// recursion for a random walk read with white noise, and its innovations are white (a

@@ -83,6 +83,14 @@ pub struct NoiseModel {
     pub corner_hz: f64,
     /// Random-walk increment variance per second [unit^2/s].
     pub random_walk: f64,
+    /// a_magnet only: the accelerometer gain of the model whose residuals gave the random walk,
+    /// and whether the walk is the logged input's error (in the prediction, measured on the Hall
+    /// and current channels: method.walk_in_input > 0), which a model of gain k then carries as
+    /// the walk times (k / that gain)^2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub random_walk_at_accel_gain: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub random_walk_scales_with_accel_gain: Option<bool>,
 }
 
 #[derive(Debug, Serialize)]
@@ -209,13 +217,14 @@ pub struct DecisionRule {
     /// `between_delta_bic_below`, `delta_ss_between` below `between_delta_ss_below` and a
     /// held-out rho at most `between_rho_factor` times the base's — where `between_counts`
     /// (`method.unlogged_flux` at most `between_if_unlogged_flux_at_most`); elsewhere for an
-    /// accelerometer gain above the base's only (`between_accel_gain_above`).
+    /// accelerometer gain above the base's only (`between_accel_gain_above`; null where the
+    /// accelerometer's walk scales with the gain, `method.walk_in_input` > 0).
     pub between_delta_bic_below: f64,
     pub between_delta_ss_below: f64,
     pub between_rho_factor: f64,
     pub between_if_unlogged_flux_at_most: f64,
     pub between_counts: bool,
-    pub between_accel_gain_above: f64,
+    pub between_accel_gain_above: Option<f64>,
     pub between_windows: &'static str,
     pub ranking: &'static str,
 }
@@ -327,6 +336,12 @@ pub struct Method {
     /// How far the voltage between the logged samples can move the flux over a window, in
     /// units of the Hall sensor's noise (0 at the control rate).
     pub unlogged_flux: f64,
+    /// Where the base model's residuals' walk is, on the Hall and current channels (before any
+    /// flux correction): the multiple of the walk in Cov(third differences of the prediction,
+    /// of the residual) — about 1 in the prediction (the logged voltage's error: a slow logger's
+    /// sample of a voltage rough at the loop's rate), 0 or less in the measurement. Above 0 a
+    /// model's accelerometer gain scales the accelerometer's walk (null: neither walks).
+    pub walk_in_input: Option<f64>,
     /// The gain of the flux correction towards the Hall reading at each sample (0: none;
     /// made where `unlogged_flux` is above `unlogged_flux_min`).
     pub flux_correction_gain: f64,
@@ -443,6 +458,7 @@ fn method(diag: &Diagnosis) -> Method {
         fit_window_spacing_samples: (o.fit_spacing / dt).round() as usize,
         holdout_fraction: o.holdout,
         unlogged_flux: diag.unlogged_flux,
+        walk_in_input: diag.walk_in_input,
         flux_correction_gain: diag.flux_gain,
         flux_correction_judged_on: diag.flux_gated_by.clone(),
         noise_judged_on: diag.noise_judged_on.clone(),
@@ -541,7 +557,20 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
         noise_model: diag
             .noise_models
             .iter()
-            .map(|(c, n)| (c.name(), NoiseModel { sigma: n.sigma, ar1: n.a, corner_hz: n.corner(dt), random_walk: n.q }))
+            .map(|(c, n)| {
+                let a = *c == Channel::A;
+                (
+                    c.name(),
+                    NoiseModel {
+                        sigma: n.sigma,
+                        ar1: n.a,
+                        corner_hz: n.corner(dt),
+                        random_walk: n.q,
+                        random_walk_at_accel_gain: a.then_some(diag.walk_gain),
+                        random_walk_scales_with_accel_gain: a.then_some(diag.accel_walk_scales),
+                    },
+                )
+            })
             .collect(),
         decision_rule: DecisionRule {
             none_if_base_rho_at_most: crate::diagnose::RHO_NONE,
@@ -557,7 +586,7 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
             between_rho_factor: crate::diagnose::RHO_NOT_WORSE,
             between_if_unlogged_flux_at_most: crate::diagnose::UNLOGGED_BETWEEN_MAX,
             between_counts: diag.between_counts(),
-            between_accel_gain_above: diag.base.get("accel_gain"),
+            between_accel_gain_above: (!diag.accel_walk_scales).then(|| diag.base.get("accel_gain")),
             between_windows: "the fitting part's windows between the fitting windows (which are spaced two windows apart), never fitted: delta_ss_between is a candidate's whitened sum of squares there less the base model's (or the model before it), each window's initial state refined around the model as on the held-out part",
             ranking: "by rho_holdout, the held-out normalized RMS (prediction error in units of the noise, all channels); only candidates fitted in full (refined) are chosen",
         },
