@@ -419,9 +419,11 @@ impl<'a> Data<'a> {
     }
 
     /// Does a model's accelerometer gain scale the accelerometer's walk here (the walk in the
-    /// prediction, [`Data::input_walk`], and an accelerometer walk at all)?
+    /// prediction, [`Data::input_walk`], and an accelerometer walk at all)? Not without the
+    /// track states: the accelerometer's walk then holds the track estimate's error as well,
+    /// which no gain scales (scaled there, gains came out 2–22 % too far from 1 the other way).
     pub fn accel_walk_scales(&self) -> bool {
-        self.input_walk && self.meas[Channel::A.index()].is_some() && self.noise[Channel::A.index()].q > 0.0
+        self.input_walk && !needs_track_estimate(self) && self.meas[Channel::A.index()].is_some() && self.noise[Channel::A.index()].q > 0.0
     }
 
     /// The lower Cholesky factor of the accelerometer's residual covariance over a window's

@@ -84,9 +84,10 @@ pub struct NoiseModel {
     /// Random-walk increment variance per second [unit^2/s].
     pub random_walk: f64,
     /// a_magnet only: the accelerometer gain of the model whose residuals gave the random walk,
-    /// and whether the walk is the logged input's error (in the prediction, measured on the Hall
-    /// and current channels: method.walk_in_input > 0), which a model of gain k then carries as
-    /// the walk times (k / that gain)^2.
+    /// and whether the walk is taken as the logged input's error (in the prediction, measured
+    /// on the Hall and current channels: method.walk_in_input > 0, with the base model's fit rho
+    /// at most 1.3 and the track states logged), which a model of gain k then carries as the
+    /// walk times (k / that gain)^2.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub random_walk_at_accel_gain: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
