@@ -1221,11 +1221,7 @@ impl FrozenWindow {
             let mut traj = Traj::new(setup, false);
             sensitivity(m, d, k0, setup, &x0, &free, r, pre, &mut traj)
         });
-        let mut h = sens.tr_mul(&sens);
-        for (col, &s) in free.iter().enumerate() {
-            h[(col, col)] += 1.0 / (sigma[s] * sigma[s]);
-        }
-        let chol = h.cholesky();
+        let chol = normal_factor(&sens, &free, &sigma);
         let edf = effective_states(chol.as_ref(), &free, &sigma, d);
         FrozenWindow { x0, sens, chol, edf }
     }
@@ -1388,13 +1384,7 @@ pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
             },
         )
         .collect();
-    let mut e =
-        Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0.0 };
-    e.vector.reserve(fits.iter().map(|f| f.r.len() + f.prior.len()).sum());
-    for w in &fits {
-        e.add_window(w, &d.channels);
-    }
-    e
+    Eval::of(&fits, &d.channels)
 }
 
 /// Sensitivities whose rows of channel `ci` (of `nch`, interleaved point by point) are
@@ -1415,15 +1405,22 @@ fn rewhiten_rows(
             s[(p * nch + ci, col)] = v;
         }
     }
-    let mut h = s.tr_mul(&s);
-    for (col, &k) in free.iter().enumerate() {
-        h[(col, col)] += 1.0 / (sigma[k] * sigma[k]);
-    }
-    let chol = h.cholesky();
+    let chol = normal_factor(&s, free, sigma);
     (s, chol)
 }
 
+/// The Cholesky factor of a window's Gauss–Newton matrix `SᵀS + P` (`P`: the prior's weights
+/// on the free initial-state entries).
+fn normal_factor(sens: &nalgebra::DMatrix<f64>, free: &[usize], sigma: &[f64; NX]) -> Option<nalgebra::Cholesky<f64, nalgebra::Dyn>> {
+    let mut h = sens.tr_mul(sens);
+    for (col, &k) in free.iter().enumerate() {
+        h[(col, col)] += 1.0 / (sigma[k] * sigma[k]);
+    }
+    h.cholesky()
+}
+
 /// Residuals of a set of windows (the fitting objective and its bookkeeping).
+#[derive(Default)]
 pub struct Eval {
     /// Every window's data residuals then its prior terms (the least-squares vector).
     pub vector: Vec<f64>,
@@ -1489,16 +1486,20 @@ impl Pre {
 pub fn evaluate(m: &Model, d: &Data, starts: &[usize], setup: &Setup) -> Eval {
     let pre = prepare(m, d, setup);
     let fits: Vec<WindowFit> = starts.par_iter().map(|&k0| fit_window_full(m, d, k0, setup, &pre, None).0).collect();
-    let mut e =
-        Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::with_capacity(fits.len()), n_data: 0, n_states: 0.0 };
-    e.vector.reserve(fits.iter().map(|f| f.r.len() + f.prior.len()).sum());
-    for f in &fits {
-        e.add_window(f, &d.channels);
-    }
-    e
+    Eval::of(&fits, &d.channels)
 }
 
 impl Eval {
+    /// The bookkeeping of these windows' fits.
+    fn of(fits: &[WindowFit], channels: &[Channel]) -> Eval {
+        let mut e = Eval { window_rho: Vec::with_capacity(fits.len()), ..Eval::default() };
+        e.vector.reserve(fits.iter().map(|f| f.r.len() + f.prior.len()).sum());
+        for f in fits {
+            e.add_window(f, channels);
+        }
+        e
+    }
+
     /// Accumulate one window's residuals (per channel, interleaved as `channels`) and prior terms.
     fn add_window(&mut self, f: &WindowFit, channels: &[Channel]) {
         let nch = channels.len();
@@ -1581,7 +1582,7 @@ fn predict_with(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup, step
         })
         .collect();
     let mut y: [Vec<f64>; 6] = std::array::from_fn(|_| vec![f64::NAN; n]);
-    let mut e = Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::new(), n_data: 0, n_states: 0.0 };
+    let mut e = Eval::default();
     let mut fits = Vec::with_capacity(per.len());
     for (&k0, ((f, sens), ys)) in starts.iter().zip(per) {
         for (j, row) in ys.iter().enumerate() {
@@ -1686,8 +1687,7 @@ mod tests {
             let d = Data::with_noise(&rec, setup, models);
             let mut y: [Vec<f64>; 6] = std::array::from_fn(|_| vec![f64::NAN; n]);
             y[Channel::B.index()] = pred;
-            let eval = Eval { vector: Vec::new(), ss: [0.0; 6], count: [0; 6], window_rho: Vec::new(), n_data: 0, n_states: 0.0 };
-            let p = Prediction { y, starts: d.windows(0, n, setup.len), fits: Vec::new(), eval, accel_gain: 1.0 };
+            let p = Prediction { y, starts: d.windows(0, n, setup.len), fits: Vec::new(), eval: Eval::default(), accel_gain: 1.0 };
             let f = crate::diagnose::walk_in_prediction(&d, &p, Channel::B).unwrap();
             println!("walk in the prediction {in_prediction}: {f:.3}");
             assert!((f - expected).abs() < 0.1, "walk in the prediction {in_prediction}: {f:.3}");
