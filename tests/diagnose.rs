@@ -1318,6 +1318,37 @@ fn a_sensor_delay_is_confirmed_between_the_fitting_windows() {
     assert_eq!(none.effect, "none", "{}", none.reason);
 }
 
+/// A sensor delay under the shipped FL logged at 2 kHz without `F_track`: its flux loop runs
+/// between the logger's samples, so the windows between the fitting windows do not count for
+/// most candidates (the voltage between the samples misfits every window alike, and a smaller
+/// accelerometer gain or a stiffer track takes up part of it there too) — but a delay of the
+/// gap reading changes the reading, not the model's response to that voltage, and they count
+/// for it: named (the held-out part alone cannot: within 0.5 % of the base's ρ), the value
+/// within 5 % (1.141 ms), and the same firmware's log without the delay stays `none`.
+#[test]
+fn a_delay_of_the_gap_reading_is_confirmed_between_the_windows_where_the_flux_loop_runs_between_the_samples() {
+    let drop = ["F_track"];
+    let (s, dg) = synth_diagnosed(&rig_log("sensor_delay", 418, synth::Controller::FlShipped, 2e3, None, &drop));
+    let named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
+    println!("{named:?}: {}", dg.reason);
+    assert_eq!(named, ["sensor_delay"], "{}", dg.reason);
+    assert!(!dg.between_counts(), "unlogged flux {:.2}", dg.unlogged_flux);
+    let c = &dg.candidates[dg.chosen.expect("a first effect")];
+    assert!(c.delta_ss_between < diagnose::DSS_BETWEEN, "between {:.0}", c.delta_ss_between);
+    assert!(c.delta_bic > diagnose::DBIC_STRONG, "ΔBIC {:.0}", c.delta_bic);
+    assert!(
+        c.rho_holdout > diagnose::RHO_SMALL_STEP * dg.base_rho_holdout,
+        "held out {:.4} (base {:.4})",
+        c.rho_holdout,
+        dg.base_rho_holdout
+    );
+    let mut wrong = Vec::new();
+    params_within("sensor_delay", &s.effect_params, &dg, 0.05, &mut wrong);
+    assert!(wrong.is_empty(), "{wrong:?}");
+    let (_, none) = synth_diagnosed(&rig_log("none", 354, synth::Controller::FlShipped, 2e3, None, &drop));
+    assert_eq!(none.effect, "none", "{}", none.reason);
+}
+
 /// Where the base model's Hall and current residuals walk in the prediction (a slow logger's
 /// sample of a voltage that is rough at the loop's rate: the rig's FL and slow PD with white
 /// sensor noise at 1 kHz), a candidate carries the accelerometer's walk at its own gain, and

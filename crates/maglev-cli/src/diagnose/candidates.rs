@@ -42,6 +42,17 @@ pub const INPUT_NOISE_ATTENUATORS: [&str; 2] = ["accel_gain", "eddy_current"];
 /// in it. A value above the base's carries more of that error, not less: no noisy input
 /// favours it.
 pub const ATTENUATE_BELOW_THE_BASE: [&str; 1] = ["accel_gain"];
+/// A delay of the gap reading: it shifts the reading in time and changes nothing of the model's
+/// response to the voltage, the flux or the force, so it cannot take up the misfit of the
+/// voltage between a slow logger's samples that every window shares, and the windows between
+/// the fitting windows count for it wherever the held-out part is within the noise
+/// (`Between::counts_for`; on the sweeps' 416 effect-free records, every firmware at 1-10 kHz,
+/// it never came out below -166 in ΔBIC and -88 in Δ between at once). Not the gap sensor's
+/// bias and gain: they change the gap a reading stands for, and with it the model's force
+/// (a bias is told from a core reluctance only by the force law), and can take up a force's
+/// misfit (a gap-sensor gain of 1.0003, ΔBIC −984, beside an eddy current under the fast PD
+/// at 2 kHz).
+pub const READING_DELAY: [&str; 1] = ["gap_sensor_delay"];
 
 /// A fitted parameter (internal coordinates; see `Candidate::physical`).
 #[derive(Debug, Clone)]

@@ -417,8 +417,8 @@ pub const DSS_BETWEEN: f64 = -300.0;
 pub const RHO_NOT_WORSE: f64 = 1.002;
 /// The windows between count only where the voltage between the logger's samples can move the
 /// flux over a window by at most this many times the Hall sensor's noise
-/// ([`Diagnosis::unlogged_flux`]) — except for an accelerometer gain above the reference's
-/// ([`Between::counts_for`]).
+/// ([`Diagnosis::unlogged_flux`]) — except for an accelerometer gain above the reference's and
+/// a delay of the gap reading ([`Between::counts_for`]).
 pub const UNLOGGED_BETWEEN_MAX: f64 = 2.0;
 
 /// Whether the windows between the fitting windows count where the voltage between the logger's
@@ -451,18 +451,35 @@ impl Between<'_> {
     /// −2605, the held-out part within 0.2 % of the base's).
     /// Where the accelerometer's walk scales with the gain ([`Data::accel_walk_scales`]) the criterion
     /// carries that error itself and no direction is favoured: not there.
+    /// A delay of the gap reading ([`candidates::READING_DELAY`]) shifts the reading in time and
+    /// changes nothing of the response to the voltage: the windows between count for it everywhere
+    /// (the shipped FL's delays at 1-5 kHz, its flux loop running between the logger's samples:
+    /// ΔBIC down to −734 and Δ between down to −930).
     pub fn counts_for(&self, c: &CandidateResult) -> bool {
+        let a_reading_delay = !c.params.is_empty() && c.params.iter().all(|p| candidates::READING_DELAY.contains(&p.name.as_str()));
         self.counts
+            || a_reading_delay
             || (!self.walk_scales
                 && c.params
                     .iter()
                     .any(|p| candidates::ATTENUATE_BELOW_THE_BASE.contains(&p.name.as_str()) && p.value > self.base.get(&p.name)))
     }
+
+    /// Where the windows between do not count for every candidate, those they count for
+    /// ([`Between::counts_for`]), in words.
+    pub fn counted_for(&self) -> &'static str {
+        if self.walk_scales {
+            BETWEEN_READING_DELAY
+        } else {
+            BETWEEN_READING_DELAY_AND_ABOVE_THE_BASE
+        }
+    }
 }
 
-/// Where the windows between do not count for every candidate, those they count for
-/// ([`Between::counts_for`]), in words.
-pub const BETWEEN_ABOVE_THE_BASE: &str = "for an accelerometer gain above the base's";
+/// The candidates the windows between count for everywhere ([`candidates::READING_DELAY`]), in words.
+pub const BETWEEN_READING_DELAY: &str = "for a delay of the gap reading";
+/// ... and, where the accelerometer's walk does not scale with the gain, for a gain above the base's.
+pub const BETWEEN_READING_DELAY_AND_ABOVE_THE_BASE: &str = "for a delay of the gap reading and an accelerometer gain above the base's";
 
 /// The path of [`qualifies`] through the windows between the fitting windows, in words.
 pub fn between_rule() -> String {
@@ -1444,13 +1461,8 @@ pub fn decide(
         } else {
             format!("the residuals are not white (lag-1 autocorrelation at least {WHITE_MAX_LAG1} in a channel), but")
         };
-        let between = if between.counts {
-            format!(", or {}", between_rule())
-        } else if between.walk_scales {
-            String::new()
-        } else {
-            format!(", or {BETWEEN_ABOVE_THE_BASE} {}", between_rule())
-        };
+        let between =
+            if between.counts { format!(", or {}", between_rule()) } else { format!(", or {} {}", between.counted_for(), between_rule()) };
         return (
             "none".into(),
             None,

@@ -218,14 +218,16 @@ pub struct DecisionRule {
     /// `between_delta_bic_below`, `delta_ss_between` below `between_delta_ss_below` and a
     /// held-out rho at most `between_rho_factor` times the base's — where `between_counts`
     /// (`method.unlogged_flux` at most `between_if_unlogged_flux_at_most`); elsewhere for an
-    /// accelerometer gain above the base's only (`between_accel_gain_above`; null where the
-    /// accelerometer's walk scales with the gain, `method.walk_in_input` > 0).
+    /// accelerometer gain above the base's (`between_accel_gain_above`; null where the
+    /// accelerometer's walk scales with the gain, `method.walk_in_input` > 0) and for a delay of
+    /// the gap reading (`between_always_for`, the parameters it counts for everywhere) only.
     pub between_delta_bic_below: f64,
     pub between_delta_ss_below: f64,
     pub between_rho_factor: f64,
     pub between_if_unlogged_flux_at_most: f64,
     pub between_counts: bool,
     pub between_accel_gain_above: Option<f64>,
+    pub between_always_for: &'static [&'static str],
     pub between_windows: &'static str,
     pub ranking: &'static str,
 }
@@ -588,6 +590,7 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
             between_if_unlogged_flux_at_most: crate::diagnose::UNLOGGED_BETWEEN_MAX,
             between_counts: diag.between_counts(),
             between_accel_gain_above: (!diag.accel_walk_scales).then(|| diag.base.get("accel_gain")),
+            between_always_for: &crate::diagnose::candidates::READING_DELAY,
             between_windows: "the fitting part's windows between the fitting windows (which are spaced two windows apart), never fitted: delta_ss_between is a candidate's whitened sum of squares there less the base model's (or the model before it), each window's initial state refined around the model as on the held-out part",
             ranking: "by rho_holdout, the held-out normalized RMS (prediction error in units of the noise, all channels); only candidates fitted in full (refined) are chosen",
         },

@@ -294,8 +294,8 @@ fn between_rule(diag: &Diagnosis) -> String {
     if diag.between_counts() {
         format!("{rule}, the voltage between the logger's samples moving the flux over a window by {:.2} times the Hall noise, at most {UNLOGGED_BETWEEN_MAX}", diag.unlogged_flux)
     } else if diag.accel_walk_scales {
-        format!("{rule}, not here: the voltage between the logger's samples moves the flux over a window by {:.2} times the Hall noise, more than {UNLOGGED_BETWEEN_MAX}, and each candidate carries the accelerometer's walk at its own gain", diag.unlogged_flux)
+        format!("{} only here: {rule}, the voltage between the logger's samples moving the flux over a window by {:.2} times the Hall noise, more than {UNLOGGED_BETWEEN_MAX} (a delay shifts the reading in time, not the response to that voltage), and each candidate carrying the accelerometer's walk at its own gain", crate::diagnose::BETWEEN_READING_DELAY, diag.unlogged_flux)
     } else {
-        format!("{} only here: {rule} where the voltage between the logger's samples moves the flux over a window by at most {UNLOGGED_BETWEEN_MAX} times the Hall noise, here {:.2} (a smaller gain would carry less of that voltage's misfit)", crate::diagnose::BETWEEN_ABOVE_THE_BASE, diag.unlogged_flux)
+        format!("{} only here: {rule} where the voltage between the logger's samples moves the flux over a window by at most {UNLOGGED_BETWEEN_MAX} times the Hall noise, here {:.2} (a delay shifts the reading in time, not the response to that voltage; a smaller gain would carry less of that voltage's misfit)", crate::diagnose::BETWEEN_READING_DELAY_AND_ABOVE_THE_BASE, diag.unlogged_flux)
     }
 }
