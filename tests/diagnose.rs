@@ -690,6 +690,27 @@ fn synth_diagnosed(o: &synth::Options) -> (synth::Synth, diagnose::Diagnosis) {
     (s, dg)
 }
 
+/// A generated rig log whose effect the windows between the fitting windows confirm: named
+/// alone, the gate of [`diagnose::between_counts`] open or closed as `gate_open`, the chosen
+/// candidate's Δ between below [`diagnose::DSS_BETWEEN`] and its parameters within `tol` of the
+/// hidden ones; the same log of seed `none_seed` without the effect `none`. The diagnosis, for
+/// the checks of the path it took.
+fn confirmed_between(o: &synth::Options, gate_open: bool, tol: f64, none_seed: u64) -> diagnose::Diagnosis {
+    let (s, dg) = synth_diagnosed(o);
+    let named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
+    println!("{named:?}: {}", dg.reason);
+    assert_eq!(named, [o.effect.as_str()], "{}", dg.reason);
+    assert_eq!(dg.between_counts(), gate_open, "unlogged flux {:.2}", dg.unlogged_flux);
+    let c = &dg.candidates[dg.chosen.expect("a first effect")];
+    assert!(c.delta_ss_between < diagnose::DSS_BETWEEN, "between {:.0}", c.delta_ss_between);
+    let mut wrong = Vec::new();
+    params_within(&o.effect, &s.effect_params, &dg, tol, &mut wrong);
+    assert!(wrong.is_empty(), "{wrong:?}");
+    let (_, none) = synth_diagnosed(&synth::Options { effect: "none".into(), seed: none_seed, ..o.clone() });
+    assert_eq!(none.effect, "none", "{}", none.reason);
+    dg
+}
+
 /// An unmodelled disturbance force on the magnet (not in the library, not logged).
 #[test]
 fn an_effect_outside_the_library_is_unexplained() {
@@ -1271,13 +1292,9 @@ fn a_batch_summary_lists_the_effects_a_record_does_not_tell_apart() {
 #[test]
 fn an_accelerometer_gain_above_one_is_confirmed_between_the_windows_of_a_slow_logger() {
     let drop = ["z_track", "v_track", "F_track"];
-    let (s, dg) = synth_diagnosed(&rig_log("accel_gain", 601, synth::Controller::PdFast, 1e3, None, &drop));
-    let named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
-    println!("{named:?}: {}", dg.reason);
-    assert_eq!(named, ["accel_gain"], "{}", dg.reason);
-    assert!(!dg.between_counts(), "unlogged flux {:.2}", dg.unlogged_flux);
+    // The value: the voltage between the samples still shrinks its deviation from 1 a little.
+    let dg = confirmed_between(&rig_log("accel_gain", 601, synth::Controller::PdFast, 1e3, None, &drop), false, 0.03, 702);
     let c = &dg.candidates[dg.chosen.expect("a first effect")];
-    assert!(c.delta_ss_between < diagnose::DSS_BETWEEN, "between {:.0}", c.delta_ss_between);
     // The held-out part alone does not name it.
     assert!(
         c.rho_holdout > diagnose::RHO_SMALL_STEP * dg.base_rho_holdout,
@@ -1286,12 +1303,6 @@ fn an_accelerometer_gain_above_one_is_confirmed_between_the_windows_of_a_slow_lo
         dg.base_rho_holdout
     );
     assert!(c.nrmse_holdout < dg.nrmse_before, "held-out NRMSE {:.4} (base {:.4})", c.nrmse_holdout, dg.nrmse_before);
-    // The value: the voltage between the samples still shrinks its deviation from 1 a little.
-    let mut wrong = Vec::new();
-    params_within("accel_gain", &s.effect_params, &dg, 0.03, &mut wrong);
-    assert!(wrong.is_empty(), "{wrong:?}");
-    let (_, none) = synth_diagnosed(&rig_log("none", 702, synth::Controller::PdFast, 1e3, None, &drop));
-    assert_eq!(none.effect, "none", "{}", none.reason);
 }
 
 /// A sensor delay on a rig's own log (no track states, no `F_track`): the held-out part's small
@@ -1301,21 +1312,11 @@ fn an_accelerometer_gain_above_one_is_confirmed_between_the_windows_of_a_slow_lo
 #[test]
 fn a_sensor_delay_is_confirmed_between_the_fitting_windows() {
     let drop = ["z_track", "v_track", "F_track"];
-    let (s, dg) = synth_diagnosed(&rig_log("sensor_delay", 379, synth::Controller::Fl, 1e4, Some(500.0), &drop));
-    let named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
-    println!("{named:?}: {}", dg.reason);
-    assert_eq!(named, ["sensor_delay"], "{}", dg.reason);
-    assert!(dg.between_counts(), "unlogged flux {:.2}", dg.unlogged_flux);
+    let dg = confirmed_between(&rig_log("sensor_delay", 379, synth::Controller::Fl, 1e4, Some(500.0), &drop), true, 0.08, 315);
     let c = &dg.candidates[dg.chosen.expect("a first effect")];
-    assert!(c.delta_ss_between < diagnose::DSS_BETWEEN, "between {:.0}", c.delta_ss_between);
     // Neither path through the held-out part alone names it.
     assert!(c.delta_bic > diagnose::DBIC_STRONG, "ΔBIC {:.0}", c.delta_bic);
     assert!(c.rho_holdout > diagnose::RHO_STEP * dg.base_rho_holdout, "held out {:.3} (base {:.3})", c.rho_holdout, dg.base_rho_holdout);
-    let mut wrong = Vec::new();
-    params_within("sensor_delay", &s.effect_params, &dg, 0.08, &mut wrong);
-    assert!(wrong.is_empty(), "{wrong:?}");
-    let (_, none) = synth_diagnosed(&rig_log("none", 315, synth::Controller::Fl, 1e4, Some(500.0), &drop));
-    assert_eq!(none.effect, "none", "{}", none.reason);
 }
 
 /// A sensor delay under the shipped FL logged at 2 kHz without `F_track`: its flux loop runs
@@ -1328,13 +1329,8 @@ fn a_sensor_delay_is_confirmed_between_the_fitting_windows() {
 #[test]
 fn a_delay_of_the_gap_reading_is_confirmed_between_the_windows_where_the_flux_loop_runs_between_the_samples() {
     let drop = ["F_track"];
-    let (s, dg) = synth_diagnosed(&rig_log("sensor_delay", 418, synth::Controller::FlShipped, 2e3, None, &drop));
-    let named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
-    println!("{named:?}: {}", dg.reason);
-    assert_eq!(named, ["sensor_delay"], "{}", dg.reason);
-    assert!(!dg.between_counts(), "unlogged flux {:.2}", dg.unlogged_flux);
+    let dg = confirmed_between(&rig_log("sensor_delay", 418, synth::Controller::FlShipped, 2e3, None, &drop), false, 0.05, 354);
     let c = &dg.candidates[dg.chosen.expect("a first effect")];
-    assert!(c.delta_ss_between < diagnose::DSS_BETWEEN, "between {:.0}", c.delta_ss_between);
     assert!(c.delta_bic > diagnose::DBIC_STRONG, "ΔBIC {:.0}", c.delta_bic);
     assert!(
         c.rho_holdout > diagnose::RHO_SMALL_STEP * dg.base_rho_holdout,
@@ -1342,11 +1338,6 @@ fn a_delay_of_the_gap_reading_is_confirmed_between_the_windows_where_the_flux_lo
         c.rho_holdout,
         dg.base_rho_holdout
     );
-    let mut wrong = Vec::new();
-    params_within("sensor_delay", &s.effect_params, &dg, 0.05, &mut wrong);
-    assert!(wrong.is_empty(), "{wrong:?}");
-    let (_, none) = synth_diagnosed(&rig_log("none", 354, synth::Controller::FlShipped, 2e3, None, &drop));
-    assert_eq!(none.effect, "none", "{}", none.reason);
 }
 
 /// Where the base model's Hall and current residuals walk in the prediction (a slow logger's

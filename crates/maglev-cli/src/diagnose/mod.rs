@@ -243,6 +243,10 @@ impl Diagnosis {
     pub fn between_counts(&self) -> bool {
         between_counts(self.unlogged_flux)
     }
+    /// Whom the windows between counted for ([`Between`]).
+    pub fn between(&self) -> Between<'_> {
+        Between { counts: self.between_counts(), base: &self.base, walk_scales: self.accel_walk_scales }
+    }
     /// The updated model's prediction (the base model's where no effect is named).
     pub fn updated_pred(&self) -> &Prediction {
         self.updated_pred.as_ref().unwrap_or(&self.base_pred)

@@ -1330,11 +1330,13 @@ pub fn evaluate_frozen(m: &Model, d: &Data, f: &Frozen, setup: &Setup) -> Eval {
     let pre = prepare(m, d, setup);
     // Another accelerometer gain than the reference's weighs the accelerometer's residuals
     // otherwise ([`Data::accel_factor`]): its rows of the sensitivities are whitened anew,
-    // `W_m L_ref` on the reference's whitened rows.
+    // `W_m L_ref` on the reference's whitened rows (the model's factor from `prepare` where
+    // its gain is not the noise model's).
     let rewhiten = if m.accel.gain == f.accel_gain {
         None
     } else {
-        match (d.accel_factor(m.accel.gain), d.accel_factor(f.accel_gain)) {
+        let lm = pre.accel_factor.clone().or_else(|| d.accel_factor(m.accel.gain));
+        match (lm, d.accel_factor(f.accel_gain)) {
             (Some(lm), Some(lr)) => lm.solve_lower_triangular(&lr),
             _ => None,
         }
@@ -1460,8 +1462,9 @@ struct Pre {
     /// [`track_estimate_spread`] where the windows are tied to the track estimate, else 0.
     track_spread: f64,
     uc: Option<Vec<f64>>,
-    /// The accelerometer's whitening for this model's gain where it differs from the noise
-    /// model's ([`Data::accel_factor`]).
+    /// The accelerometer's residual covariance factor for this model's gain where it differs
+    /// from the noise model's ([`Data::accel_factor`]), and its whitening.
+    accel_factor: Option<nalgebra::DMatrix<f64>>,
     accel_whiten: Option<Vec<f64>>,
 }
 
@@ -1471,9 +1474,9 @@ fn prepare(m: &Model, d: &Data, setup: &Setup) -> Pre {
         Some(_) if track_tied(d) => track_estimate_spread(m, d),
         _ => 0.0,
     };
-    let accel_whiten =
-        if m.accel.gain == d.walk_gain { None } else { d.accel_factor(m.accel.gain).as_ref().and_then(noise::inverse_row_major) };
-    Pre { track, track_spread, uc: coil_voltage(m, d.rec, setup.u_linear), accel_whiten }
+    let accel_factor = if m.accel.gain == d.walk_gain { None } else { d.accel_factor(m.accel.gain) };
+    let accel_whiten = accel_factor.as_ref().and_then(noise::inverse_row_major);
+    Pre { track, track_spread, uc: coil_voltage(m, d.rec, setup.u_linear), accel_factor, accel_whiten }
 }
 
 impl Pre {

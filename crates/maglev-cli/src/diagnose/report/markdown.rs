@@ -293,9 +293,12 @@ fn between_rule(diag: &Diagnosis) -> String {
     let rule = crate::diagnose::between_rule();
     if diag.between_counts() {
         format!("{rule}, the voltage between the logger's samples moving the flux over a window by {:.2} times the Hall noise, at most {UNLOGGED_BETWEEN_MAX}", diag.unlogged_flux)
-    } else if diag.accel_walk_scales {
-        format!("{} only here: {rule}, the voltage between the logger's samples moving the flux over a window by {:.2} times the Hall noise, more than {UNLOGGED_BETWEEN_MAX} (a delay shifts the reading in time, not the response to that voltage), and each candidate carrying the accelerometer's walk at its own gain", crate::diagnose::BETWEEN_READING_DELAY, diag.unlogged_flux)
     } else {
-        format!("{} only here: {rule} where the voltage between the logger's samples moves the flux over a window by at most {UNLOGGED_BETWEEN_MAX} times the Hall noise, here {:.2} (a delay shifts the reading in time, not the response to that voltage; a smaller gain would carry less of that voltage's misfit)", crate::diagnose::BETWEEN_READING_DELAY_AND_ABOVE_THE_BASE, diag.unlogged_flux)
+        let gain = if diag.accel_walk_scales {
+            "each candidate carries the accelerometer's walk at its own gain"
+        } else {
+            "a smaller gain would carry less of that voltage's misfit"
+        };
+        format!("{} only here: {rule} where the voltage between the logger's samples moves the flux over a window by at most {UNLOGGED_BETWEEN_MAX} times the Hall noise, here {:.2} (a delay shifts the reading in time, not the response to that voltage; {gain})", diag.between().counted_for(), diag.unlogged_flux)
     }
 }
