@@ -603,6 +603,12 @@ fn a_flux_loop_faster_than_the_logger_holds_the_flux() {
         if !dg.flux_held {
             wrong.push(format!("{what}: the flux is not held (gain {})", dg.flux_gain));
         }
+        // None of these effects is the accelerometer's or the gap reading's: the accelerometer
+        // reads the curvature of the measured position (the report's kinematics) as it is.
+        match &dg.localization.kinematics {
+            Some(k) if k.z().abs() < 4.0 && (k.gain - 1.0).abs() < 0.03 => {}
+            k => wrong.push(format!("{what}: kinematics {k:?}")),
+        }
         // Not fitted where the flux is held: the record cannot show it.
         let hidden = diagnose::candidates::VOLTAGE_TO_FLUX.contains(&effect);
         if hidden {
@@ -1364,4 +1370,53 @@ fn a_rough_logged_voltage_does_not_shrink_the_accelerometer_gain() {
     let mut wrong = Vec::new();
     params_within("accel_gain", &s.effect_params, &dg, 0.03, &mut wrong);
     assert!(wrong.is_empty(), "{wrong:?}");
+}
+
+/// The accelerometer against the curvature of the magnet's measured position (gap plus track
+/// displacement; `diagnose::kinematics`), where the shooting cannot fit its gain: the shipped FL
+/// below 10 kHz holds the flux to the noisy Hall reading, and the accelerometer's gain is not
+/// fitted there. The ratio is the generator's hidden gain within 3 % and at least 6 standard
+/// errors from 1; on the same firmware's effect-free records it is within 3 % of 1 and 4
+/// standard errors. Without `z_track` there is no comparison, and a diagnosis reports it.
+#[test]
+fn the_accelerometer_against_the_measured_position_reads_its_gain_where_the_flux_is_held() {
+    use synth::Controller::FlShipped;
+    let cases: [(&str, u64, f64, Option<f64>); 8] = [
+        ("accel_gain", 601, 2e3, None),
+        ("accel_gain", 602, 2e3, Some(500.0)),
+        ("accel_gain", 77, 1e3, None),
+        ("accel_gain", 80, 5e3, Some(500.0)),
+        ("none", 41, 2e3, None),
+        ("none", 42, 1e3, Some(500.0)),
+        ("none", 41, 5e3, None),
+        ("none", 43, 2e3, Some(500.0)),
+    ];
+    let out: Vec<_> = cases
+        .par_iter()
+        .map(|&(effect, seed, rate, corner)| {
+            let s = synth::synth(&rig_log(effect, seed, FlShipped, rate, corner, &["F_track"])).unwrap_or_else(|e| panic!("{effect}: {e}"));
+            let m = s.base.model().expect("the base model");
+            let kin = diagnose::kinematics::kinematics(&s.record, &m);
+            (s, kin)
+        })
+        .collect();
+    let mut wrong = Vec::new();
+    for (&(effect, seed, rate, corner), (s, kin)) in cases.iter().zip(&out) {
+        let what = format!("{effect} seed {seed} {rate} Hz noise corner {corner:?}");
+        let Some(k) = kin else {
+            wrong.push(format!("{what}: no comparison"));
+            continue;
+        };
+        let truth = s.effect_params.get("accel_gain").copied().unwrap_or(1.0);
+        println!("{what}: {:.4} ± {:.4} ({:+.1} se), truth {truth:.4}", k.gain, k.se, k.z());
+        let (tol, z_ok) = if effect == "none" { (0.03, k.z().abs() < 4.0) } else { (0.03, k.z().abs() >= 6.0) };
+        if ((k.gain - truth) / truth).abs() > tol || !z_ok {
+            wrong.push(format!("{what}: {:.4} ± {:.4} ({:+.1} se) for {truth:.4}", k.gain, k.se, k.z()));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+    // Without the track's displacement the magnet's position is not measured.
+    let mut rec = out[0].0.record.clone();
+    rec.z_track = None;
+    assert!(diagnose::kinematics::kinematics(&rec, &out[0].0.base.model().unwrap()).is_none());
 }

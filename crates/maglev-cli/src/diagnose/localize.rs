@@ -3,6 +3,7 @@
 //! channels violate (equation errors of eq 5, eq 6, the magnet's force balance and the track
 //! equation, each in units of its own noise).
 
+use super::kinematics::{kinematics, Kinematics};
 use super::record::Record;
 use super::shoot::{Channel, Data, Model, Prediction, Setup};
 use super::signal;
@@ -72,6 +73,9 @@ pub struct Localization {
     /// correlation, lag of the largest |corr| [s], that corr).
     pub xcorr: Vec<(String, Vec<(f64, f64)>, f64, f64)>,
     pub relations: Vec<Relation>,
+    /// The accelerometer against the curvature of the magnet's measured position
+    /// ([`kinematics`]; `None` without `z_track` or `a_magnet`).
+    pub kinematics: Option<Kinematics>,
     pub summary: Vec<String>,
 }
 
@@ -117,9 +121,13 @@ pub fn localize(d: &Data, m: &Model, p: &Prediction, setup: &Setup, n_fit: usize
         band,
         xcorr,
         relations,
+        kinematics: kinematics(rec, m),
         summary: Vec::new(),
     };
     loc.summary = summary(&loc, p, setup, dt, n_fit);
+    if loc.kinematics.is_none() && rec.a_magnet.is_some() {
+        loc.summary.push("Kinematics: not compared (without z_track the magnet's position is not measured).".into());
+    }
     loc
 }
 
@@ -544,6 +552,18 @@ fn summary(loc: &Localization, p: &Prediction, setup: &Setup, dt: f64, n_fit: us
         summary.push(format!(
             "Relation {}: equation error {:.2} sigma RMS, mean {:+.2} sigma, correlation with the gap {:+.2}{corr}.",
             r.name, r.rho, r.mean, r.corr_gap
+        ));
+    }
+    if let Some(k) = &loc.kinematics {
+        summary.push(format!(
+            "Kinematics: the accelerometer reads {:.4} ± {:.4} times the curvature of the magnet's measured position (gap + z_track, over ±{:.0} ms, {} spans, {} left out as outliers); the base model's accelerometer gain is {} ({:+.1} standard errors; an accelerometer gain moves the ratio, and so do a gain or a delay of the gap reading).",
+            k.gain,
+            k.se,
+            k.span * 1e3,
+            k.points,
+            k.outliers,
+            k.base,
+            k.z()
         ));
     }
     summary

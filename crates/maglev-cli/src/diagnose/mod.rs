@@ -22,6 +22,7 @@
 
 pub mod candidates;
 pub mod error;
+pub mod kinematics;
 pub mod lm;
 pub mod localize;
 pub mod model;
@@ -231,6 +232,9 @@ pub struct Diagnosis {
     /// The updated model's prediction; `None` where no effect is named (it is `base_pred`).
     updated_pred: Option<Prediction>,
     pub localization: localize::Localization,
+    /// [`kinematics::kinematics`] with the updated model's sensors (its gap sensor's delay,
+    /// gain and bias): what the named effects leave of the ratio.
+    pub kinematics_updated: Option<kinematics::Kinematics>,
     pub seconds: Vec<(&'static str, f64)>,
     /// Window predictions run (every pass), each `setup.len` samples: the work done.
     pub predictions: usize,
@@ -261,6 +265,14 @@ impl Diagnosis {
     /// above [`NOISY_FLUX_GAIN`], those a noisy flux input biases.
     pub fn not_fitted(&self) -> Vec<&'static str> {
         not_fitted(self.flux_held, self.flux_gain)
+    }
+    /// Where the accelerometer's gain is not fitted ([`Diagnosis::not_fitted`]), the
+    /// kinematics with the updated model's sensors where they are decisive
+    /// ([`kinematics::Kinematics::decisive`]): the accelerometer gain the record points to,
+    /// which the model's predicted acceleration cannot confirm (or a delay of the gap reading
+    /// not named).
+    pub fn kinematics_point_to_accel_gain(&self) -> Option<kinematics::Kinematics> {
+        self.kinematics_updated.filter(|k| k.decisive() && self.not_fitted().contains(&"accel_gain"))
     }
     /// The channels that carried the decision: those whose held-out NRMSE the updated model
     /// lowers by more than 10 %, with the factor (before / after), largest first; empty when
@@ -2136,6 +2148,7 @@ fn diagnose_excluding(
     let updated = chosen_result.map_or_else(|| base.clone(), |c| c.fitted.clone());
     let updated_model = model_of(&updated)
         .map_err(|error| DiagnoseError::UpdatedModel { candidate: if names.is_empty() { "base".into() } else { names.clone() }, error })?;
+    let kinematics_updated = kinematics::kinematics(rec, &updated_model);
     let rho_after = chosen_result.map(|_| (after_fit, after_hold));
     // No effect named: the updated model is the base model, and so is its prediction.
     let updated_pred = chosen_result.map(|_| {
@@ -2193,6 +2206,7 @@ fn diagnose_excluding(
         base_pred,
         updated_pred,
         localization,
+        kinematics_updated,
         seconds,
         predictions: d.predictions.load(std::sync::atomic::Ordering::Relaxed),
         options: opts.clone(),

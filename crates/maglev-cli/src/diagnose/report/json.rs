@@ -1,5 +1,6 @@
 //! report.json: the diagnosis as serde structs (the file's keys are their fields).
 
+use crate::diagnose::kinematics::Kinematics;
 use crate::diagnose::localize::{Bin, Localization};
 use crate::diagnose::shoot::{Channel, Data};
 use crate::diagnose::{CandidateResult, Diagnosis};
@@ -66,6 +67,12 @@ pub struct Report<'a> {
     pub noise_model: BTreeMap<&'static str, NoiseModel>,
     pub decision_rule: DecisionRule,
     pub localization: LocalizationReport<'a>,
+    /// The localization's kinematics with the updated model's sensors (absent without
+    /// `z_track` or `a_magnet`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kinematics_updated: Option<KinematicsReport>,
+    /// Where the accelerometer's gain is not fitted: the kinematics point to one (not named).
+    pub kinematics_point_to_accel_gain: bool,
     pub method: Method,
     pub timing_s: BTreeMap<&'static str, f64>,
     /// Window predictions run (each `method` window long): the work, whatever the machine.
@@ -253,6 +260,24 @@ pub struct LocalizationReport<'a> {
     pub lag_note: &'static str,
     pub lag: Vec<Lag<'a>>,
     pub relations: Vec<RelationReport<'a>>,
+    /// The accelerometer against the curvature of the magnet's measured position (absent
+    /// without `z_track` or `a_magnet`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kinematics: Option<KinematicsReport>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct KinematicsReport {
+    pub note: &'static str,
+    /// The accelerometer's reading over the curvature, and its standard error.
+    pub gain: f64,
+    pub se: f64,
+    /// The base model's accelerometer gain, and how many standard errors `gain` is from it.
+    pub base: f64,
+    pub z: f64,
+    pub spans: usize,
+    pub outliers: usize,
+    pub half_span_s: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -445,6 +470,20 @@ fn localization_report(loc: &Localization) -> LocalizationReport<'_> {
                 mean_by_gap_m: &r.by_gap,
             })
             .collect(),
+        kinematics: loc.kinematics.map(kinematics_report),
+    }
+}
+
+fn kinematics_report(k: Kinematics) -> KinematicsReport {
+    KinematicsReport {
+        note: "second difference of the magnet's measured position (gap through the model's gap sensor, taken back by its delay, plus z_track) over ±half_span_s against the accelerometer's triangular sum over the same span (the same quantity, no model); least squares with an intercept, spans 2 half-spans apart, outliers beyond 5 robust standard deviations left out; an accelerometer gain moves the ratio, and so do a gain or a delay of the gap reading",
+        gain: k.gain,
+        se: k.se,
+        base: k.base,
+        z: k.z(),
+        spans: k.points,
+        outliers: k.outliers,
+        half_span_s: k.span,
     }
 }
 
@@ -595,6 +634,8 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
             ranking: "by rho_holdout, the held-out normalized RMS (prediction error in units of the noise, all channels); only candidates fitted in full (refined) are chosen",
         },
         localization: localization_report(&diag.localization),
+        kinematics_updated: diag.kinematics_updated.map(kinematics_report),
+        kinematics_point_to_accel_gain: diag.kinematics_point_to_accel_gain().is_some(),
         method: method(diag),
         timing_s: diag.seconds.iter().copied().collect(),
         window_predictions: diag.predictions,

@@ -152,6 +152,18 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             super::super::candidates::INPUT_NOISE_ATTENUATORS.join(", ")
         ));
     }
+    if let Some(k) = diag.kinematics_point_to_accel_gain() {
+        s.push_str(&format!(
+            "**The accelerometer against the measured motion:** the accelerometer reads {:.3} ± {:.3} times the curvature of the magnet's measured position (gap{} plus z_track, over ±{:.0} ms), {:+.1} standard errors from the model's accelerometer gain {}: an accelerometer gain of about {:.3}, or a delay of the gap reading the diagnosis did not name (a delay moves the ratio too). It is not named: the accelerometer's gain is not fitted here, and the model's predicted acceleration, which carries the Hall reading's noise, cannot confirm it.\n\n",
+            k.gain,
+            k.se,
+            if diag.updated.get("gap_sensor_delay") > 0.0 { " taken back by the delay named" } else { "" },
+            k.span * 1e3,
+            k.z(),
+            k.base,
+            k.gain
+        ));
+    }
     s.push_str("NRMSE: per channel RMS(prediction − measurement) / std(measurement) over the held-out part. A channel the effect does not touch stays at its noise floor (σ / std) before and after, so the headline is the channel where the disagreement sits. Noise σ is estimated from the record: from third differences of the base model's residuals (a first-order noise spectrum, plus a random walk of the unlogged voltage where the logger is slower than the control).\n\n");
     s.push_str("![measured, base and updated on the held-out part](compare.png)\n\n");
     s.push_str("## How the model was compared with the record\n\n");

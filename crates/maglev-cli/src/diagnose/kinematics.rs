@@ -1,0 +1,216 @@
+//! The accelerometer against the magnet's measured position, without any model.
+//!
+//! The magnet's position is the gap plus the track's displacement at the magnet
+//! (`z_m = δ + z_track`, downward positive as everywhere). Its second difference over `L`
+//! samples is exactly the triangular sum of its one-sample second differences,
+//!
+//! `z_m[k+L] − 2 z_m[k] + z_m[k−L] = Σ_{|j|<L} (L − |j|) Δ² z_m[k+j] ≈ Δt² Σ_{|j|<L} (L − |j|) a[k+j]`,
+//!
+//! so the accelerometer's triangular sum over `±L` samples and the position's curvature over
+//! the same span are one quantity measured twice: by the accelerometer, and by the gap and
+//! track sensors. Their ratio is the accelerometer's gain over the position sensors' — no
+//! force law, coil, voltage or flux enters it, so it tells the sensors' effects apart from
+//! every effect of the plant, whatever the logger's rate and the firmware (where the flux is
+//! held to a noisy Hall reading, the model's predicted acceleration carries three times the
+//! accelerometer's noise; the curvature over 40 ms does not).
+//!
+//! The sensors' effects are not told apart from each other: the ratio is an accelerometer
+//! gain's, a gap-sensor gain's (on the gap's part of the position), and, as most of the
+//! ratio's evidence is the magnet's motion after the set-point's steps, where the curvature
+//! changes within a span, a delay of the gap reading's too (shifted 1.25 ms earlier, the
+//! reading of an accelerometer gain of 1.081 under the shipped FL at 2 kHz gave 1.011; a
+//! delay of 0.75 ms at 2 kHz, 1.065 unshifted). It is reported beside the relations
+//! (`localize`), where the diagnosis's answer tells which.
+
+use super::record::Record;
+use super::shoot::Model;
+
+/// Half-span of the comparison [s]: the curvature of the position over ±40 ms (the gap
+/// sensor's noise divided by the span squared is about 1 mm/s², the set-point's steps move
+/// the magnet by some 100 mm/s² over it). Over ±20 ms the ratio came out 2–23 % above 1 on
+/// the sweeps' records of a gap-sensor delay of 0.6–1.2 ms (the closed loop's fast content,
+/// which the delay shifts against the accelerometer, passes a shorter span); over ±40 ms at
+/// most 1.107 there, and within 2.3 % of 1 (2.8 standard errors) on 177 effect-free records
+/// of every firmware at 1–10 kHz with the track's displacement, every accelerometer gain
+/// (102 records, 0.86–1.14) at least 5 % and 9.6 standard errors from 1 and within 2.4 % of
+/// its value.
+pub const KINEMATICS_SPAN: f64 = 0.04;
+/// Points whose residual is beyond this many robust standard deviations (1.4826 MAD) are
+/// left out as outliers: a weight's impact is an acceleration too short for a slow logger's
+/// samples of the accelerometer, which the positions still see.
+pub const KINEMATICS_OUTLIER: f64 = 5.0;
+/// Fewer points than this: no comparison.
+pub const KINEMATICS_MIN_POINTS: usize = 50;
+/// Where the accelerometer's gain is not fitted (the flux held to the Hall reading), a ratio
+/// at least this many standard errors ...
+pub const POINTS_TO_GAIN_Z: f64 = 6.0;
+/// ... and this far (relative) from the model's points to an accelerometer gain in the report
+/// (on the sweeps' effect-free records at most 2.8 standard errors and 2.3 %; every
+/// accelerometer gain at least 9.6 and 5 %).
+pub const POINTS_TO_GAIN_STEP: f64 = 0.04;
+
+/// The accelerometer's reading over the curvature of the magnet's measured position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kinematics {
+    /// The ratio (the accelerometer's gain over the position sensors', the base model's
+    /// gap sensor and accelerometer bias inverted).
+    pub gain: f64,
+    /// Its standard error.
+    pub se: f64,
+    /// The base model's value of the ratio: its accelerometer gain.
+    pub base: f64,
+    /// Points compared (every `2 L` samples: independent spans) and those left out as outliers.
+    pub points: usize,
+    pub outliers: usize,
+    /// The half-span [s].
+    pub span: f64,
+}
+
+impl Kinematics {
+    /// How many standard errors the ratio is from the base model's.
+    pub fn z(&self) -> f64 {
+        (self.gain - self.base) / self.se
+    }
+
+    /// Decisive for an accelerometer gain other than the model's ([`POINTS_TO_GAIN_Z`],
+    /// [`POINTS_TO_GAIN_STEP`]).
+    pub fn decisive(&self) -> bool {
+        self.z().abs() >= POINTS_TO_GAIN_Z && (self.gain / self.base - 1.0).abs() >= POINTS_TO_GAIN_STEP
+    }
+}
+
+/// The comparison on a record with the gap, the track's displacement and the accelerometer
+/// (`None` without `z_track` or `a_magnet`, or with fewer than [`KINEMATICS_MIN_POINTS`]
+/// points), the gap read through the model `m`'s gap sensor (its bias and gain inverted, the
+/// reading taken back by its delay: the gap at `t` is the reading at `t + τ`, linear between
+/// samples) and the acceleration through its accelerometer's bias. The curvature `d` is regressed on the accelerometer's sum `w`
+/// (`d = c + w / k`, the noise in the curvature; the accelerometer's noise in `w` is some
+/// 0.1 % of its variance), three times with the outliers of the fit before left out.
+pub fn kinematics(rec: &Record, m: &Model) -> Option<Kinematics> {
+    let (z, a) = (rec.z_track.as_ref()?, rec.a_magnet.as_ref()?);
+    let n = rec.len();
+    let l = ((KINEMATICS_SPAN / rec.dt).round() as usize).max(2);
+    let dt2 = rec.dt * rec.dt;
+    let shift = m.sensor.delay / rec.dt;
+    let reading = |k: usize| {
+        let x = k as f64 + shift;
+        let (i, f) = (x.floor() as usize, x - x.floor());
+        rec.gap[i] * (1.0 - f) + rec.gap[(i + 1).min(n - 1)] * f
+    };
+    let pos = |k: usize| m.true_gap(reading(k)) + z[k];
+    let last = n.saturating_sub(l + shift.ceil() as usize + 1);
+    let points: Vec<(f64, f64)> = (l..last)
+        .step_by(2 * l)
+        .map(|k| {
+            let d = pos(k + l) - 2.0 * pos(k) + pos(k - l);
+            let w: f64 = (k + 1 - l..k + l).map(|j| (l - j.abs_diff(k)) as f64 * (a[j] - m.accel.bias)).sum::<f64>() * dt2;
+            (d, w)
+        })
+        .filter(|(d, w)| d.is_finite() && w.is_finite())
+        .collect();
+    if points.len() < KINEMATICS_MIN_POINTS {
+        return None;
+    }
+    let mut keep = vec![true; points.len()];
+    let mut fit = line(&points, &keep)?;
+    for _ in 0..3 {
+        let r: Vec<f64> = points.iter().map(|&(d, w)| d - fit.0 - fit.1 * w).collect();
+        let mut abs: Vec<f64> = r.iter().map(|x| x.abs()).collect();
+        let mid = abs.len() / 2;
+        let mad = *abs.select_nth_unstable_by(mid, f64::total_cmp).1;
+        let limit = KINEMATICS_OUTLIER * 1.482_602_2 * mad;
+        keep = r.iter().map(|x| x.abs() <= limit).collect();
+        fit = line(&points, &keep)?;
+    }
+    let (_, b, se_b) = fit;
+    let kept = keep.iter().filter(|&&k| k).count();
+    (b > 0.0 && kept >= KINEMATICS_MIN_POINTS).then(|| Kinematics {
+        gain: 1.0 / b,
+        se: se_b / (b * b),
+        base: m.accel.gain,
+        points: kept,
+        outliers: points.len() - kept,
+        span: l as f64 * rec.dt,
+    })
+}
+
+/// Least squares `d = c + b w` over the points kept: `(c, b, se of b)`.
+fn line(points: &[(f64, f64)], keep: &[bool]) -> Option<(f64, f64, f64)> {
+    let sel = || points.iter().zip(keep).filter(|(_, &k)| k).map(|(p, _)| *p);
+    let n = sel().count();
+    if n < 3 {
+        return None;
+    }
+    let (md, mw) = sel().fold((0.0, 0.0), |(a, b), (d, w)| (a + d, b + w));
+    let (md, mw) = (md / n as f64, mw / n as f64);
+    let (sww, swd) = sel().fold((0.0, 0.0), |(a, b), (d, w)| (a + (w - mw) * (w - mw), b + (w - mw) * (d - md)));
+    if sww <= 0.0 {
+        return None;
+    }
+    let b = swd / sww;
+    let c = md - b * mw;
+    let s2 = sel().map(|(d, w)| (d - c - b * w).powi(2)).sum::<f64>() / (n - 2) as f64;
+    Some((c, b, (s2 / sww).sqrt()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnose::model::PlantParams;
+
+    /// A record of a magnet moving as a sum of sines under a track that moves too, its
+    /// accelerometer reading `k` times the magnet's exact acceleration, with noise on every
+    /// reading: the ratio comes out at `k` within a few standard errors (the gap alone, without
+    /// the track's displacement, would not give it).
+    #[test]
+    fn the_ratio_of_an_accelerometer_reading_more_than_the_motion_is_its_gain() {
+        let (dt, n, k) = (5e-4, 40_000, 1.07);
+        let mut rng = crate::diagnose::rng::Rng::new(7);
+        let motion = [(2e-4, 3.0), (1e-4, 7.5), (5e-5, 13.0)];
+        let (mut gap, mut z, mut a) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        for j in 0..n {
+            let t = j as f64 * dt;
+            let (mut zm, mut am) = (0.0, 0.0);
+            for (amp, f) in motion {
+                let w = 2.0 * std::f64::consts::PI * f;
+                zm += amp * (w * t).sin();
+                am -= amp * w * w * (w * t).sin();
+            }
+            // The track follows the magnet's force in part and moves on its own besides (the gap
+            // is the magnet's position less the track's).
+            let zt = 0.3 * zm + 3e-5 * (2.0 * std::f64::consts::PI * 11.0 * t).cos();
+            gap.push(5e-3 + zm - zt + 1e-6 * rng.normal());
+            z.push(zt + 1e-6 * rng.normal());
+            a.push(k * am + 0.02 * rng.normal());
+        }
+        let time: Vec<f64> = (0..n).map(|j| j as f64 * dt).collect();
+        let zeros = vec![0.0; n];
+        let mut rec = Record {
+            source: "sines".into(),
+            dt,
+            time,
+            gap_ref: zeros.clone(),
+            u: zeros.clone(),
+            gap,
+            b: zeros.clone(),
+            i: zeros.clone(),
+            f_track: None,
+            a_magnet: Some(a),
+            z_track: Some(z),
+            v_track: None,
+        };
+        let m = PlantParams::base("rig-fitted").unwrap().model().unwrap();
+        let kin = kinematics(&rec, &m).expect("the channels are there");
+        assert!((kin.gain - k).abs() < 4.0 * kin.se, "{kin:?}");
+        assert!(kin.se < 0.01 && kin.se > 1e-4, "{kin:?}");
+        assert_eq!(kin.base, 1.0);
+        assert!(kin.z() > 5.0, "{kin:?}");
+        // The gap alone is not the magnet's position: with the track held still the ratio is off.
+        rec.z_track = Some(vec![0.0; n]);
+        let still = kinematics(&rec, &m).expect("the channels are there");
+        assert!((still.gain - k).abs() > 10.0 * kin.se, "{still:?}");
+        // Without the track's displacement there is no comparison.
+        rec.z_track = None;
+        assert!(kinematics(&rec, &m).is_none());
+    }
+}
