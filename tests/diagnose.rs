@@ -1420,3 +1420,37 @@ fn the_accelerometer_against_the_measured_position_reads_its_gain_where_the_flux
     rec.z_track = None;
     assert!(diagnose::kinematics::kinematics(&rec, &out[0].0.base.model().unwrap()).is_none());
 }
+
+/// An accelerometer gain that the fitting part shows only weakly, confirmed by the kinematics
+/// (the accelerometer against the curvature of the magnet's measured position, with the
+/// candidate's model; `Between::kinematics_confirm`): the rig FL at 1 kHz with 500 Hz sensor
+/// noise, whose logged voltage leaves the flux's path between the samples out of every window,
+/// a gain of 1.081 fitted at ΔBIC −159 with the held-out ρ 2.9 % lower — short of the 5 % and
+/// of the between path's −300 — and the kinematics 1.076, 19 standard errors from 1. Named,
+/// and within 3 % of the hidden gain (`none` before); the same firmware's effect-free record
+/// stays `none`.
+#[test]
+fn an_accelerometer_gain_the_kinematics_confirm_is_named_where_the_fit_alone_is_not_decisive() {
+    use synth::Controller::Fl;
+    let (s, dg) = synth_diagnosed(&rig_log("accel_gain", 601, Fl, 1e3, Some(500.0), &[]));
+    let named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
+    println!("{named:?}: {}", dg.reason);
+    assert_eq!(named, ["accel_gain"], "{}", dg.reason);
+    let c = dg.first_named().expect("the candidate named");
+    let k = dg.localization.kinematics.expect("the record logs z_track and a_magnet");
+    println!(
+        "ΔBIC {:.0}, held out {:.4} of the base's; kinematics {:.4} ± {:.4}",
+        c.delta_bic,
+        c.rho_holdout / dg.base_rho_holdout,
+        k.gain,
+        k.se
+    );
+    // Neither the held-out step nor the windows between would name it.
+    assert!(c.delta_bic > diagnose::DBIC_BETWEEN && c.rho_holdout > diagnose::RHO_STEP * dg.base_rho_holdout, "ΔBIC {}", c.delta_bic);
+    assert!(k.decisive(), "{k:?}");
+    let mut wrong = Vec::new();
+    params_within("accel_gain", &s.effect_params, &dg, 0.03, &mut wrong);
+    assert!(wrong.is_empty(), "{wrong:?}");
+    let (_, none) = synth_diagnosed(&rig_log("none", 41, Fl, 1e3, Some(500.0), &[]));
+    assert_eq!(none.effect, "none", "{}", none.reason);
+}

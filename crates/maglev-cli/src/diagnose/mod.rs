@@ -249,7 +249,7 @@ impl Diagnosis {
     }
     /// Whom the windows between counted for ([`Between`]).
     pub fn between(&self) -> Between<'_> {
-        Between { counts: self.between_counts(), base: &self.base, walk_scales: self.accel_walk_scales }
+        Between { counts: self.between_counts(), base: &self.base, walk_scales: self.accel_walk_scales, rec: None }
     }
     /// The updated model's prediction (the base model's where no effect is named).
     pub fn updated_pred(&self) -> &Prediction {
@@ -431,6 +431,11 @@ pub const DBIC_STRONG: f64 = -1000.0;
 pub const DBIC_BETWEEN: f64 = -300.0;
 pub const DSS_BETWEEN: f64 = -300.0;
 pub const RHO_NOT_WORSE: f64 = 1.002;
+/// An accelerometer gain the kinematics confirm ([`Between::kinematics_confirm`]) agrees with
+/// their ratio within this many of its standard errors ...
+pub const KINEMATICS_AGREE_SE: f64 = 3.0;
+/// ... or this fraction of it.
+pub const KINEMATICS_AGREE: f64 = 0.03;
 /// The windows between count only where the voltage between the logger's samples can move the
 /// flux over a window by at most this many times the Hall sensor's noise
 /// ([`Diagnosis::unlogged_flux`]) — except for an accelerometer gain above the reference's and
@@ -453,6 +458,9 @@ pub struct Between<'a> {
     pub base: &'a PlantParams,
     /// [`Data::accel_walk_scales`].
     pub walk_scales: bool,
+    /// The record, for the kinematics of an accelerometer gain ([`Between::kinematics_confirm`];
+    /// `None`: not judged).
+    pub rec: Option<&'a Record>,
 }
 
 impl Between<'_> {
@@ -479,6 +487,24 @@ impl Between<'_> {
                 && c.params
                     .iter()
                     .any(|p| candidates::ATTENUATE_BELOW_THE_BASE.contains(&p.name.as_str()) && p.value > self.base.get(&p.name)))
+    }
+
+    /// An accelerometer gain that the kinematics confirm: with the candidate's model (its gap
+    /// sensor, the earlier effects' delay among them) the accelerometer's reading over the
+    /// curvature of the magnet's measured position ([`kinematics::kinematics`]) is decisive
+    /// against the base model's gain ([`kinematics::POINTS_TO_GAIN_Z`],
+    /// [`kinematics::POINTS_TO_GAIN_STEP`]) and the candidate's fitted gain within
+    /// [`KINEMATICS_AGREE_SE`] of its standard errors or [`KINEMATICS_AGREE`] of it. The
+    /// kinematics hold no force law, coil or voltage: a gain the fit reaches by attenuating a
+    /// noisy input (errors in variables) does not agree with them, and one the fitting part
+    /// shows only weakly (a slow logger's unlogged voltage in every window) is confirmed by a
+    /// measurement the comparison did not use.
+    pub fn kinematics_confirm(&self, c: &CandidateResult) -> bool {
+        let (Some(rec), Some(p)) = (self.rec, c.params.iter().find(|p| p.name == "accel_gain")) else { return false };
+        let Some(k) = c.fitted.model().ok().and_then(|m| kinematics::kinematics(rec, &m)) else { return false };
+        let base = self.base.get("accel_gain");
+        let decisive = kinematics::Kinematics { base, ..k }.decisive();
+        decisive && (p.value - k.gain).abs() <= (KINEMATICS_AGREE_SE * k.se).max(KINEMATICS_AGREE * k.gain)
     }
 
     /// Where the windows between do not count for every candidate, those they count for
@@ -793,10 +819,14 @@ impl<'c> Search<'c, '_> {
 fn qualifies(c: &CandidateResult, ref_rho: f64, between: Between) -> bool {
     let above = c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_STEP * ref_rho;
     let strong = c.delta_bic < DBIC_STRONG && c.rho_holdout < RHO_SMALL_STEP * ref_rho;
-    let between =
+    let between_path =
         between.counts_for(c) && c.delta_bic < DBIC_BETWEEN && c.delta_ss_between < DSS_BETWEEN && c.rho_holdout < RHO_NOT_WORSE * ref_rho;
+    let kinematic = c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_NOT_WORSE * ref_rho && between.kinematics_confirm(c);
     let within_noise = ref_rho <= RHO_NONE;
-    c.refined && c.error.is_none() && c.rho_holdout.is_finite() && if within_noise { above || strong || between } else { above }
+    c.refined
+        && c.error.is_none()
+        && c.rho_holdout.is_finite()
+        && if within_noise { above || strong || between_path || kinematic } else { above || kinematic }
 }
 
 /// Among the qualified candidates (indices into `ranked`, best held-out ρ first), the one with
@@ -1483,7 +1513,7 @@ pub fn decide(
             "none".into(),
             None,
             format!(
-                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, {white} no candidate is decisively better (ΔBIC < {DBIC_STRONG} and held out {RHO_SMALL_STEP} times the base's, or ΔBIC < {DBIC_MIN} and {RHO_STEP} times{between})"
+                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, {white} no candidate is decisively better (ΔBIC < {DBIC_STRONG} and held out {RHO_SMALL_STEP} times the base's, or ΔBIC < {DBIC_MIN} and {RHO_STEP} times{between}, or an accelerometer gain the kinematics confirm with ΔBIC < {DBIC_MIN} and a held-out ρ at most {RHO_NOT_WORSE} times)"
             ),
             None,
         );
@@ -2060,7 +2090,7 @@ fn diagnose_excluding(
     // low-passed at 500 Hz, where the voltage is smooth between the samples). The base model's
     // windows stay as they are (its gain is the noise model's).
     d.input_walk = walk_in_input.is_some_and(|f| f > 0.0) && base_fit.rho() <= RHO_UNEXPLAINED;
-    let between = Between { counts: between_counts(unlogged_flux), base, walk_scales: d.accel_walk_scales() };
+    let between = Between { counts: between_counts(unlogged_flux), base, walk_scales: d.accel_walk_scales(), rec: Some(rec) };
     let base_bic = bic(base_fit.ss.iter().sum(), base_fit.n_data, base_fit.n_states);
     let base_screen_bic = windows.screen_bic(&base_model, &d, 0);
     let base_hold_eval = windows.eval(&windows.hold, &base_model, &d);

@@ -236,6 +236,16 @@ pub struct DecisionRule {
     pub between_accel_gain_above: Option<f64>,
     pub between_always_for: &'static [&'static str],
     pub between_windows: &'static str,
+    /// Within the noise or above it, also enough for an accelerometer gain: delta_bic below
+    /// `candidate_needs_delta_bic_below`, a held-out rho at most `between_rho_factor` times
+    /// the base's, and the kinematics (`localization.kinematics`, with the candidate's model)
+    /// at least `kinematics_z_at_least` standard errors and `kinematics_step_at_least`
+    /// (relative) from the base's gain, the fitted gain within `kinematics_agree_se` of their
+    /// standard errors or `kinematics_agree` of their ratio.
+    pub kinematics_z_at_least: f64,
+    pub kinematics_step_at_least: f64,
+    pub kinematics_agree_se: f64,
+    pub kinematics_agree: f64,
     pub ranking: &'static str,
 }
 
@@ -630,6 +640,10 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
             between_counts: diag.between_counts(),
             between_accel_gain_above: (!diag.accel_walk_scales).then(|| diag.base.get("accel_gain")),
             between_always_for: &crate::diagnose::candidates::READING_DELAY,
+            kinematics_z_at_least: crate::diagnose::kinematics::POINTS_TO_GAIN_Z,
+            kinematics_step_at_least: crate::diagnose::kinematics::POINTS_TO_GAIN_STEP,
+            kinematics_agree_se: crate::diagnose::KINEMATICS_AGREE_SE,
+            kinematics_agree: crate::diagnose::KINEMATICS_AGREE,
             between_windows: "the fitting part's windows between the fitting windows (which are spaced two windows apart), never fitted: delta_ss_between is a candidate's whitened sum of squares there less the base model's (or the model before it), each window's initial state refined around the model as on the held-out part",
             ranking: "by rho_holdout, the held-out normalized RMS (prediction error in units of the noise, all channels); only candidates fitted in full (refined) are chosen",
         },
