@@ -1451,6 +1451,9 @@ fn an_accelerometer_gain_the_kinematics_confirm_is_named_where_the_fit_alone_is_
     let mut wrong = Vec::new();
     params_within("accel_gain", &s.effect_params, &dg, 0.03, &mut wrong);
     assert!(wrong.is_empty(), "{wrong:?}");
+    // The gain named takes up the ratio: the report points to no other.
+    assert!(dg.kinematics_point_to_accel_gain().is_none(), "{:?}", dg.kinematics_updated);
     let (_, none) = synth_diagnosed(&rig_log("none", 41, Fl, 1e3, Some(500.0), &[]));
     assert_eq!(none.effect, "none", "{}", none.reason);
+    assert!(none.kinematics_point_to_accel_gain().is_none(), "{:?}", none.kinematics_updated);
 }

@@ -556,7 +556,7 @@ fn summary(loc: &Localization, p: &Prediction, setup: &Setup, dt: f64, n_fit: us
     }
     if let Some(k) = &loc.kinematics {
         summary.push(format!(
-            "Kinematics: the accelerometer reads {:.4} ± {:.4} times the curvature of the magnet's measured position (gap + z_track, over ±{:.0} ms, {} spans, {} left out as outliers); the base model's accelerometer gain is {} ({:+.1} standard errors; an accelerometer gain moves the ratio, and so do a gain or a delay of the gap reading).",
+            "Kinematics: the accelerometer reads {:.4} ± {:.4} times the curvature of the magnet's measured position (gap + z_track, over ±{:.0} ms, {} spans, {} left out as outliers); the base model's accelerometer gain is {:.3} ({:+.1} standard errors; an accelerometer gain moves the ratio, and so do a gain or a delay of the gap reading).",
             k.gain,
             k.se,
             k.span * 1e3,

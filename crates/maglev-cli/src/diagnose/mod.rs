@@ -266,13 +266,13 @@ impl Diagnosis {
     pub fn not_fitted(&self) -> Vec<&'static str> {
         not_fitted(self.flux_held, self.flux_gain)
     }
-    /// Where the accelerometer's gain is not fitted ([`Diagnosis::not_fitted`]), the
-    /// kinematics with the updated model's sensors where they are decisive
-    /// ([`kinematics::Kinematics::decisive`]): the accelerometer gain the record points to,
-    /// which the model's predicted acceleration cannot confirm (or a delay of the gap reading
-    /// not named).
+    /// The kinematics with the updated model's sensors where they are decisive against its
+    /// accelerometer gain ([`kinematics::Kinematics::decisive`]): the accelerometer gain the
+    /// record points to and the diagnosis did not name (or a delay of the gap reading not
+    /// named) — where the gain is not fitted ([`Diagnosis::not_fitted`]), or where the fit did
+    /// not agree with them or the fitting part did not show it.
     pub fn kinematics_point_to_accel_gain(&self) -> Option<kinematics::Kinematics> {
-        self.kinematics_updated.filter(|k| k.decisive() && self.not_fitted().contains(&"accel_gain"))
+        self.kinematics_updated.filter(|k| k.decisive())
     }
     /// The channels that carried the decision: those whose held-out NRMSE the updated model
     /// lowers by more than 10 %, with the factor (before / after), largest first; empty when

@@ -71,7 +71,8 @@ pub struct Report<'a> {
     /// `z_track` or `a_magnet`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kinematics_updated: Option<KinematicsReport>,
-    /// Where the accelerometer's gain is not fitted: the kinematics point to one (not named).
+    /// The kinematics with the updated model point to an accelerometer gain it does not have
+    /// (or a delay of the gap reading not named).
     pub kinematics_point_to_accel_gain: bool,
     pub method: Method,
     pub timing_s: BTreeMap<&'static str, f64>,

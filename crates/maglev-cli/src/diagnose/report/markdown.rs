@@ -154,14 +154,19 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
     }
     if let Some(k) = diag.kinematics_point_to_accel_gain() {
         s.push_str(&format!(
-            "**The accelerometer against the measured motion:** the accelerometer reads {:.3} ± {:.3} times the curvature of the magnet's measured position (gap{} plus z_track, over ±{:.0} ms), {:+.1} standard errors from the model's accelerometer gain {}: an accelerometer gain of about {:.3}, or a delay of the gap reading the diagnosis did not name (a delay moves the ratio too). It is not named: the accelerometer's gain is not fitted here, and the model's predicted acceleration, which carries the Hall reading's noise, cannot confirm it.\n\n",
+            "**The accelerometer against the measured motion:** the accelerometer reads {:.3} ± {:.3} times the curvature of the magnet's measured position (gap{} plus z_track, over ±{:.0} ms), {:+.1} standard errors from the model's accelerometer gain {:.3}: an accelerometer gain of about {:.3}, or a delay of the gap reading the diagnosis did not name (a delay moves the ratio too). {}\n\n",
             k.gain,
             k.se,
             if diag.updated.get("gap_sensor_delay") > 0.0 { " taken back by the delay named" } else { "" },
             k.span * 1e3,
             k.z(),
             k.base,
-            k.gain
+            k.gain,
+            match diag.effects.iter().flat_map(|e| &e.params).find(|p| p.name == "accel_gain") {
+                Some(p) => format!("The accelerometer gain named, {:.3}, is not what the accelerometer reads against the motion: a gain fitted against a prediction that carries a noisy input takes up part of that input's error (errors in variables), which the kinematics do not hold.", p.value),
+                None if diag.not_fitted().contains(&"accel_gain") => "It is not named: the accelerometer's gain is not fitted here, and the model's predicted acceleration, which carries the Hall reading's noise, cannot confirm it.".into(),
+                None => "No accelerometer gain was named: the fitting part did not show one decisively, or the gain fitted did not agree with this ratio (a gain fitted by attenuating a noisy input does not).".into(),
+            }
         ));
     }
     s.push_str("NRMSE: per channel RMS(prediction − measurement) / std(measurement) over the held-out part. A channel the effect does not touch stays at its noise floor (σ / std) before and after, so the headline is the channel where the disagreement sits. Noise σ is estimated from the record: from third differences of the base model's residuals (a first-order noise spectrum, plus a random walk of the unlogged voltage where the logger is slower than the control).\n\n");
