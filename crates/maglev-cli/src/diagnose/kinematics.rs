@@ -75,7 +75,12 @@ impl Kinematics {
     /// Decisive for an accelerometer gain other than the model's ([`POINTS_TO_GAIN_Z`],
     /// [`POINTS_TO_GAIN_STEP`]).
     pub fn decisive(&self) -> bool {
-        self.z().abs() >= POINTS_TO_GAIN_Z && (self.gain / self.base - 1.0).abs() >= POINTS_TO_GAIN_STEP
+        self.decisive_against(self.base)
+    }
+
+    /// ... other than `gain` (another model's).
+    pub fn decisive_against(&self, gain: f64) -> bool {
+        ((self.gain - gain) / self.se).abs() >= POINTS_TO_GAIN_Z && (self.gain / gain - 1.0).abs() >= POINTS_TO_GAIN_STEP
     }
 }
 
@@ -115,10 +120,7 @@ pub fn kinematics(rec: &Record, m: &Model) -> Option<Kinematics> {
     let mut fit = line(&points, &keep)?;
     for _ in 0..3 {
         let r: Vec<f64> = points.iter().map(|&(d, w)| d - fit.0 - fit.1 * w).collect();
-        let mut abs: Vec<f64> = r.iter().map(|x| x.abs()).collect();
-        let mid = abs.len() / 2;
-        let mad = *abs.select_nth_unstable_by(mid, f64::total_cmp).1;
-        let limit = KINEMATICS_OUTLIER * 1.482_602_2 * mad;
+        let limit = KINEMATICS_OUTLIER * super::noise::robust_variance(&r).sqrt();
         keep = r.iter().map(|x| x.abs() <= limit).collect();
         fit = line(&points, &keep)?;
     }

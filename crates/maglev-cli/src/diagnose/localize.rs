@@ -125,9 +125,6 @@ pub fn localize(d: &Data, m: &Model, p: &Prediction, setup: &Setup, n_fit: usize
         summary: Vec::new(),
     };
     loc.summary = summary(&loc, p, setup, dt, n_fit);
-    if loc.kinematics.is_none() && rec.a_magnet.is_some() {
-        loc.summary.push("Kinematics: not compared (without z_track the magnet's position is not measured).".into());
-    }
     loc
 }
 
@@ -565,6 +562,8 @@ fn summary(loc: &Localization, p: &Prediction, setup: &Setup, dt: f64, n_fit: us
             k.base,
             k.z()
         ));
+    } else if channel_rho.iter().any(|(c, _)| *c == Channel::A) {
+        summary.push("Kinematics: not compared (without z_track the magnet's position is not measured).".into());
     }
     summary
 }

@@ -502,9 +502,8 @@ impl Between<'_> {
     pub fn kinematics_confirm(&self, c: &CandidateResult) -> bool {
         let (Some(rec), Some(p)) = (self.rec, c.params.iter().find(|p| p.name == "accel_gain")) else { return false };
         let Some(k) = c.fitted.model().ok().and_then(|m| kinematics::kinematics(rec, &m)) else { return false };
-        let base = self.base.get("accel_gain");
-        let decisive = kinematics::Kinematics { base, ..k }.decisive();
-        decisive && (p.value - k.gain).abs() <= (KINEMATICS_AGREE_SE * k.se).max(KINEMATICS_AGREE * k.gain)
+        k.decisive_against(self.base.get("accel_gain"))
+            && (p.value - k.gain).abs() <= (KINEMATICS_AGREE_SE * k.se).max(KINEMATICS_AGREE * k.gain)
     }
 
     /// Where the windows between do not count for every candidate, those they count for
@@ -821,12 +820,13 @@ fn qualifies(c: &CandidateResult, ref_rho: f64, between: Between) -> bool {
     let strong = c.delta_bic < DBIC_STRONG && c.rho_holdout < RHO_SMALL_STEP * ref_rho;
     let between_path =
         between.counts_for(c) && c.delta_bic < DBIC_BETWEEN && c.delta_ss_between < DSS_BETWEEN && c.rho_holdout < RHO_NOT_WORSE * ref_rho;
-    let kinematic = c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_NOT_WORSE * ref_rho && between.kinematics_confirm(c);
+    // Last, where no other path qualifies it: the kinematics run over the whole record.
+    let kinematic = || c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_NOT_WORSE * ref_rho && between.kinematics_confirm(c);
     let within_noise = ref_rho <= RHO_NONE;
     c.refined
         && c.error.is_none()
         && c.rho_holdout.is_finite()
-        && if within_noise { above || strong || between_path || kinematic } else { above || kinematic }
+        && if within_noise { above || strong || between_path || kinematic() } else { above || kinematic() }
 }
 
 /// Among the qualified candidates (indices into `ranked`, best held-out ρ first), the one with
@@ -2178,7 +2178,8 @@ fn diagnose_excluding(
     let updated = chosen_result.map_or_else(|| base.clone(), |c| c.fitted.clone());
     let updated_model = model_of(&updated)
         .map_err(|error| DiagnoseError::UpdatedModel { candidate: if names.is_empty() { "base".into() } else { names.clone() }, error })?;
-    let kinematics_updated = kinematics::kinematics(rec, &updated_model);
+    // The base model's (the localization's) where nothing is named.
+    let kinematics_updated = if chosen_result.is_some() { kinematics::kinematics(rec, &updated_model) } else { localization.kinematics };
     let rho_after = chosen_result.map(|_| (after_fit, after_hold));
     // No effect named: the updated model is the base model, and so is its prediction.
     let updated_pred = chosen_result.map(|_| {

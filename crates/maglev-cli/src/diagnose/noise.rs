@@ -100,7 +100,7 @@ pub fn third_difference_variance(n: &ChannelNoise, lag: usize, dt: f64) -> f64 {
 /// Robust variance: `(1.4826 MAD)²` (the variance of a normal sample), with the median of the
 /// values taken as its centre. The values must be finite. The order statistics are selected
 /// on integer keys of the same order as `f64::total_cmp` (the same elements, faster).
-fn robust_variance(v: &[f64]) -> f64 {
+pub(crate) fn robust_variance(v: &[f64]) -> f64 {
     if v.is_empty() {
         return 0.0;
     }
