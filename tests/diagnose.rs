@@ -1043,8 +1043,8 @@ fn updated_fmu_carries_the_fitted_parameters() {
 /// track states and the impact force together, as a rig's own log); 8 s at
 /// 10 kHz, longer at a slower logger (8 s × √(10 kHz / rate): 25 s at 1 kHz). Left out of the
 /// draw are the combinations docs/diagnosis.md lists as limits: the shipped FL below 10 kHz
-/// (its flux held to the Hall reading) with an effect such a record cannot show,
-/// a track effect without the track states below 10 kHz, an accelerometer effect without the
+/// (its flux held to the Hall reading) with an effect such a record cannot show (the
+/// accelerometer's gain only without `z_track`: the kinematics name it), a track effect without the track states below 10 kHz, an accelerometer effect without the
 /// accelerometer. Asserted: every condition drawn at least once, no effect-free
 /// record named, the median held-out NRMSE after / before at most 1/3, and the records with
 /// effects answered with exactly the effects hidden (both where two are) in at least
@@ -1085,10 +1085,14 @@ fn acceptance_matrix_over_random_rig_conditions() {
             let mut rng = Rng::new(draw + k as u64);
             let track = effect.contains("track_flexibility");
             let accel = effect.contains("accel_");
-            // What a record whose flux is held to the Hall reading cannot show.
-            let unseen_held = effect
-                .split('+')
-                .any(|e| diagnose::candidates::VOLTAGE_TO_FLUX.contains(&e) || diagnose::candidates::INPUT_NOISE_ATTENUATORS.contains(&e));
+            // What a record whose flux is held to the Hall reading cannot show (the accelerometer's
+            // gain the kinematics name where the track's displacement is logged).
+            let unseen_held = |drop: &[&str]| {
+                effect.split('+').any(|e| {
+                    diagnose::candidates::VOLTAGE_TO_FLUX.contains(&e)
+                        || (diagnose::candidates::INPUT_NOISE_ATTENUATORS.contains(&e) && (e != "accel_gain" || drop.contains(&"z_track")))
+                })
+            };
             for _ in 0..50 {
                 let c = Case {
                     seed: draw - 1926 + k as u64,
@@ -1098,7 +1102,7 @@ fn acceptance_matrix_over_random_rig_conditions() {
                     drop: drops[pick(&mut rng, 5)],
                     effect: effect.clone(),
                 };
-                let limit = (c.controller == FlShipped && c.rate < 1e4 && unseen_held)
+                let limit = (c.controller == FlShipped && c.rate < 1e4 && unseen_held(c.drop))
                     || (track && c.drop.contains(&"z_track") && c.rate < 1e4)
                     || (accel && c.drop.contains(&"a_magnet"));
                 if limit {
@@ -1179,7 +1183,11 @@ fn acceptance_matrix_over_random_rig_conditions() {
         with += 1;
         if ok {
             right += 1;
-            ratios.push(dg.nrmse_after / dg.nrmse_before);
+            // A gain only the kinematics named: its gap shrink is the held-out curvature's (report.md).
+            ratios.push(match dg.kinematic_gain {
+                Some(k) if dg.effects.iter().all(|e| e.variant == diagnose::KINEMATICS_VARIANT) => k.nrmse_after / k.nrmse_before,
+                _ => dg.nrmse_after / dg.nrmse_before,
+            });
         } else {
             wrong.push(format!("{what}: {} ({})", dg.effect, dg.reason));
         }
@@ -1419,6 +1427,98 @@ fn the_accelerometer_against_the_measured_position_reads_its_gain_where_the_flux
     let mut rec = out[0].0.record.clone();
     rec.z_track = None;
     assert!(diagnose::kinematics::kinematics(&rec, &out[0].0.base.model().unwrap()).is_none());
+}
+
+/// Where the flux is held to the Hall reading (the shipped FL below 10 kHz) the shooting does
+/// not fit the accelerometer's gain; the kinematics name it (`diagnose::kinematics::kinematic_gain`):
+/// the ratio of the accelerometer to the curvature of the measured position on the fitting part,
+/// confirmed on the held-out part, whose curvature it predicts better than the model's gain.
+/// Named alone on two records (2 and 5 kHz, coloured and white noise, no `F_track`), within 3 %
+/// of the generator's hidden gain, the updated model carrying it; the same firmware's
+/// effect-free record at 2 kHz is looked at the same way and stays `none`.
+#[test]
+fn an_accelerometer_gain_where_the_flux_is_held_is_named_by_the_kinematics() {
+    use synth::Controller::FlShipped;
+    let cases: [(&str, u64, f64, Option<f64>); 3] =
+        [("accel_gain", 602, 2e3, Some(500.0)), ("accel_gain", 79, 5e3, None), ("none", 41, 2e3, None)];
+    let out: Vec<_> = cases
+        .par_iter()
+        .map(|&(effect, seed, rate, corner)| synth_diagnosed(&rig_log(effect, seed, FlShipped, rate, corner, &["F_track"])))
+        .collect();
+    let mut wrong = Vec::new();
+    for (&(effect, seed, rate, _), (s, dg)) in cases.iter().zip(&out) {
+        let what = format!("{effect} seed {seed} at {rate} Hz");
+        let named: Vec<(&str, &str)> = dg.effects.iter().map(|e| (e.effect, e.variant)).collect();
+        println!("{what}: {named:?}; {:?}\n  {}", dg.kinematic_gain, dg.reason);
+        if !dg.flux_held {
+            wrong.push(format!("{what}: the flux is not held"));
+        }
+        let Some(k) = dg.kinematic_gain else {
+            wrong.push(format!("{what}: no kinematics on the fitting and held-out parts"));
+            continue;
+        };
+        if effect == "none" {
+            if !named.is_empty() || k.names() {
+                wrong.push(format!("{what}: {named:?} named"));
+            }
+            continue;
+        }
+        if named != [("accel_gain", diagnose::KINEMATICS_VARIANT)] {
+            wrong.push(format!("{what}: {named:?} ({})", dg.reason));
+            continue;
+        }
+        params_within(&what, &s.effect_params, dg, 0.03, &mut wrong);
+        if dg.updated.get("accel_gain") != k.fit.gain || k.nrmse_after >= k.nrmse_before {
+            wrong.push(format!("{what}: updated gain {} for {k:?}", dg.updated.get("accel_gain")));
+        }
+        // What the named gain leaves of the ratio over the whole record: nothing decisive.
+        if dg.kinematics_point_to_accel_gain().is_some() {
+            wrong.push(format!("{what}: the kinematics still point to a gain: {:?}", dg.kinematics_updated));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+/// A fitted accelerometer gain the kinematics contradict is not named
+/// (`Between::kinematics_contradict`): under the shipped FL at 5 kHz with 500 Hz noise a magnetic
+/// saturation and a Hall offset were each named with a gain of 0.5 (at its bound) beside them,
+/// ΔBIC −1146 for the saturation's, while the accelerometer reads the measured motion within 2 %
+/// of the base model's gain. Each record's effect is named alone, within 3 % of the hidden value,
+/// and the gain the last round fitted, decisive on the fitting part, is one the kinematics with
+/// its model contradict.
+#[test]
+fn an_accelerometer_gain_the_kinematics_contradict_is_not_named() {
+    use synth::Controller::FlShipped;
+    let cases: [(&str, u64); 2] = [("magnetic_saturation", 918), ("hall_offset", 954)];
+    let out: Vec<_> = cases
+        .par_iter()
+        .map(|&(effect, seed)| synth_diagnosed(&rig_log(effect, seed, FlShipped, 5e3, Some(500.0), &["F_track"])))
+        .collect();
+    let mut wrong = Vec::new();
+    for (&(effect, seed), (s, dg)) in cases.iter().zip(&out) {
+        let what = format!("{effect} seed {seed}");
+        let named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
+        println!("{what}: {named:?}: {}", dg.reason);
+        if named != [effect] {
+            wrong.push(format!("{what}: {named:?} ({})", dg.reason));
+            continue;
+        }
+        params_within(&what, &s.effect_params, dg, 0.03, &mut wrong);
+        let Some(c) = dg.stopped.iter().find(|c| c.effect == "accel_gain" && c.refined) else {
+            wrong.push(format!("{what}: no accelerometer gain fitted in full in the last round"));
+            continue;
+        };
+        let k =
+            diagnose::kinematics::kinematics(&s.record, &c.fitted.model().expect("the candidate's model")).expect("z_track and a_magnet");
+        println!(
+            "  accel_gain {:.4} at ΔBIC {:.0}, held out {:.3}; kinematics {:.4} ± {:.4}",
+            c.params[0].value, c.delta_bic, c.rho_holdout, k.gain, k.se
+        );
+        if !(c.delta_bic < diagnose::DBIC_MIN && k.contradicts(c.params[0].value) && !k.decisive_against(1.0)) {
+            wrong.push(format!("{what}: accel_gain {:?} at ΔBIC {:.0}, kinematics {k:?}", c.params, c.delta_bic));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
 /// An accelerometer gain that the fitting part shows only weakly, confirmed by the kinematics

@@ -92,6 +92,25 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         diag.base_rho_holdout,
         diag.rho_holdout_after()
     );
+    if let Some(k) = &diag.kinematic_gain {
+        println!(
+            "accelerometer against the measured motion, fitting / held-out part: {:.4} ± {:.4} / {:.4} ± {:.4} (model {:.4}); held-out curvature NRMSE {:.4} -> {:.4}: {}",
+            k.fit.gain,
+            k.fit.se,
+            k.hold.gain,
+            k.hold.se,
+            k.fit.base,
+            k.nrmse_before,
+            k.nrmse_after,
+            if diag.kinematics_named() {
+                "names the accelerometer's gain"
+            } else if k.names() {
+                "decisive, not named (with the gain the record was unexplained)"
+            } else {
+                "not decisive"
+            }
+        );
+    }
     println!(
         "{:<32} {:>9} {:>10} {:>10} {:>8} {:>10} {:>10} {:>7}  (screened: rho and dBIC on every third window; between: whitened squares between the fitting windows)",
         "candidate", "rho hold", "dBIC", "between", "rho fit", "NRMSE", "mean NRMSE", "time"

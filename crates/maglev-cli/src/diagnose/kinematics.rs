@@ -49,6 +49,13 @@ pub const POINTS_TO_GAIN_Z: f64 = 6.0;
 /// accelerometer gain at least 9.6 and 5 %).
 pub const POINTS_TO_GAIN_STEP: f64 = 0.04;
 
+/// A fitted accelerometer gain at least [`POINTS_TO_GAIN_Z`] standard errors and this far
+/// (relative) from the ratio is one the ratio contradicts ([`Kinematics::contradicts`]): smaller
+/// than the pointer's step, as it is judged only where the ratio is not decisive against the
+/// base model's gain (the sweeps' effect-free records: at most 2.3 % from 1, the fast PD's within
+/// 0.1 % at a standard error of 0.06 %).
+pub const CONTRADICTS_STEP: f64 = 0.015;
+
 /// The accelerometer's reading over the curvature of the magnet's measured position.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Kinematics {
@@ -80,8 +87,82 @@ impl Kinematics {
 
     /// ... other than `gain` (another model's).
     pub fn decisive_against(&self, gain: f64) -> bool {
-        ((self.gain - gain) / self.se).abs() >= POINTS_TO_GAIN_Z && (self.gain / gain - 1.0).abs() >= POINTS_TO_GAIN_STEP
+        self.beyond(gain, POINTS_TO_GAIN_STEP)
     }
+
+    /// Whether the ratio contradicts a fitted gain ([`CONTRADICTS_STEP`]).
+    pub fn contradicts(&self, gain: f64) -> bool {
+        self.beyond(gain, CONTRADICTS_STEP)
+    }
+
+    /// At least [`POINTS_TO_GAIN_Z`] standard errors and `step` (relative) from `gain`.
+    fn beyond(&self, gain: f64, step: f64) -> bool {
+        ((self.gain - gain) / self.se).abs() >= POINTS_TO_GAIN_Z && (self.gain / gain - 1.0).abs() >= step
+    }
+}
+
+/// A held-out part's ratio confirms the fitting part's ([`KinematicGain::names`]) at least
+/// this many standard errors from the model's gain, on the same side ...
+pub const HOLD_Z: f64 = 4.0;
+/// ... and within this many standard errors of their difference of the fitting part's.
+pub const AGREE_SE: f64 = 3.0;
+/// The held-out part's comparison needs this many points (its 30 % of an 11 s record at 5 kHz
+/// has 42; [`KINEMATICS_MIN_POINTS`] for the whole record or the fitting part).
+pub const HOLD_MIN_POINTS: usize = 25;
+
+/// The kinematics on the diagnosis's fitting and held-out parts: where the accelerometer's
+/// gain is not fitted (the flux held to the Hall reading: the shooting's prediction of the
+/// acceleration carries the Hall noise, and a gain that fits the accelerometer worsens it),
+/// the ratio fitted on the fitting part and tested on the held-out part is how the record
+/// names the gain, the way the shooting names an effect of the plant: its line predicts the
+/// held-out part's curvature from the accelerometer better than the model's gain does.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KinematicGain {
+    /// The ratio on the fitting part (the value named) and on the held-out part.
+    pub fit: Kinematics,
+    pub hold: Kinematics,
+    /// Normalized RMS of the held-out part's curvature less its prediction from the
+    /// accelerometer (the held-out points its own fit keeps, over their standard deviation):
+    /// with the model's gain (the intercept that fits the fitting part with it), and with the
+    /// fitting part's line.
+    pub nrmse_before: f64,
+    pub nrmse_after: f64,
+}
+
+impl KinematicGain {
+    /// Whether the record names the fitting part's ratio as the accelerometer's gain: decisive
+    /// there against the model's gain ([`Kinematics::decisive`]), the held-out part's at least
+    /// [`HOLD_Z`] standard errors from the model's on the same side and within [`AGREE_SE`] of
+    /// the fitting part's, and the held-out curvature predicted better.
+    pub fn names(&self) -> bool {
+        let (f, h) = (&self.fit, &self.hold);
+        let agree = (f.gain - h.gain).abs() <= AGREE_SE * f.se.hypot(h.se);
+        f.decisive() && h.z().abs() >= HOLD_Z && h.z().signum() == f.z().signum() && agree && self.nrmse_after < self.nrmse_before
+    }
+}
+
+/// [`KinematicGain`] of the model `m` on a record whose first `n_fit` samples are fitted (`None`
+/// where either part has too few points: [`KINEMATICS_MIN_POINTS`], [`HOLD_MIN_POINTS`]).
+pub fn kinematic_gain(rec: &Record, m: &Model, n_fit: usize) -> Option<KinematicGain> {
+    let (fit_points, hold_points) = (points(rec, m, 0, n_fit)?, points(rec, m, n_fit, rec.len())?);
+    let (fit_line, hold_line) = (robust_line(&fit_points, KINEMATICS_MIN_POINTS)?, robust_line(&hold_points, HOLD_MIN_POINTS)?);
+    let kept = |points: &[(f64, f64)], line: &Line| -> Vec<(f64, f64)> {
+        points.iter().zip(&line.keep).filter(|(_, &k)| k).map(|(p, _)| *p).collect()
+    };
+    // The model's gain, with the intercept that fits the fitting part with it.
+    let b0 = 1.0 / m.accel.gain;
+    let fitted = kept(&fit_points, &fit_line);
+    let c0 = fitted.iter().map(|(d, w)| d - b0 * w).sum::<f64>() / fitted.len() as f64;
+    let held = kept(&hold_points, &hold_line);
+    let mean = held.iter().map(|p| p.0).sum::<f64>() / held.len() as f64;
+    let rms = |f: &dyn Fn(f64, f64) -> f64| (held.iter().map(|&(d, w)| f(d, w).powi(2)).sum::<f64>() / held.len() as f64).sqrt();
+    let sd = rms(&|d, _| d - mean);
+    Some(KinematicGain {
+        fit: fit_line.kinematics(m, rec, fit_points.len()),
+        hold: hold_line.kinematics(m, rec, hold_points.len()),
+        nrmse_before: rms(&|d, w| d - c0 - b0 * w) / sd,
+        nrmse_after: rms(&|d, w| d - fit_line.c - fit_line.b * w) / sd,
+    })
 }
 
 /// The comparison on a record with the gap, the track's displacement and the accelerometer
@@ -92,9 +173,22 @@ impl Kinematics {
 /// (`d = c + w / k`, the noise in the curvature; the accelerometer's noise in `w` is some
 /// 0.1 % of its variance), three times with the outliers of the fit before left out.
 pub fn kinematics(rec: &Record, m: &Model) -> Option<Kinematics> {
+    kinematics_over(rec, m, 0, rec.len())
+}
+
+/// [`kinematics`] over the spans that lie within the samples `[from, to)`.
+pub fn kinematics_over(rec: &Record, m: &Model, from: usize, to: usize) -> Option<Kinematics> {
+    let points = points(rec, m, from, to)?;
+    let fit = robust_line(&points, KINEMATICS_MIN_POINTS)?;
+    Some(fit.kinematics(m, rec, points.len()))
+}
+
+/// The curvature of the measured position and the accelerometer's sum `(d, w)` over the spans
+/// (every `2 L` samples: independent) that lie within `[from, to)`.
+fn points(rec: &Record, m: &Model, from: usize, to: usize) -> Option<Vec<(f64, f64)>> {
     let (z, a) = (rec.z_track.as_ref()?, rec.a_magnet.as_ref()?);
     let n = rec.len();
-    let l = ((KINEMATICS_SPAN / rec.dt).round() as usize).max(2);
+    let l = span_samples(rec);
     let dt2 = rec.dt * rec.dt;
     let shift = m.sensor.delay / rec.dt;
     let reading = |k: usize| {
@@ -103,37 +197,69 @@ pub fn kinematics(rec: &Record, m: &Model) -> Option<Kinematics> {
         rec.gap[i] * (1.0 - f) + rec.gap[(i + 1).min(n - 1)] * f
     };
     let pos = |k: usize| m.true_gap(reading(k)) + z[k];
-    let last = n.saturating_sub(l + shift.ceil() as usize + 1);
-    let points: Vec<(f64, f64)> = (l..last)
-        .step_by(2 * l)
-        .map(|k| {
-            let d = pos(k + l) - 2.0 * pos(k) + pos(k - l);
-            let w: f64 = (k + 1 - l..k + l).map(|j| (l - j.abs_diff(k)) as f64 * (a[j] - m.accel.bias)).sum::<f64>() * dt2;
-            (d, w)
-        })
-        .filter(|(d, w)| d.is_finite() && w.is_finite())
-        .collect();
-    if points.len() < KINEMATICS_MIN_POINTS {
+    let last = n.saturating_sub(l + shift.ceil() as usize + 1).min(to.saturating_sub(l));
+    Some(
+        (from + l..last)
+            .step_by(2 * l)
+            .map(|k| {
+                let d = pos(k + l) - 2.0 * pos(k) + pos(k - l);
+                let w: f64 = (k + 1 - l..k + l).map(|j| (l - j.abs_diff(k)) as f64 * (a[j] - m.accel.bias)).sum::<f64>() * dt2;
+                (d, w)
+            })
+            .filter(|(d, w)| d.is_finite() && w.is_finite())
+            .collect(),
+    )
+}
+
+/// The half-span in samples.
+fn span_samples(rec: &Record) -> usize {
+    ((KINEMATICS_SPAN / rec.dt).round() as usize).max(2)
+}
+
+/// A line `d = c + b w` fitted with the outliers left out.
+struct Line {
+    c: f64,
+    b: f64,
+    se_b: f64,
+    keep: Vec<bool>,
+}
+
+impl Line {
+    fn kept(&self) -> usize {
+        self.keep.iter().filter(|&&k| k).count()
+    }
+
+    fn kinematics(&self, m: &Model, rec: &Record, points: usize) -> Kinematics {
+        let kept = self.kept();
+        Kinematics {
+            gain: 1.0 / self.b,
+            se: self.se_b / (self.b * self.b),
+            base: m.accel.gain,
+            points: kept,
+            outliers: points - kept,
+            span: span_samples(rec) as f64 * rec.dt,
+        }
+    }
+}
+
+/// The least squares line through `points`, three times with the outliers of the fit before
+/// left out ([`KINEMATICS_OUTLIER`]); `None` with fewer than `min` kept or a slope that is
+/// not positive.
+fn robust_line(points: &[(f64, f64)], min: usize) -> Option<Line> {
+    if points.len() < min {
         return None;
     }
     let mut keep = vec![true; points.len()];
-    let mut fit = line(&points, &keep)?;
+    let mut fit = line(points, &keep)?;
     for _ in 0..3 {
         let r: Vec<f64> = points.iter().map(|&(d, w)| d - fit.0 - fit.1 * w).collect();
         let limit = KINEMATICS_OUTLIER * super::noise::robust_variance(&r).sqrt();
         keep = r.iter().map(|x| x.abs() <= limit).collect();
-        fit = line(&points, &keep)?;
+        fit = line(points, &keep)?;
     }
-    let (_, b, se_b) = fit;
-    let kept = keep.iter().filter(|&&k| k).count();
-    (b > 0.0 && kept >= KINEMATICS_MIN_POINTS).then(|| Kinematics {
-        gain: 1.0 / b,
-        se: se_b / (b * b),
-        base: m.accel.gain,
-        points: kept,
-        outliers: points.len() - kept,
-        span: l as f64 * rec.dt,
-    })
+    let (c, b, se_b) = fit;
+    let l = Line { c, b, se_b, keep };
+    (b > 0.0 && l.kept() >= min).then_some(l)
 }
 
 /// Least squares `d = c + b w` over the points kept: `(c, b, se of b)`.
@@ -207,6 +333,17 @@ mod tests {
         assert!(kin.se < 0.01 && kin.se > 1e-4, "{kin:?}");
         assert_eq!(kin.base, 1.0);
         assert!(kin.z() > 5.0, "{kin:?}");
+        // Fitted on the first 70 % and held out on the rest, the gain is named there; the
+        // held-out curvature is predicted better by its line than by the model's gain.
+        let kg = kinematic_gain(&rec, &m, 28_000).expect("both parts have points");
+        assert!(kg.names(), "{kg:?}");
+        assert!((kg.fit.gain - k).abs() < 4.0 * kg.fit.se && (kg.hold.gain - k).abs() < 4.0 * kg.hold.se, "{kg:?}");
+        assert!(kg.nrmse_after < kg.nrmse_before, "{kg:?}");
+        // A model with the gain already: nothing to name.
+        let mut with_gain = PlantParams::base("rig-fitted").unwrap();
+        with_gain.set("accel_gain", k).unwrap();
+        let kg = kinematic_gain(&rec, &with_gain.model().unwrap(), 28_000).expect("both parts have points");
+        assert!(!kg.names(), "{kg:?}");
         // The gap alone is not the magnet's position: with the track held still the ratio is off.
         rec.z_track = Some(vec![0.0; n]);
         let still = kinematics(&rec, &m).expect("the channels are there");

@@ -159,6 +159,10 @@ impl CandidateResult {
     }
 }
 
+/// The variant of an accelerometer gain named by the kinematics
+/// ([`kinematics::KinematicGain::names`]) rather than by the shooting.
+pub const KINEMATICS_VARIANT: &str = "kinematics";
+
 /// The result of a diagnosis.
 pub struct Diagnosis {
     /// The answer: an effect name, `none` or `unexplained`.
@@ -235,6 +239,12 @@ pub struct Diagnosis {
     /// [`kinematics::kinematics`] with the updated model's sensors (its gap sensor's delay,
     /// gain and bias): what the named effects leave of the ratio.
     pub kinematics_updated: Option<kinematics::Kinematics>,
+    /// The kinematics on the fitting and held-out parts with the model chosen before them
+    /// ([`kinematics::kinematic_gain`]), where the answer is not `unexplained` and names no
+    /// accelerometer gain; where the gain is not fitted ([`Diagnosis::not_fitted`]) and
+    /// [`kinematics::KinematicGain::names`], the gain is named ([`KINEMATICS_VARIANT`]) and the
+    /// updated model carries it.
+    pub kinematic_gain: Option<kinematics::KinematicGain>,
     pub seconds: Vec<(&'static str, f64)>,
     /// Window predictions run (every pass), each `setup.len` samples: the work done.
     pub predictions: usize,
@@ -273,6 +283,10 @@ impl Diagnosis {
     /// not agree with them or the fitting part did not show it.
     pub fn kinematics_point_to_accel_gain(&self) -> Option<kinematics::Kinematics> {
         self.kinematics_updated.filter(|k| k.decisive())
+    }
+    /// Whether the kinematics named the accelerometer's gain ([`Diagnosis::kinematic_gain`]).
+    pub fn kinematics_named(&self) -> bool {
+        self.effects.iter().any(|e| e.variant == KINEMATICS_VARIANT)
     }
     /// The channels that carried the decision: those whose held-out NRMSE the updated model
     /// lowers by more than 10 %, with the factor (before / after), largest first; empty when
@@ -504,6 +518,21 @@ impl Between<'_> {
         let Some(k) = c.fitted.model().ok().and_then(|m| kinematics::kinematics(rec, &m)) else { return false };
         k.decisive_against(self.base.get("accel_gain"))
             && (p.value - k.gain).abs() <= (KINEMATICS_AGREE_SE * k.se).max(KINEMATICS_AGREE * k.gain)
+    }
+
+    /// An accelerometer gain the kinematics contradict: with the candidate's model their ratio
+    /// is not decisive against the base model's gain ([`kinematics::Kinematics::decisive_against`])
+    /// and contradicts the fitted one ([`kinematics::Kinematics::contradicts`]) — the
+    /// accelerometer reads the measured motion as the base model has it, and the fit reached its
+    /// gain by taking up another misfit (a gain of 0.5, at its bound, beside a magnetic
+    /// saturation under the shipped FL at 5 kHz with 500 Hz noise, where the ratio was
+    /// 1.010 ± 0.008; 1.019 swapped in for a coil resistance beside an eddy current under the
+    /// fast PD at 1 kHz, the ratio 1.0002 ± 0.0006). Judged in [`qualifies`] and in the
+    /// revision's changes ([`Search::revise`]).
+    pub fn kinematics_contradict(&self, c: &CandidateResult) -> bool {
+        let (Some(rec), Some(p)) = (self.rec, c.params.iter().find(|p| p.name == "accel_gain")) else { return false };
+        let Some(k) = c.fitted.model().ok().and_then(|m| kinematics::kinematics(rec, &m)) else { return false };
+        !k.decisive_against(self.base.get("accel_gain")) && k.contradicts(p.value)
     }
 
     /// Where the windows between do not count for every candidate, those they count for
@@ -755,7 +784,7 @@ impl<'c> Search<'c, '_> {
                 } else {
                     r.delta_bic < DBIC_MIN && r.rho_holdout <= round.rho
                 };
-                r.refined && r.error.is_none() && ok
+                r.refined && r.error.is_none() && ok && !self.between.kinematics_contradict(r)
             };
             // The best change: (what is taken out, the swap's chain or none, its fit).
             let changes = drops
@@ -827,6 +856,7 @@ fn qualifies(c: &CandidateResult, ref_rho: f64, between: Between) -> bool {
         && c.error.is_none()
         && c.rho_holdout.is_finite()
         && if within_noise { above || strong || between_path || kinematic() } else { above || kinematic() }
+        && !between.kinematics_contradict(c)
 }
 
 /// Among the qualified candidates (indices into `ranked`, best held-out ρ first), the one with
@@ -1787,13 +1817,64 @@ fn unlogged_walk(m: &Model, d: &Data) -> f64 {
 /// the slow PD at 1 kHz with coloured noise at 1.10–1.13; `none` without the transients).
 pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diagnosis, DiagnoseError> {
     fits_in_memory(rec, available_memory())?;
-    let first = diagnose_passes(rec, base, opts, Pass::default())?;
-    let first = renoise(rec, base, opts, first);
+    let first = diagnose_with(rec, base, opts, false)?;
+    Ok(kinematics_first(rec, base, opts, first))
+}
+
+/// [`diagnose`] against `base` without [`kinematics_first`] (`gain_measured`: the base model's
+/// accelerometer gain is the kinematics', not fitted).
+fn diagnose_with(rec: &Record, base: &PlantParams, opts: &Options, gain_measured: bool) -> Result<Diagnosis, DiagnoseError> {
+    let pass = Pass { gain_measured, ..Pass::default() };
+    let first = diagnose_passes(rec, base, opts, pass)?;
+    let first = renoise(rec, base, opts, first, pass);
     if first.effect != "unexplained" || !first.transients.is_empty() || !shoot::slower_than_the_loop(rec.dt) {
         return Ok(first);
     }
-    let again = diagnose_passes(rec, base, opts, Pass { steps: true, ..Pass::default() });
+    let again = diagnose_passes(rec, base, opts, Pass { steps: true, ..pass });
     Ok(answered_again(first, again, "pass with the steps"))
+}
+
+/// Where the kinematics name an accelerometer gain ([`kinematics::KinematicGain::names`]: the
+/// ratio of the accelerometer to the curvature of the measured position on the fitting part,
+/// confirmed on the held-out part) that the answer does not, the record is diagnosed again
+/// with the base model's accelerometer at that gain and the gain not fitted, and that answer
+/// taken with the gain named first ([`KINEMATICS_VARIANT`]) where it is not `unexplained`.
+/// The shooting cannot name such a gain where the model's flux is the Hall reading (the
+/// shipped FL below 10 kHz: the predicted acceleration carries the reading's noise, and the gain
+/// is not fitted), and where the logger is slow its fit attenuates a noisy input (the rig FL at
+/// 1 kHz with white noise: a gain of 1.081 fitted at 0.76–0.82, and a second track mode named
+/// for it); the kinematics hold neither.
+fn kinematics_first(rec: &Record, base: &PlantParams, opts: &Options, first: Diagnosis) -> Diagnosis {
+    let Some(k) = first.kinematic_gain.filter(|k| k.names()) else { return first };
+    let mut measured = base.clone();
+    if measured.set("accel_gain", k.fit.gain).is_err() {
+        return first;
+    }
+    let mut again = match diagnose_with(rec, &measured, opts, true) {
+        Ok(again) if again.effect != "unexplained" => again,
+        _ => return first,
+    };
+    again.count_earlier(&first, None, "pass before the kinematics");
+    let why = format!(
+        "the accelerometer against the curvature of the magnet's measured position reads {:.4} ± {:.4} on the fitting part ({:+.1} standard errors from the base model's {:.4}) and {:.4} ± {:.4} held out, whose curvature it predicts at a normalized RMS of {:.3} ({:.3} with the base model's gain): the accelerometer's gain, named from the kinematics (no model in them) and the record diagnosed again with it",
+        k.fit.gain, k.fit.se, k.fit.z(), k.fit.base, k.hold.gain, k.hold.se, k.nrmse_after, k.nrmse_before
+    );
+    again.reason = if again.effects.is_empty() {
+        format!("{why}; with it {}", again.reason)
+    } else {
+        format!("{why}; with it, {}: {}", again.effect, again.reason)
+    };
+    again.effect = "accel_gain".into();
+    again.effects.insert(
+        0,
+        Selected::of(
+            "accel_gain",
+            KINEMATICS_VARIANT,
+            &[Value { name: "accel_gain".into(), value: k.fit.gain, se: k.fit.se, unit: "1".into() }],
+        ),
+    );
+    again.kinematic_gain = Some(k);
+    again
 }
 
 /// How a pass of the diagnosis differs from the first.
@@ -1806,6 +1887,8 @@ struct Pass<'a> {
     gated_by: Option<(&'a str, &'a PlantParams)>,
     /// The candidate (label, values) whose residuals the noise models come from ([`renoise`]).
     noise_by: Option<(&'a str, &'a PlantParams)>,
+    /// The base model's accelerometer gain is the kinematics' ([`kinematics_first`]): not fitted.
+    gain_measured: bool,
 }
 
 /// A second pass's answer where it is one (not `unexplained`; the first pass's work counted
@@ -1855,13 +1938,13 @@ fn available_memory() -> Option<f64> {
 /// the noise models were estimated from (an amplifier lag of 1.1–1.4 ms under the rig FL at
 /// 5 kHz with the noise low-passed at 300 Hz: the Hall and current noise taken for a random
 /// walk of the unlogged voltage at σ ≈ 0, the lag then leaving 2.1–2.7 times the noise).
-fn renoise(rec: &Record, base: &PlantParams, opts: &Options, first: Diagnosis) -> Diagnosis {
+fn renoise(rec: &Record, base: &PlantParams, opts: &Options, first: Diagnosis, pass: Pass) -> Diagnosis {
     if first.effect != "unexplained" {
         return first;
     }
     let Some(best) = first.best_held_out().filter(|c| c.rho_holdout < RENOISE_SHARE * first.base_rho_holdout) else { return first };
     let label = best.label();
-    let again = diagnose_passes(rec, base, opts, Pass { noise_by: Some((&label, &best.fitted)), ..Pass::default() });
+    let again = diagnose_passes(rec, base, opts, Pass { noise_by: Some((&label, &best.fitted)), ..pass });
     answered_again(first, again, "pass under the base model's noise models")
 }
 
@@ -2109,7 +2192,10 @@ fn diagnose_excluding(
     // 3. Name.
     let t = Instant::now();
     let mut lib = candidates::library(base, rec, n_fit);
-    let unseen = not_fitted(d.flux_held, d.flux_gain);
+    let mut unseen = not_fitted(d.flux_held, d.flux_gain);
+    if pass.gain_measured {
+        unseen.push("accel_gain");
+    }
     lib.retain(|c| !unseen.contains(&c.effect));
     let pb = progress_bar(lib.len(), opts.progress, "fitting candidates");
     let chains: Vec<Chain> = lib.iter().map(|c| Chain { head: c, before: Vec::new() }).collect();
@@ -2171,11 +2257,19 @@ fn diagnose_excluding(
         effects.clear();
     }
     let chosen_result = if effects.is_empty() { None } else { last };
+    let updated = chosen_result.map_or_else(|| base.clone(), |c| c.fitted.clone());
+
+    // 3c. The accelerometer against the measured motion on the fitting and held-out parts,
+    // where no accelerometer gain is named ([`kinematics_first`] names it).
+    let kinematic_gain = if effects.iter().all(|e| e.effect != "accel_gain") {
+        model_of(&updated).ok().and_then(|m| kinematics::kinematic_gain(rec, &m, n_fit))
+    } else {
+        None
+    };
     let names = effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ");
 
     // 4. Update and show the gap shrink.
     let t = Instant::now();
-    let updated = chosen_result.map_or_else(|| base.clone(), |c| c.fitted.clone());
     let updated_model = model_of(&updated)
         .map_err(|error| DiagnoseError::UpdatedModel { candidate: if names.is_empty() { "base".into() } else { names.clone() }, error })?;
     // The base model's (the localization's) where nothing is named.
@@ -2238,6 +2332,7 @@ fn diagnose_excluding(
         updated_pred,
         localization,
         kinematics_updated,
+        kinematic_gain,
         seconds,
         predictions: d.predictions.load(std::sync::atomic::Ordering::Relaxed),
         options: opts.clone(),

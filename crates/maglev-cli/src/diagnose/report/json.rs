@@ -74,6 +74,11 @@ pub struct Report<'a> {
     /// The kinematics with the updated model point to an accelerometer gain it does not have
     /// (or a delay of the gap reading not named).
     pub kinematics_point_to_accel_gain: bool,
+    /// Where the answer is not `unexplained` and names no accelerometer gain: the kinematics on
+    /// the fitting and held-out parts with the model chosen before them, and whether they named
+    /// the gain (only where the shooting does not fit it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kinematic_gain: Option<KinematicGainReport>,
     pub method: Method,
     pub timing_s: BTreeMap<&'static str, f64>,
     /// Window predictions run (each `method` window long): the work, whatever the machine.
@@ -289,6 +294,20 @@ pub struct KinematicsReport {
     pub spans: usize,
     pub outliers: usize,
     pub half_span_s: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct KinematicGainReport {
+    pub note: &'static str,
+    pub fit: KinematicsReport,
+    pub holdout: KinematicsReport,
+    /// Normalized RMS of the held-out curvature less its prediction from the accelerometer,
+    /// with the model's gain and with the fitting part's line.
+    pub nrmse_holdout_before: f64,
+    pub nrmse_holdout_after: f64,
+    pub names_accel_gain: bool,
+    pub hold_z_at_least: f64,
+    pub agree_se: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -651,6 +670,16 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
         localization: localization_report(&diag.localization),
         kinematics_updated: diag.kinematics_updated.map(kinematics_report),
         kinematics_point_to_accel_gain: diag.kinematics_point_to_accel_gain().is_some(),
+        kinematic_gain: diag.kinematic_gain.map(|k| KinematicGainReport {
+            note: "the kinematics on the fitting and held-out parts apart, with the model chosen before them: the fitting part's ratio names the accelerometer's gain where it is decisive against the model's gain (localization's kinematics thresholds), the held-out part's ratio is at least hold_z_at_least standard errors from the model's gain on the same side and within agree_se standard errors of their difference of the fitting part's, and the fitting part's line predicts the held-out curvature better than the model's gain (nrmse_holdout_after < nrmse_holdout_before: the gain's gap shrink); the record is then diagnosed again with the base model's accelerometer at that gain, not fitted, and that answer taken with the gain first where it is not unexplained",
+            fit: kinematics_report(k.fit),
+            holdout: kinematics_report(k.hold),
+            nrmse_holdout_before: k.nrmse_before,
+            nrmse_holdout_after: k.nrmse_after,
+            names_accel_gain: diag.kinematics_named(),
+            hold_z_at_least: crate::diagnose::kinematics::HOLD_Z,
+            agree_se: crate::diagnose::kinematics::AGREE_SE,
+        }),
         method: method(diag),
         timing_s: diag.seconds.iter().copied().collect(),
         window_predictions: diag.predictions,

@@ -68,10 +68,29 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             "{part} the base model's NRMSE of `{ch}`, the channel where it disagrees most, is **{:.4}**; averaged over all channels {:.4}; the residuals are {:.2} times the noise. No effect is named, so the updated model is the base model.\n\n",
             diag.nrmse_before, diag.nrmse_mean_before, diag.base_rho_holdout,
         ));
+    } else if diag.effects.iter().all(|e| e.variant == crate::diagnose::KINEMATICS_VARIANT) {
+        s.push_str(&format!(
+            "{part} the base model with the accelerometer's gain below has an NRMSE of `{ch}`, the channel where it disagrees most, of **{:.4}**; averaged over all channels {:.4}; the residuals are {:.2} times the noise. No other effect is named, so the updated model is that model.\n\n",
+            diag.nrmse_before, diag.nrmse_mean_before, diag.base_rho_holdout,
+        ));
     } else {
         s.push_str(&format!(
             "{part} the NRMSE of `{ch}`, the channel where the base model disagrees most, goes from **{:.4}** (base) to **{:.4}** (updated); averaged over all channels from {:.4} to {:.4}; the residuals from {:.2} to {:.2} times the noise.\n\n",
             diag.nrmse_before, diag.nrmse_after, diag.nrmse_mean_before, diag.nrmse_mean_after, diag.base_rho_holdout, diag.rho_holdout_after()
+        ));
+    }
+    if let Some(k) = diag.kinematic_gain.filter(|_| diag.kinematics_named()) {
+        s.push_str(&format!(
+            "**The accelerometer's gain, from the measured motion:** the accelerometer against the curvature of the magnet's measured position (gap plus z_track over ±{:.0} ms, no model in it) reads **{:.4} ± {:.4}** on the fitting part, {:+.1} standard errors from the model's gain {:.4}, and {:.4} ± {:.4} on the held-out part; the fitting part's line predicts the held-out part's curvature from the accelerometer at a normalized RMS of **{:.4}**, against {:.4} with the model's gain. That is this effect's gap shrink. The shooting does not show it: where the model's flux is the Hall reading (held to it, or corrected towards it) the predicted acceleration carries the reading's noise and the gain is not fitted, and where the logger is slow a fitted gain attenuates a noisy input. The gain was therefore named first and the record diagnosed again with it: the base model of the comparison above and below is the base model with this gain, and the effects named after it are named against that.\n\n",
+            k.fit.span * 1e3,
+            k.fit.gain,
+            k.fit.se,
+            k.fit.z(),
+            k.fit.base,
+            k.hold.gain,
+            k.hold.se,
+            k.nrmse_after,
+            k.nrmse_before
         ));
     }
     let by = diag.decided_by();
@@ -146,10 +165,15 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
     }
     if diag.flux_held {
         s.push_str(&format!(
-            "The logger is slower than the control loop, and the voltage between its samples moves the flux by more than the Hall sensor resolves from one sample to the next (a correction's gain would be above {}): a flux loop running faster than the logger sets the flux. The Hall reading was therefore taken as the model's flux at every sample (linear between samples, the coil voltage the one that drives it), an input like the voltage, and the Hall channel was not compared. **What this record cannot show:** the effects between the voltage and the flux ({}), and those a noisy flux input biases ({}); they were not fitted, and `none` means none of the others.\n\n",
+            "The logger is slower than the control loop, and the voltage between its samples moves the flux by more than the Hall sensor resolves from one sample to the next (a correction's gain would be above {}): a flux loop running faster than the logger sets the flux. The Hall reading was therefore taken as the model's flux at every sample (linear between samples, the coil voltage the one that drives it), an input like the voltage, and the Hall channel was not compared. **What this record cannot show:** the effects between the voltage and the flux ({}), and those a noisy flux input biases ({}); they were not fitted by the shooting, and `none` means none of the others. {}\n\n",
             super::super::FLUX_GAIN_MAX,
             super::super::candidates::VOLTAGE_TO_FLUX.join(", "),
-            super::super::candidates::INPUT_NOISE_ATTENUATORS.join(", ")
+            super::super::candidates::INPUT_NOISE_ATTENUATORS.join(", "),
+            match diag.kinematic_gain {
+                Some(_) if diag.kinematics_named() => "The accelerometer's gain is named by the kinematics instead (above).",
+                Some(_) => "The accelerometer's gain was looked for by the kinematics instead (the accelerometer against the measured motion on the fitting and held-out parts), which did not name it.",
+                None => "",
+            }
         ));
     }
     if let Some(k) = diag.kinematics_point_to_accel_gain() {
@@ -164,7 +188,7 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             k.gain,
             match diag.effects.iter().flat_map(|e| &e.params).find(|p| p.name == "accel_gain") {
                 Some(p) => format!("The accelerometer gain named, {:.3}, is not what the accelerometer reads against the motion: a gain fitted against a prediction that carries a noisy input takes up part of that input's error (errors in variables), which the kinematics do not hold.", p.value),
-                None if diag.not_fitted().contains(&"accel_gain") => "It is not named: the accelerometer's gain is not fitted here, and the model's predicted acceleration, which carries the Hall reading's noise, cannot confirm it.".into(),
+                None if diag.not_fitted().contains(&"accel_gain") => "It is not named: the accelerometer's gain is not fitted here (the model's predicted acceleration carries the Hall reading's noise), and the kinematics of the fitting and the held-out part alone did not both show it.".into(),
                 None => "No accelerometer gain was named: the fitting part did not show one decisively, or the gain fitted did not agree with this ratio (a gain fitted by attenuating a noisy input does not).".into(),
             }
         ));
