@@ -110,12 +110,13 @@ pub const AGREE_SE: f64 = 3.0;
 /// has 42; [`KINEMATICS_MIN_POINTS`] for the whole record or the fitting part).
 pub const HOLD_MIN_POINTS: usize = 25;
 
-/// The kinematics on the diagnosis's fitting and held-out parts: where the accelerometer's
-/// gain is not fitted (the flux held to the Hall reading: the shooting's prediction of the
-/// acceleration carries the Hall noise, and a gain that fits the accelerometer worsens it),
-/// the ratio fitted on the fitting part and tested on the held-out part is how the record
-/// names the gain, the way the shooting names an effect of the plant: its line predicts the
-/// held-out part's curvature from the accelerometer better than the model's gain does.
+/// The kinematics on the diagnosis's fitting and held-out parts: the ratio fitted on the
+/// fitting part and tested on the held-out part names the accelerometer's gain the way the
+/// shooting names an effect of the plant (its line predicts the held-out part's curvature from
+/// the accelerometer better than the model's gain does) — where the shooting cannot: the flux
+/// held to the Hall reading (its prediction of the acceleration carries the Hall noise, and a
+/// gain that fits the accelerometer worsens it; the gain is not fitted there), or a slow logger
+/// whose unlogged voltage a fitted gain attenuates.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KinematicGain {
     /// The ratio on the fitting part (the value named) and on the held-out part.

@@ -239,11 +239,11 @@ pub struct Diagnosis {
     /// [`kinematics::kinematics`] with the updated model's sensors (its gap sensor's delay,
     /// gain and bias): what the named effects leave of the ratio.
     pub kinematics_updated: Option<kinematics::Kinematics>,
-    /// The kinematics on the fitting and held-out parts with the model chosen before them
-    /// ([`kinematics::kinematic_gain`]), where the answer is not `unexplained` and names no
-    /// accelerometer gain; where the gain is not fitted ([`Diagnosis::not_fitted`]) and
-    /// [`kinematics::KinematicGain::names`], the gain is named ([`KINEMATICS_VARIANT`]) and the
-    /// updated model carries it.
+    /// The kinematics on the fitting and held-out parts with the model chosen
+    /// ([`kinematics::kinematic_gain`]), where the answer names no accelerometer gain; where
+    /// they name one ([`kinematics::KinematicGain::names`]), the record's answer is that of
+    /// [`kinematics_first`] (the gain named first, [`KINEMATICS_VARIANT`]), and this is the
+    /// first pass's.
     pub kinematic_gain: Option<kinematics::KinematicGain>,
     pub seconds: Vec<(&'static str, f64)>,
     /// Window predictions run (every pass), each `setup.len` samples: the work done.

@@ -188,6 +188,7 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             k.gain,
             match diag.effects.iter().flat_map(|e| &e.params).find(|p| p.name == "accel_gain") {
                 Some(p) => format!("The accelerometer gain named, {:.3}, is not what the accelerometer reads against the motion: a gain fitted against a prediction that carries a noisy input takes up part of that input's error (errors in variables), which the kinematics do not hold.", p.value),
+                None if diag.kinematic_gain.is_some_and(|k| k.names()) => "It is not named: the kinematics of the fitting and the held-out part name it, but with it the record was `unexplained`.".into(),
                 None if diag.not_fitted().contains(&"accel_gain") => "It is not named: the accelerometer's gain is not fitted here (the model's predicted acceleration carries the Hall reading's noise), and the kinematics of the fitting and the held-out part alone did not both show it.".into(),
                 None => "No accelerometer gain was named: the fitting part did not show one decisively, or the gain fitted did not agree with this ratio (a gain fitted by attenuating a noisy input does not).".into(),
             }
