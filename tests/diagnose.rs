@@ -1434,13 +1434,18 @@ fn the_accelerometer_against_the_measured_position_reads_its_gain_where_the_flux
 /// the ratio of the accelerometer to the curvature of the measured position on the fitting part,
 /// confirmed on the held-out part, whose curvature it predicts better than the model's gain.
 /// Named alone on two records (2 and 5 kHz, coloured and white noise, no `F_track`), within 3 %
-/// of the generator's hidden gain, the updated model carrying it; the same firmware's
+/// of the generator's hidden gain, the updated model carrying it; with a flux leakage beside it
+/// (2 kHz) both are named, the gain first, every parameter within 3 %; the same firmware's
 /// effect-free record at 2 kHz is looked at the same way and stays `none`.
 #[test]
 fn an_accelerometer_gain_where_the_flux_is_held_is_named_by_the_kinematics() {
     use synth::Controller::FlShipped;
-    let cases: [(&str, u64, f64, Option<f64>); 3] =
-        [("accel_gain", 602, 2e3, Some(500.0)), ("accel_gain", 79, 5e3, None), ("none", 41, 2e3, None)];
+    let cases: [(&str, u64, f64, Option<f64>); 4] = [
+        ("accel_gain", 602, 2e3, Some(500.0)),
+        ("accel_gain", 79, 5e3, None),
+        ("accel_gain+flux_leakage", 972, 2e3, Some(500.0)),
+        ("none", 41, 2e3, None),
+    ];
     let out: Vec<_> = cases
         .par_iter()
         .map(|&(effect, seed, rate, corner)| synth_diagnosed(&rig_log(effect, seed, FlShipped, rate, corner, &["F_track"])))
@@ -1463,11 +1468,18 @@ fn an_accelerometer_gain_where_the_flux_is_held_is_named_by_the_kinematics() {
             }
             continue;
         }
-        if named != [("accel_gain", diagnose::KINEMATICS_VARIANT)] {
+        let expected: Vec<&str> = effect.split('+').collect();
+        if named.first() != Some(&("accel_gain", diagnose::KINEMATICS_VARIANT)) || named.iter().map(|n| n.0).collect::<Vec<_>>() != expected
+        {
             wrong.push(format!("{what}: {named:?} ({})", dg.reason));
             continue;
         }
-        params_within(&what, &s.effect_params, dg, 0.03, &mut wrong);
+        for (name, t) in &s.effect_params {
+            match dg.effects.iter().flat_map(|e| &e.params).find(|p| &p.name == name) {
+                Some(p) if ((p.value - t) / t).abs() < 0.03 => {}
+                p => wrong.push(format!("{what}: {name} fitted {:?}, true {t:e}", p.map(|p| p.value))),
+            }
+        }
         if dg.updated.get("accel_gain") != k.fit.gain || k.nrmse_after >= k.nrmse_before {
             wrong.push(format!("{what}: updated gain {} for {k:?}", dg.updated.get("accel_gain")));
         }
