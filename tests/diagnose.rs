@@ -665,8 +665,20 @@ fn params_within<'a>(
     tolerance: f64,
     wrong: &mut Vec<String>,
 ) {
+    let first = dg.effects.first().map_or(&[][..], |e| &e.params[..]);
+    values_within(what, truth, first.iter(), tolerance, wrong);
+}
+
+/// Each hidden parameter among `values` (by name) within `tolerance` (relative) of its truth.
+fn values_within<'a, 'v>(
+    what: &str,
+    truth: impl IntoIterator<Item = (&'a String, &'a f64)>,
+    values: impl Iterator<Item = &'v diagnose::candidates::Value> + Clone,
+    tolerance: f64,
+    wrong: &mut Vec<String>,
+) {
     for (name, t) in truth {
-        match dg.effects.first().and_then(|e| e.params.iter().find(|p| &p.name == name)) {
+        match values.clone().find(|p| &p.name == name) {
             Some(p) if ((p.value - t) / t).abs() < tolerance => {}
             p => wrong.push(format!("{what}: {name} fitted {:?}, true {t:e}", p.map(|p| p.value))),
         }
@@ -1185,7 +1197,7 @@ fn acceptance_matrix_over_random_rig_conditions() {
             right += 1;
             // A gain only the kinematics named: its gap shrink is the held-out curvature's (report.md).
             ratios.push(match dg.kinematic_gain {
-                Some(k) if dg.effects.iter().all(|e| e.variant == diagnose::KINEMATICS_VARIANT) => k.nrmse_after / k.nrmse_before,
+                Some(k) if dg.only_kinematics_named() => k.nrmse_after / k.nrmse_before,
                 _ => dg.nrmse_after / dg.nrmse_before,
             });
         } else {
@@ -1474,12 +1486,7 @@ fn an_accelerometer_gain_where_the_flux_is_held_is_named_by_the_kinematics() {
             wrong.push(format!("{what}: {named:?} ({})", dg.reason));
             continue;
         }
-        for (name, t) in &s.effect_params {
-            match dg.effects.iter().flat_map(|e| &e.params).find(|p| &p.name == name) {
-                Some(p) if ((p.value - t) / t).abs() < 0.03 => {}
-                p => wrong.push(format!("{what}: {name} fitted {:?}, true {t:e}", p.map(|p| p.value))),
-            }
-        }
+        values_within(&what, &s.effect_params, dg.effects.iter().flat_map(|e| &e.params), 0.03, &mut wrong);
         if dg.updated.get("accel_gain") != k.fit.gain || k.nrmse_after >= k.nrmse_before {
             wrong.push(format!("{what}: updated gain {} for {k:?}", dg.updated.get("accel_gain")));
         }

@@ -147,14 +147,10 @@ impl KinematicGain {
 pub fn kinematic_gain(rec: &Record, m: &Model, n_fit: usize) -> Option<KinematicGain> {
     let (fit_points, hold_points) = (points(rec, m, 0, n_fit)?, points(rec, m, n_fit, rec.len())?);
     let (fit_line, hold_line) = (robust_line(&fit_points, KINEMATICS_MIN_POINTS)?, robust_line(&hold_points, HOLD_MIN_POINTS)?);
-    let kept = |points: &[(f64, f64)], line: &Line| -> Vec<(f64, f64)> {
-        points.iter().zip(&line.keep).filter(|(_, &k)| k).map(|(p, _)| *p).collect()
-    };
     // The model's gain, with the intercept that fits the fitting part with it.
     let b0 = 1.0 / m.accel.gain;
-    let fitted = kept(&fit_points, &fit_line);
-    let c0 = fitted.iter().map(|(d, w)| d - b0 * w).sum::<f64>() / fitted.len() as f64;
-    let held = kept(&hold_points, &hold_line);
+    let c0 = kept(&fit_points, &fit_line.keep).map(|(d, w)| d - b0 * w).sum::<f64>() / fit_line.kept() as f64;
+    let held: Vec<(f64, f64)> = kept(&hold_points, &hold_line.keep).collect();
     let mean = held.iter().map(|p| p.0).sum::<f64>() / held.len() as f64;
     let rms = |f: &dyn Fn(f64, f64) -> f64| (held.iter().map(|&(d, w)| f(d, w).powi(2)).sum::<f64>() / held.len() as f64).sqrt();
     let sd = rms(&|d, _| d - mean);
@@ -174,12 +170,7 @@ pub fn kinematic_gain(rec: &Record, m: &Model, n_fit: usize) -> Option<Kinematic
 /// (`d = c + w / k`, the noise in the curvature; the accelerometer's noise in `w` is some
 /// 0.1 % of its variance), three times with the outliers of the fit before left out.
 pub fn kinematics(rec: &Record, m: &Model) -> Option<Kinematics> {
-    kinematics_over(rec, m, 0, rec.len())
-}
-
-/// [`kinematics`] over the spans that lie within the samples `[from, to)`.
-pub fn kinematics_over(rec: &Record, m: &Model, from: usize, to: usize) -> Option<Kinematics> {
-    let points = points(rec, m, from, to)?;
+    let points = points(rec, m, 0, rec.len())?;
     let fit = robust_line(&points, KINEMATICS_MIN_POINTS)?;
     Some(fit.kinematics(m, rec, points.len()))
 }
@@ -263,9 +254,14 @@ fn robust_line(points: &[(f64, f64)], min: usize) -> Option<Line> {
     (b > 0.0 && l.kept() >= min).then_some(l)
 }
 
+/// The points kept.
+fn kept<'a>(points: &'a [(f64, f64)], keep: &'a [bool]) -> impl Iterator<Item = (f64, f64)> + 'a {
+    points.iter().zip(keep).filter(|(_, &k)| k).map(|(p, _)| *p)
+}
+
 /// Least squares `d = c + b w` over the points kept: `(c, b, se of b)`.
 fn line(points: &[(f64, f64)], keep: &[bool]) -> Option<(f64, f64, f64)> {
-    let sel = || points.iter().zip(keep).filter(|(_, &k)| k).map(|(p, _)| *p);
+    let sel = || kept(points, keep);
     let n = sel().count();
     if n < 3 {
         return None;

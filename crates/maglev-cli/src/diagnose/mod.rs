@@ -288,6 +288,11 @@ impl Diagnosis {
     pub fn kinematics_named(&self) -> bool {
         self.effects.iter().any(|e| e.variant == KINEMATICS_VARIANT)
     }
+    /// ... and nothing else is named: the gap shrink is then the held-out curvature's
+    /// ([`kinematics::KinematicGain::nrmse_after`]), not the shooting's.
+    pub fn only_kinematics_named(&self) -> bool {
+        self.kinematics_named() && self.effects.len() == 1
+    }
     /// The channels that carried the decision: those whose held-out NRMSE the updated model
     /// lowers by more than 10 %, with the factor (before / after), largest first; empty when
     /// nothing was named.
@@ -513,11 +518,9 @@ impl Between<'_> {
     /// noisy input (errors in variables) does not agree with them, and one the fitting part
     /// shows only weakly (a slow logger's unlogged voltage in every window) is confirmed by a
     /// measurement the comparison did not use.
-    pub fn kinematics_confirm(&self, c: &CandidateResult) -> bool {
-        let (Some(rec), Some(p)) = (self.rec, c.params.iter().find(|p| p.name == "accel_gain")) else { return false };
-        let Some(k) = c.fitted.model().ok().and_then(|m| kinematics::kinematics(rec, &m)) else { return false };
+    pub fn kinematics_confirm(&self, (gain, k): (f64, kinematics::Kinematics)) -> bool {
         k.decisive_against(self.base.get("accel_gain"))
-            && (p.value - k.gain).abs() <= (KINEMATICS_AGREE_SE * k.se).max(KINEMATICS_AGREE * k.gain)
+            && (gain - k.gain).abs() <= (KINEMATICS_AGREE_SE * k.se).max(KINEMATICS_AGREE * k.gain)
     }
 
     /// An accelerometer gain the kinematics contradict: with the candidate's model their ratio
@@ -529,10 +532,18 @@ impl Between<'_> {
     /// 1.010 ± 0.008; 1.019 swapped in for a coil resistance beside an eddy current under the
     /// fast PD at 1 kHz, the ratio 1.0002 ± 0.0006). Judged in [`qualifies`] and in the
     /// revision's changes ([`Search::revise`]).
-    pub fn kinematics_contradict(&self, c: &CandidateResult) -> bool {
-        let (Some(rec), Some(p)) = (self.rec, c.params.iter().find(|p| p.name == "accel_gain")) else { return false };
-        let Some(k) = c.fitted.model().ok().and_then(|m| kinematics::kinematics(rec, &m)) else { return false };
-        !k.decisive_against(self.base.get("accel_gain")) && k.contradicts(p.value)
+    pub fn kinematics_contradict(&self, (gain, k): (f64, kinematics::Kinematics)) -> bool {
+        !k.decisive_against(self.base.get("accel_gain")) && k.contradicts(gain)
+    }
+
+    /// A candidate's fitted accelerometer gain and the kinematics with its model (its gap
+    /// sensor, the earlier effects' delay among them), for [`Between::kinematics_confirm`] and
+    /// [`Between::kinematics_contradict`]: `None` where it fits no gain, the record has no
+    /// comparison or is not judged (`rec`). A pass over the whole record.
+    pub fn gain_kinematics(&self, c: &CandidateResult) -> Option<(f64, kinematics::Kinematics)> {
+        let p = c.params.iter().find(|p| p.name == "accel_gain")?;
+        let k = kinematics::kinematics(self.rec?, &c.fitted.model().ok()?)?;
+        Some((p.value, k))
     }
 
     /// Where the windows between do not count for every candidate, those they count for
@@ -784,7 +795,10 @@ impl<'c> Search<'c, '_> {
                 } else {
                     r.delta_bic < DBIC_MIN && r.rho_holdout <= round.rho
                 };
-                r.refined && r.error.is_none() && ok && !self.between.kinematics_contradict(r)
+                r.refined
+                    && r.error.is_none()
+                    && ok
+                    && !self.between.gain_kinematics(r).is_some_and(|g| self.between.kinematics_contradict(g))
             };
             // The best change: (what is taken out, the swap's chain or none, its fit).
             let changes = drops
@@ -849,14 +863,18 @@ fn qualifies(c: &CandidateResult, ref_rho: f64, between: Between) -> bool {
     let strong = c.delta_bic < DBIC_STRONG && c.rho_holdout < RHO_SMALL_STEP * ref_rho;
     let between_path =
         between.counts_for(c) && c.delta_bic < DBIC_BETWEEN && c.delta_ss_between < DSS_BETWEEN && c.rho_holdout < RHO_NOT_WORSE * ref_rho;
-    // Last, where no other path qualifies it: the kinematics run over the whole record.
-    let kinematic = || c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_NOT_WORSE * ref_rho && between.kinematics_confirm(c);
+    // The kinematics run over the whole record: computed once, only where they are asked
+    // (last, where no other path qualifies the candidate; then whether they contradict it).
+    let kin = std::cell::OnceCell::new();
+    let kin = || *kin.get_or_init(|| between.gain_kinematics(c));
+    let kinematic =
+        || c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_NOT_WORSE * ref_rho && kin().is_some_and(|g| between.kinematics_confirm(g));
     let within_noise = ref_rho <= RHO_NONE;
     c.refined
         && c.error.is_none()
         && c.rho_holdout.is_finite()
         && if within_noise { above || strong || between_path || kinematic() } else { above || kinematic() }
-        && !between.kinematics_contradict(c)
+        && !kin().is_some_and(|g| between.kinematics_contradict(g))
 }
 
 /// Among the qualified candidates (indices into `ranked`, best held-out ρ first), the one with
@@ -2260,8 +2278,9 @@ fn diagnose_excluding(
     let updated = chosen_result.map_or_else(|| base.clone(), |c| c.fitted.clone());
 
     // 3c. The accelerometer against the measured motion on the fitting and held-out parts,
-    // where no accelerometer gain is named ([`kinematics_first`] names it).
-    let kinematic_gain = if effects.iter().all(|e| e.effect != "accel_gain") {
+    // where no accelerometer gain is named ([`kinematics_first`] names it; not again in the
+    // pass it makes, whose base model has the gain).
+    let kinematic_gain = if !pass.gain_measured && effects.iter().all(|e| e.effect != "accel_gain") {
         model_of(&updated).ok().and_then(|m| kinematics::kinematic_gain(rec, &m, n_fit))
     } else {
         None

@@ -68,7 +68,7 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             "{part} the base model's NRMSE of `{ch}`, the channel where it disagrees most, is **{:.4}**; averaged over all channels {:.4}; the residuals are {:.2} times the noise. No effect is named, so the updated model is the base model.\n\n",
             diag.nrmse_before, diag.nrmse_mean_before, diag.base_rho_holdout,
         ));
-    } else if diag.effects.iter().all(|e| e.variant == crate::diagnose::KINEMATICS_VARIANT) {
+    } else if diag.only_kinematics_named() {
         s.push_str(&format!(
             "{part} the base model with the accelerometer's gain below has an NRMSE of `{ch}`, the channel where it disagrees most, of **{:.4}**; averaged over all channels {:.4}; the residuals are {:.2} times the noise. No other effect is named, so the updated model is that model.\n\n",
             diag.nrmse_before, diag.nrmse_mean_before, diag.base_rho_holdout,
