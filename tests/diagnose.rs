@@ -1366,6 +1366,50 @@ fn a_delay_of_the_gap_reading_is_confirmed_between_the_windows_where_the_flux_lo
     );
 }
 
+/// A delay of the gap reading the kinematics confirm (`Between::delay_confirm`): under the
+/// shipped FL logged at 2 kHz with 300 Hz sensor noise and without `F_track`, whose flux loop
+/// runs between the logger's samples, the shooting's evidence for the delay is weak (ΔBIC −216
+/// alone; −318 beside a flux leakage, Δ between above the path's −300) and neither path of the
+/// shooting names it — but with the gap read that late the accelerometer predicts the curvature
+/// of the magnet's measured position (gap plus `z_track`, no model in it) better on both parts.
+/// A delay alone and a flux leakage with a delay (the acceptance matrix's draw 2026, seed 130)
+/// are named, every parameter within 10 % (the delay 8 % long and short); the same firmware's
+/// effect-free log stays `none`.
+#[test]
+fn a_delay_of_the_gap_reading_the_kinematics_confirm_is_named() {
+    use synth::Controller::FlShipped;
+    let drop = ["F_track"];
+    for (effect, seed) in [("sensor_delay", 560), ("flux_leakage+sensor_delay", 130)] {
+        let (s, dg) = synth_diagnosed(&rig_log(effect, seed, FlShipped, 2e3, Some(300.0), &drop));
+        let mut named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
+        named.sort();
+        println!("{effect} {seed}: {named:?}: {}", dg.reason);
+        let mut hidden: Vec<&str> = effect.split('+').collect();
+        hidden.sort();
+        assert_eq!(named, hidden, "{effect} {seed}: {}", dg.reason);
+        let mut wrong = Vec::new();
+        values_within(effect, &s.effect_params, dg.effects.iter().flat_map(|e| e.params.iter()), 0.1, &mut wrong);
+        assert!(wrong.is_empty(), "{wrong:?}");
+        let k = dg.delay_shift.expect("the named delay's kinematics");
+        assert!(k.confirms(), "{k:?}");
+        assert!(dg.reason.contains("the kinematics confirm the delay"), "{}", dg.reason);
+        // Not by the windows between alone: the delay's own step was not decisive there.
+        let c = if dg.effects[0].effect == "sensor_delay" {
+            &dg.candidates[dg.chosen.expect("a first effect")]
+        } else {
+            &dg.steps.first().expect("a second effect").chosen
+        };
+        assert!(
+            c.delta_bic > diagnose::DBIC_BETWEEN || c.delta_ss_between.is_nan() || c.delta_ss_between >= diagnose::DSS_BETWEEN,
+            "ΔBIC {:.0}, Δ between {:.0}",
+            c.delta_bic,
+            c.delta_ss_between
+        );
+    }
+    let (_, none) = synth_diagnosed(&rig_log("none", 528, FlShipped, 2e3, Some(300.0), &drop));
+    assert_eq!(none.effect, "none", "{}", none.reason);
+}
+
 /// Where the base model's Hall and current residuals walk in the prediction (a slow logger's
 /// sample of a voltage that is rough at the loop's rate: the rig's FL and slow PD with white
 /// sensor noise at 1 kHz), a candidate carries the accelerometer's walk at its own gain, and

@@ -92,6 +92,18 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         diag.base_rho_holdout,
         diag.rho_holdout_after()
     );
+    if let Some(k) = &diag.delay_shift {
+        println!(
+            "accelerometer against the measured motion with the gap read {:.3} ms late (against {:.3} ms): curvature NRMSE fitting part {:.4} -> {:.4}, held-out part {:.4} -> {:.4}: {}",
+            k.delay * 1e3,
+            k.reference * 1e3,
+            k.fit_before,
+            k.fit_after,
+            k.hold_before,
+            k.hold_after,
+            if k.confirms() { "confirms the delay" } else { "does not confirm it" }
+        );
+    }
     if let Some(k) = &diag.kinematic_gain {
         println!(
             "accelerometer against the measured motion, fitting / held-out part: {:.4} ± {:.4} / {:.4} ± {:.4} (model {:.4}); held-out curvature NRMSE {:.4} -> {:.4}: {}",

@@ -162,6 +162,81 @@ pub fn kinematic_gain(rec: &Record, m: &Model, n_fit: usize) -> Option<Kinematic
     })
 }
 
+/// A delay of the gap reading the kinematics confirm ([`DelayShift::confirms`]) brings the
+/// curvature's normalized RMS about the accelerometer's line down to at most this fraction of
+/// the reference delay's, on the fitting part and on the held-out part.
+pub const DELAY_SHRINK: f64 = 0.95;
+/// ... and is at least this long [s] beyond the reference: shorter shifts move the ratio of
+/// effect-free records by as much (a shift of 0.1 ms lowered both parts' normalized RMS by
+/// up to 7 % on the sweep's effect-free records).
+pub const DELAY_CONFIRM_MIN: f64 = 3e-4;
+
+/// The kinematics with the gap read at a fitted delay against a reference delay: a delay of the
+/// reading moves the position's curvature against the accelerometer's sums in time, which no
+/// effect of the plant does (the set-point's steps and a weight's impact change the curvature
+/// within a span), so the accelerometer predicts the curvature better with the reading taken
+/// back by the right delay than without — on the held-out part with the fitting part's line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DelayShift {
+    /// The reference delay and the fitted one [s].
+    pub reference: f64,
+    pub delay: f64,
+    /// Normalized RMS of the curvature less the accelerometer's line (over the standard
+    /// deviation of the curvature at the reference delay): the fitting part about its own line,
+    /// at each delay, and the held-out part about the fitting part's.
+    pub fit_before: f64,
+    pub fit_after: f64,
+    pub hold_before: f64,
+    pub hold_after: f64,
+}
+
+impl DelayShift {
+    /// Whether the fitted delay predicts the curvature better on both parts by [`DELAY_SHRINK`].
+    pub fn confirms(&self) -> bool {
+        self.fit_after <= DELAY_SHRINK * self.fit_before && self.hold_after <= DELAY_SHRINK * self.hold_before
+    }
+}
+
+/// The spans of [`delay_shift`] overlap, one every `L / DELAY_STRIDE` samples: the evidence of
+/// a delay is the few spans where the curvature changes fast (the set-point's steps), and the
+/// independent spans of [`kinematics`] (every `2 L`) catch each step at one place in a span —
+/// on the sweep's effect-free records a delay of 0.3 ms lowered one part's normalized RMS by
+/// up to 14 % there, and by at most 8 % with the overlapping spans.
+pub const DELAY_STRIDE: usize = 8;
+
+/// [`DelayShift`] of the gap read through the model `m` (its bias and gain; its own delay
+/// replaced) at `delay` against `reference` [s], on a record whose first `n_fit` samples are
+/// fitted (`None` without the channels or with too few points). The points left out as
+/// outliers are those at the reference delay, the same at both.
+pub fn delay_shift(rec: &Record, m: &Model, reference: f64, delay: f64, n_fit: usize) -> Option<DelayShift> {
+    let reach = reference.max(delay);
+    let stride = (span_samples(rec) / DELAY_STRIDE).max(1);
+    let (fit, hold) = (spans(rec, m, reach, 0, n_fit, Some(stride))?, spans(rec, m, reach, n_fit, rec.len(), Some(stride))?);
+    let (fit0, hold0) = (fit.points(reference), hold.points(reference));
+    let keep_fit = robust_line(&fit0, KINEMATICS_MIN_POINTS)?.keep;
+    let keep_hold = robust_line(&hold0, HOLD_MIN_POINTS)?.keep;
+    let sd = |p: &[(f64, f64)], keep: &[bool]| {
+        let n = keep.iter().filter(|&&k| k).count() as f64;
+        let mean = kept(p, keep).map(|p| p.0).sum::<f64>() / n;
+        (kept(p, keep).map(|p| (p.0 - mean).powi(2)).sum::<f64>() / n).sqrt()
+    };
+    let (sd_fit, sd_hold) = (sd(&fit0, &keep_fit), sd(&hold0, &keep_hold));
+    let nrmse = |at: f64| -> Option<(f64, f64)> {
+        let (fp, hp) = (fit.points(at), hold.points(at));
+        if fp.len() != keep_fit.len() || hp.len() != keep_hold.len() {
+            return None;
+        }
+        let (c, b, _) = line(&fp, &keep_fit)?;
+        let rms = |p: &[(f64, f64)], keep: &[bool]| {
+            let n = keep.iter().filter(|&&k| k).count() as f64;
+            (kept(p, keep).map(|(d, w)| (d - c - b * w).powi(2)).sum::<f64>() / n).sqrt()
+        };
+        Some((rms(&fp, &keep_fit) / sd_fit, rms(&hp, &keep_hold) / sd_hold))
+    };
+    let ((fit_before, hold_before), (fit_after, hold_after)) = (nrmse(reference)?, nrmse(delay)?);
+    Some(DelayShift { reference, delay, fit_before, fit_after, hold_before, hold_after })
+}
+
 /// The comparison on a record with the gap, the track's displacement and the accelerometer
 /// (`None` without `z_track` or `a_magnet`, or with fewer than [`KINEMATICS_MIN_POINTS`]
 /// points), the gap read through the model `m`'s gap sensor (its bias and gain inverted, the
@@ -178,29 +253,53 @@ pub fn kinematics(rec: &Record, m: &Model) -> Option<Kinematics> {
 /// The curvature of the measured position and the accelerometer's sum `(d, w)` over the spans
 /// (every `2 L` samples: independent) that lie within `[from, to)`.
 fn points(rec: &Record, m: &Model, from: usize, to: usize) -> Option<Vec<(f64, f64)>> {
-    let (z, a) = (rec.z_track.as_ref()?, rec.a_magnet.as_ref()?);
+    Some(spans(rec, m, m.sensor.delay, from, to, None)?.points(m.sensor.delay))
+}
+
+/// The spans of a comparison and the accelerometer's sum over each, the reading taken back by
+/// up to `reach` [s] (the last span ends where the reading at that delay is still in the
+/// record).
+struct Spans<'a> {
+    rec: &'a Record,
+    m: &'a Model,
+    z: &'a [f64],
+    l: usize,
+    /// Each span's centre sample and the accelerometer's sum `w` over it.
+    centres: Vec<(usize, f64)>,
+}
+
+fn spans<'a>(rec: &'a Record, m: &'a Model, reach: f64, from: usize, to: usize, stride: Option<usize>) -> Option<Spans<'a>> {
+    let (z, a) = (rec.z_track.as_deref()?, rec.a_magnet.as_ref()?);
     let n = rec.len();
     let l = span_samples(rec);
     let dt2 = rec.dt * rec.dt;
-    let shift = m.sensor.delay / rec.dt;
-    let reading = |k: usize| {
-        let x = k as f64 + shift;
-        let (i, f) = (x.floor() as usize, x - x.floor());
-        rec.gap[i] * (1.0 - f) + rec.gap[(i + 1).min(n - 1)] * f
-    };
-    let pos = |k: usize| m.true_gap(reading(k)) + z[k];
-    let last = n.saturating_sub(l + shift.ceil() as usize + 1).min(to.saturating_sub(l));
-    Some(
-        (from + l..last)
-            .step_by(2 * l)
-            .map(|k| {
-                let d = pos(k + l) - 2.0 * pos(k) + pos(k - l);
-                let w: f64 = (k + 1 - l..k + l).map(|j| (l - j.abs_diff(k)) as f64 * (a[j] - m.accel.bias)).sum::<f64>() * dt2;
-                (d, w)
-            })
+    let last = n.saturating_sub(l + (reach / rec.dt).ceil() as usize + 1).min(to.saturating_sub(l));
+    let centres = (from + l..last)
+        .step_by(stride.unwrap_or(2 * l))
+        .map(|k| (k, (k + 1 - l..k + l).map(|j| (l - j.abs_diff(k)) as f64 * (a[j] - m.accel.bias)).sum::<f64>() * dt2))
+        .collect();
+    Some(Spans { rec, m, z, l, centres })
+}
+
+impl Spans<'_> {
+    /// `(d, w)` of every span with the gap read `delay` [s] earlier than the accelerometer (the
+    /// gap at `t` is the reading at `t + delay`, linear between samples); the points that are not
+    /// finite left out.
+    fn points(&self, delay: f64) -> Vec<(f64, f64)> {
+        let (rec, n, l) = (self.rec, self.rec.len(), self.l);
+        let shift = delay / rec.dt;
+        let reading = |k: usize| {
+            let x = k as f64 + shift;
+            let (i, f) = (x.floor() as usize, x - x.floor());
+            rec.gap[i] * (1.0 - f) + rec.gap[(i + 1).min(n - 1)] * f
+        };
+        let pos = |k: usize| self.m.true_gap(reading(k)) + self.z[k];
+        self.centres
+            .iter()
+            .map(|&(k, w)| (pos(k + l) - 2.0 * pos(k) + pos(k - l), w))
             .filter(|(d, w)| d.is_finite() && w.is_finite())
-            .collect(),
-    )
+            .collect()
+    }
 }
 
 /// The half-span in samples.
@@ -284,17 +383,13 @@ mod tests {
     use crate::diagnose::model::PlantParams;
 
     /// A record of a magnet moving as a sum of sines under a track that moves too, its
-    /// accelerometer reading `k` times the magnet's exact acceleration, with noise on every
-    /// reading: the ratio comes out at `k` within a few standard errors (the gap alone, without
-    /// the track's displacement, would not give it).
-    #[test]
-    fn the_ratio_of_an_accelerometer_reading_more_than_the_motion_is_its_gain() {
-        let (dt, n, k) = (5e-4, 40_000, 1.07);
+    /// accelerometer reading `k` times the magnet's exact acceleration and its gap sensor the gap
+    /// of `delay` [s] earlier, with noise on every reading.
+    fn sines(k: f64, delay: f64) -> Record {
+        let (dt, n) = (5e-4, 40_000);
         let mut rng = crate::diagnose::rng::Rng::new(7);
         let motion = [(2e-4, 3.0), (1e-4, 7.5), (5e-5, 13.0)];
-        let (mut gap, mut z, mut a) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
-        for j in 0..n {
-            let t = j as f64 * dt;
+        let position = |t: f64| {
             let (mut zm, mut am) = (0.0, 0.0);
             for (amp, f) in motion {
                 let w = 2.0 * std::f64::consts::PI * f;
@@ -304,13 +399,20 @@ mod tests {
             // The track follows the magnet's force in part and moves on its own besides (the gap
             // is the magnet's position less the track's).
             let zt = 0.3 * zm + 3e-5 * (2.0 * std::f64::consts::PI * 11.0 * t).cos();
-            gap.push(5e-3 + zm - zt + 1e-6 * rng.normal());
+            (zm, am, zt)
+        };
+        let (mut gap, mut z, mut a) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        for j in 0..n {
+            let t = j as f64 * dt;
+            let (_, am, zt) = position(t);
+            let (zm_then, _, zt_then) = position(t - delay);
+            gap.push(5e-3 + zm_then - zt_then + 1e-6 * rng.normal());
             z.push(zt + 1e-6 * rng.normal());
             a.push(k * am + 0.02 * rng.normal());
         }
         let time: Vec<f64> = (0..n).map(|j| j as f64 * dt).collect();
         let zeros = vec![0.0; n];
-        let mut rec = Record {
+        Record {
             source: "sines".into(),
             dt,
             time,
@@ -323,7 +425,16 @@ mod tests {
             a_magnet: Some(a),
             z_track: Some(z),
             v_track: None,
-        };
+        }
+    }
+
+    /// The ratio of an accelerometer reading `k` times the motion comes out at `k` within a few
+    /// standard errors (the gap alone, without the track's displacement, would not give it).
+    #[test]
+    fn the_ratio_of_an_accelerometer_reading_more_than_the_motion_is_its_gain() {
+        let k = 1.07;
+        let mut rec = sines(k, 0.0);
+        let n = rec.len();
         let m = PlantParams::base("rig-fitted").unwrap().model().unwrap();
         let kin = kinematics(&rec, &m).expect("the channels are there");
         assert!((kin.gain - k).abs() < 4.0 * kin.se, "{kin:?}");
@@ -348,5 +459,30 @@ mod tests {
         // Without the track's displacement there is no comparison.
         rec.z_track = None;
         assert!(kinematics(&rec, &m).is_none());
+    }
+
+    /// A gap reading 0.8 ms late: the accelerometer predicts the curvature better at that delay
+    /// than without it on both parts (confirmed), and on a record without a delay a fitted 0.8 ms
+    /// is not confirmed; a shift too short to be told from the kinematics' own scatter is not
+    /// judged.
+    #[test]
+    fn a_delay_of_the_gap_reading_is_confirmed_by_the_kinematics_and_a_spurious_one_is_not() {
+        let m = PlantParams::base("rig-fitted").unwrap().model().unwrap();
+        let late = sines(1.0, 8e-4);
+        let n_fit = 28_000;
+        let at = |rec: &Record, d: f64| delay_shift(rec, &m, 0.0, d, n_fit).expect("both parts have points");
+        let k = at(&late, 8e-4);
+        assert!(k.confirms(), "{k:?}");
+        assert!(k.hold_after < 0.5 * k.hold_before && k.fit_after < 0.5 * k.fit_before, "{k:?}");
+        // The wrong delay (twice the true one, or half) predicts worse than the true one.
+        for d in [4e-4, 1.6e-3] {
+            let off = at(&late, d);
+            assert!(off.hold_after > k.hold_after && off.fit_after > k.fit_after, "{d}: {off:?} against {k:?}");
+        }
+        let on_time = sines(1.0, 0.0);
+        let k = at(&on_time, 8e-4);
+        assert!(!k.confirms(), "{k:?}");
+        assert!(k.hold_after > k.hold_before, "{k:?}");
+        assert!((at(&on_time, 0.0).hold_after / at(&on_time, 0.0).hold_before - 1.0).abs() < 1e-12);
     }
 }

@@ -245,6 +245,10 @@ pub struct Diagnosis {
     /// [`kinematics_first`] (the gain named first, [`KINEMATICS_VARIANT`]), and this is the
     /// first pass's.
     pub kinematic_gain: Option<kinematics::KinematicGain>,
+    /// Where the updated model's gap reading is delayed ([`kinematics::DELAY_CONFIRM_MIN`]
+    /// beyond the base model's): the kinematics at that delay against the base's
+    /// ([`kinematics::delay_shift`]; [`Between::delay_confirm`] names a delay they confirm).
+    pub delay_shift: Option<kinematics::DelayShift>,
     pub seconds: Vec<(&'static str, f64)>,
     /// Window predictions run (every pass), each `setup.len` samples: the work done.
     pub predictions: usize,
@@ -259,7 +263,7 @@ impl Diagnosis {
     }
     /// Whom the windows between counted for ([`Between`]).
     pub fn between(&self) -> Between<'_> {
-        Between { counts: self.between_counts(), base: &self.base, walk_scales: self.accel_walk_scales, rec: None }
+        Between { counts: self.between_counts(), base: &self.base, walk_scales: self.accel_walk_scales, rec: None, n_fit: 0 }
     }
     /// The updated model's prediction (the base model's where no effect is named).
     pub fn updated_pred(&self) -> &Prediction {
@@ -477,9 +481,11 @@ pub struct Between<'a> {
     pub base: &'a PlantParams,
     /// [`Data::accel_walk_scales`].
     pub walk_scales: bool,
-    /// The record, for the kinematics of an accelerometer gain ([`Between::kinematics_confirm`];
-    /// `None`: not judged).
+    /// The record, for the kinematics of an accelerometer gain ([`Between::kinematics_confirm`])
+    /// and of a delay of the gap reading ([`Between::delay_confirm`]; `None`: not judged) ...
     pub rec: Option<&'a Record>,
+    /// ... whose first `n_fit` samples are fitted.
+    pub n_fit: usize,
 }
 
 impl Between<'_> {
@@ -544,6 +550,33 @@ impl Between<'_> {
         let p = c.params.iter().find(|p| p.name == "accel_gain")?;
         let k = kinematics::kinematics(self.rec?, &c.fitted.model().ok()?)?;
         Some((p.value, k))
+    }
+
+    /// A delay of the gap reading that the kinematics confirm: the candidate fits the reading's
+    /// delay alone ([`candidates::READING_DELAY`]) and [`Between::confirms_delay`] its model. A
+    /// measurement the comparison did not use, where the shooting's evidence is weak (the delay
+    /// shows only while the gap moves; the shipped FL's flux loop runs between a slow logger's
+    /// samples).
+    pub fn delay_confirm(&self, c: &CandidateResult) -> bool {
+        matches!(c.params.as_slice(), [p] if candidates::READING_DELAY.contains(&p.name.as_str())) && self.confirms_delay(c)
+    }
+
+    /// Whether the kinematics confirm the delay of the gap reading of a candidate's model: at
+    /// least [`kinematics::DELAY_CONFIRM_MIN`] longer than the base model's, and the
+    /// accelerometer predicting the curvature of the magnet's measured position better at that
+    /// delay than at the base's, on the fitting part and on the held-out part
+    /// ([`kinematics::DelayShift::confirms`]). The revision keeps such a delay
+    /// ([`Search::revise`]: an amplifier lag of 0.41 ms swapped in for a confirmed 0.88 ms delay at
+    /// ΔBIC −119 on the outside 2 kHz record, whose hidden delay is 0.7 ms).
+    pub fn confirms_delay(&self, c: &CandidateResult) -> bool {
+        let Some(rec) = self.rec else { return false };
+        let reference = self.base.get("gap_sensor_delay");
+        c.fitted
+            .model()
+            .ok()
+            .filter(|m| m.sensor.delay >= reference + kinematics::DELAY_CONFIRM_MIN)
+            .and_then(|m| kinematics::delay_shift(rec, &m, reference, m.sensor.delay, self.n_fit))
+            .is_some_and(|k| k.confirms())
     }
 
     /// Where the windows between do not count for every candidate, those they count for
@@ -789,6 +822,8 @@ impl<'c> Search<'c, '_> {
             let group = |i: usize| swap_out[i];
             let ranked = fit_round_indexed(&chains, base, d, w, &screen_of, (round.bic, round.screen_bic), Some(&group), &pb);
             pb.finish_and_clear();
+            // A delay of the gap reading the kinematics confirm is kept.
+            let keep_delay = self.between.confirms_delay(&sel.last);
             let accepts = |r: &CandidateResult| {
                 let ok = if r.n_params < sel.last.n_params {
                     r.delta_bic < 0.0 && r.rho_holdout <= RHO_TIE * round.rho
@@ -799,6 +834,7 @@ impl<'c> Search<'c, '_> {
                     && r.error.is_none()
                     && ok
                     && !self.between.gain_kinematics(r).is_some_and(|g| self.between.kinematics_contradict(g))
+                    && (!keep_delay || self.between.confirms_delay(r))
             };
             // The best change: (what is taken out, the swap's chain or none, its fit).
             let changes = drops
@@ -867,8 +903,8 @@ fn qualifies(c: &CandidateResult, ref_rho: f64, between: Between) -> bool {
     // (last, where no other path qualifies the candidate; then whether they contradict it).
     let kin = std::cell::OnceCell::new();
     let kin = || *kin.get_or_init(|| between.gain_kinematics(c));
-    let kinematic =
-        || c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_NOT_WORSE * ref_rho && kin().is_some_and(|g| between.kinematics_confirm(g));
+    let not_worse = c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_NOT_WORSE * ref_rho;
+    let kinematic = || not_worse && (kin().is_some_and(|g| between.kinematics_confirm(g)) || between.delay_confirm(c));
     let within_noise = ref_rho <= RHO_NONE;
     c.refined
         && c.error.is_none()
@@ -1561,7 +1597,7 @@ pub fn decide(
             "none".into(),
             None,
             format!(
-                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, {white} no candidate is decisively better (ΔBIC < {DBIC_STRONG} and held out {RHO_SMALL_STEP} times the base's, or ΔBIC < {DBIC_MIN} and {RHO_STEP} times{between}, or an accelerometer gain the kinematics confirm with ΔBIC < {DBIC_MIN} and a held-out ρ at most {RHO_NOT_WORSE} times)"
+                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, {white} no candidate is decisively better (ΔBIC < {DBIC_STRONG} and held out {RHO_SMALL_STEP} times the base's, or ΔBIC < {DBIC_MIN} and {RHO_STEP} times{between}, or an accelerometer gain or a delay of the gap reading the kinematics confirm with ΔBIC < {DBIC_MIN} and a held-out ρ at most {RHO_NOT_WORSE} times)"
             ),
             None,
         );
@@ -1591,17 +1627,28 @@ pub fn decide(
         c.effect.to_string(),
         Some(chosen),
         format!(
-            "{} predicts the held-out part best: residuals at {:.2} times the noise (base {:.2}), NRMSE {:.4} (base {:.4}), ΔBIC = {:.0} on the fitting windows and {:.0} in whitened squares on the windows between them",
+            "{} predicts the held-out part best: residuals at {:.2} times the noise (base {:.2}), NRMSE {:.4} (base {:.4}), ΔBIC = {:.0} on the fitting windows and {:.0} in whitened squares on the windows between them{}",
             c.label(),
             c.rho_holdout,
             base_rho_hold,
             c.nrmse_holdout,
             base_nrmse,
             c.delta_bic,
-            c.delta_ss_between
+            c.delta_ss_between,
+            delay_confirmed_note(between, c)
         ),
         Some(chosen),
     )
+}
+
+/// Where a candidate is a delay of the gap reading the kinematics confirm
+/// ([`Between::delay_confirm`]), the reason says so.
+fn delay_confirmed_note(between: Between, c: &CandidateResult) -> &'static str {
+    if between.delay_confirm(c) {
+        "; the kinematics confirm the delay (the accelerometer predicts the curvature of the measured position better with the gap read that late, on the fitting and the held-out part)"
+    } else {
+        ""
+    }
 }
 
 /// Each channel's noise model from a prediction's residuals, window by window (see
@@ -2191,7 +2238,7 @@ fn diagnose_excluding(
     // low-passed at 500 Hz, where the voltage is smooth between the samples). The base model's
     // windows stay as they are (its gain is the noise model's).
     d.input_walk = walk_in_input.is_some_and(|f| f > 0.0) && base_fit.rho() <= RHO_UNEXPLAINED;
-    let between = Between { counts: between_counts(unlogged_flux), base, walk_scales: d.accel_walk_scales(), rec: Some(rec) };
+    let between = Between { counts: between_counts(unlogged_flux), base, walk_scales: d.accel_walk_scales(), rec: Some(rec), n_fit };
     let base_bic = bic(base_fit.ss.iter().sum(), base_fit.n_data, base_fit.n_states);
     let base_screen_bic = windows.screen_bic(&base_model, &d, 0);
     let base_hold_eval = windows.eval(&windows.hold, &base_model, &d);
@@ -2253,11 +2300,12 @@ fn diagnose_excluding(
             effect = effects[0].effect.to_string();
             let added = steps.iter().map(|s| {
                 format!(
-                    "adding {} to the model before it: ΔBIC = {:.0}, held-out {:.2} -> {:.2}",
+                    "adding {} to the model before it: ΔBIC = {:.0}, held-out {:.2} -> {:.2}{}",
                     s.chosen.label(),
                     s.chosen.delta_bic,
                     s.rho_before,
-                    s.chosen.rho_holdout
+                    s.chosen.rho_holdout,
+                    delay_confirmed_note(between, &s.chosen)
                 )
             });
             let revised = revisions
@@ -2285,6 +2333,11 @@ fn diagnose_excluding(
     } else {
         None
     };
+    let reference = base.get("gap_sensor_delay");
+    let delay_shift = model_of(&updated)
+        .ok()
+        .filter(|m| m.sensor.delay >= reference + kinematics::DELAY_CONFIRM_MIN)
+        .and_then(|m| kinematics::delay_shift(rec, &m, reference, m.sensor.delay, n_fit));
     let names = effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ");
 
     // 4. Update and show the gap shrink.
@@ -2352,6 +2405,7 @@ fn diagnose_excluding(
         localization,
         kinematics_updated,
         kinematic_gain,
+        delay_shift,
         seconds,
         predictions: d.predictions.load(std::sync::atomic::Ordering::Relaxed),
         options: opts.clone(),

@@ -79,6 +79,10 @@ pub struct Report<'a> {
     /// the gain (only where the shooting does not fit it).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kinematic_gain: Option<KinematicGainReport>,
+    /// Where the updated model's gap reading is delayed: the kinematics at that delay against
+    /// the base model's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kinematic_delay: Option<KinematicDelayReport>,
     pub method: Method,
     pub timing_s: BTreeMap<&'static str, f64>,
     /// Window predictions run (each `method` window long): the work, whatever the machine.
@@ -308,6 +312,20 @@ pub struct KinematicGainReport {
     pub names_accel_gain: bool,
     pub hold_z_at_least: f64,
     pub agree_se: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct KinematicDelayReport {
+    pub note: &'static str,
+    pub delay_s: f64,
+    pub reference_s: f64,
+    pub nrmse_fit_before: f64,
+    pub nrmse_fit_after: f64,
+    pub nrmse_holdout_before: f64,
+    pub nrmse_holdout_after: f64,
+    /// Both at most `shrink_at_most` times the reference's.
+    pub confirms: bool,
+    pub shrink_at_most: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -679,6 +697,17 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
             names_accel_gain: diag.kinematics_named(),
             hold_z_at_least: crate::diagnose::kinematics::HOLD_Z,
             agree_se: crate::diagnose::kinematics::AGREE_SE,
+        }),
+        kinematic_delay: diag.delay_shift.map(|k| KinematicDelayReport {
+            note: "the curvature of the magnet's measured position (gap read through the updated model's gap sensor, plus z_track) about its least squares line in the accelerometer's triangular sum (localization's kinematics, the spans overlapping), with the gap reading taken back by the updated model's delay and by the base model's: normalized RMS over the curvature's standard deviation, the fitting part about its own line and the held-out part about the fitting part's; a delay of the gap reading is named on this evidence (besides ΔBIC and a held-out rho no worse) where both parts are predicted better by shrink_at_most",
+            delay_s: k.delay,
+            reference_s: k.reference,
+            nrmse_fit_before: k.fit_before,
+            nrmse_fit_after: k.fit_after,
+            nrmse_holdout_before: k.hold_before,
+            nrmse_holdout_after: k.hold_after,
+            confirms: k.confirms(),
+            shrink_at_most: crate::diagnose::kinematics::DELAY_SHRINK,
         }),
         method: method(diag),
         timing_s: diag.seconds.iter().copied().collect(),

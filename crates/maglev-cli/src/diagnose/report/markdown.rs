@@ -79,6 +79,22 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             diag.nrmse_before, diag.nrmse_after, diag.nrmse_mean_before, diag.nrmse_mean_after, diag.base_rho_holdout, diag.rho_holdout_after()
         ));
     }
+    if let Some(k) = diag.delay_shift {
+        s.push_str(&format!(
+            "**The gap reading's delay, against the measured motion:** with the gap read {:.3} ms late (the updated model's delay; the base model's is {:.3} ms) the accelerometer predicts the curvature of the magnet's measured position (gap plus z_track, no model in it) at a normalized RMS of {:.4} on the fitting part (against {:.4}) and {:.4} on the held-out part with the fitting part's line (against {:.4}): {}.\n\n",
+            k.delay * 1e3,
+            k.reference * 1e3,
+            k.fit_after,
+            k.fit_before,
+            k.hold_after,
+            k.hold_before,
+            if k.confirms() {
+                format!("both at most {} times the base's, which confirms the delay (a delay of the reading moves the curvature against the accelerometer in time; no effect of the plant does)", crate::diagnose::kinematics::DELAY_SHRINK)
+            } else {
+                "the kinematics do not confirm it".to_string()
+            }
+        ));
+    }
     if let Some(k) = diag.kinematic_gain.filter(|_| diag.kinematics_named()) {
         s.push_str(&format!(
             "**The accelerometer's gain, from the measured motion:** the accelerometer against the curvature of the magnet's measured position (gap plus z_track over ±{:.0} ms, no model in it) reads **{:.4} ± {:.4}** on the fitting part, {:+.1} standard errors from the model's gain {:.4}, and {:.4} ± {:.4} on the held-out part; the fitting part's line predicts the held-out part's curvature from the accelerometer at a normalized RMS of **{:.4}**, against {:.4} with the model's gain. That is this effect's gap shrink. The shooting does not show it: where the model's flux is the Hall reading (held to it, or corrected towards it) the predicted acceleration carries the reading's noise and the gain is not fitted, and where the logger is slow a fitted gain attenuates a noisy input. The gain was therefore named first and the record diagnosed again with it: the base model of the comparison above and below is the base model with this gain, and the effects named after it are named against that.\n\n",
