@@ -1410,6 +1410,18 @@ fn a_delay_of_the_gap_reading_the_kinematics_confirm_is_named() {
     assert_eq!(none.effect, "none", "{}", none.reason);
 }
 
+/// An effect whose full prediction of the held-out part is worse than the base model's in the
+/// headline channel is not named (`diagnose::NRMSE_WORSE`), however its whitened residuals
+/// compare: the rig FL's effect-free log at 1 kHz without `F_track` (seed 803) had a second
+/// track mode of 200 kg at 13.1 Hz, undamped (both at their bounds), named at a held-out ρ of
+/// 0.97 (base 1.10) while the accelerometer's held-out NRMSE went from 0.835 to 1.137; it is
+/// `none`.
+#[test]
+fn an_effect_that_predicts_the_held_out_part_worse_is_not_named() {
+    let (_, dg) = synth_diagnosed(&rig_log("none", 803, synth::Controller::Fl, 1e3, None, &["F_track"]));
+    assert_eq!(dg.effect, "none", "{}", dg.reason);
+}
+
 /// Where the base model's Hall and current residuals walk in the prediction (a slow logger's
 /// sample of a voltage that is rough at the loop's rate: the rig's FL and slow PD with white
 /// sensor noise at 1 kHz), a candidate carries the accelerometer's walk at its own gain, and

@@ -742,6 +742,10 @@ impl<'c> Search<'c, '_> {
                 break;
             };
             predict_nrmse(&mut ranked, &[pick], d, self.n_fit, self.dom);
+            if predicts_worse(&ranked[pick], sel.last.nrmse_holdout) {
+                sel.stopped = ranked;
+                break;
+            }
             let chain = &chains[index[pick]];
             let r = ranked[pick].clone();
             sel.chosen = values_of(chain, &r.theta).into_iter().rev().collect();
@@ -1561,6 +1565,21 @@ fn candidate_nrmse(c: &mut CandidateResult, d: &Data, n_fit: usize, dom: Channel
     }
 }
 
+/// A candidate whose full prediction of the held-out part (its window states refined anew) in
+/// the headline channel is more than this factor worse than the model's before it is not named,
+/// however its whitened residuals compare: an effect the report would show widening the gap
+/// (an effect-free record of the rig FL at 1 kHz without `F_track` named a second track mode of
+/// 200 kg at 13.1 Hz, undamped, both at their bounds: held-out ρ 1.10 → 0.97, the accelerometer's
+/// held-out NRMSE 0.835 → 1.137; every right answer of the sweeps' 282 records within 1 % of
+/// its base's or below).
+pub const NRMSE_WORSE: f64 = 1.05;
+
+/// Whether a candidate predicts the held-out part worse than a model whose NRMSE in the
+/// headline channel is `before` ([`NRMSE_WORSE`]); not judged where either is not computed.
+fn predicts_worse(c: &CandidateResult, before: f64) -> bool {
+    c.nrmse_holdout > NRMSE_WORSE * before
+}
+
 /// The decision rule on the first round. Returns (answer, index of the chosen candidate,
 /// reason, index of the best qualified candidate even where it leaves the record
 /// unexplained: the forward selection starts from it).
@@ -1584,7 +1603,18 @@ pub fn decide(
     // 1.106 on the fitting part and 0.988 held out: ΔBIC −3003, held out 0.977).
     let within = base_rho_fit <= RHO_NONE && base_rho_hold <= RHO_NONE;
     let hold_within = base_rho_hold <= RHO_NONE;
-    let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], base_rho_hold, between)).collect();
+    let decisive: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], base_rho_hold, between)).collect();
+    let (qualified, worse): (Vec<usize>, Vec<usize>) = decisive.into_iter().partition(|&i| !predicts_worse(&ranked[i], base_nrmse));
+    // What the answer's reason adds where a decisive candidate predicted the held-out part worse.
+    let worse_note = worse.first().map_or(String::new(), |&i| {
+        format!(
+            "; {} was decisive on the whitened residuals (held out {:.3}) but predicts the held-out part worse in the headline channel (NRMSE {:.4}, base {:.4}: more than {NRMSE_WORSE} times)",
+            ranked[i].label(),
+            ranked[i].rho_holdout,
+            ranked[i].nrmse_holdout,
+            base_nrmse
+        )
+    });
     if within && qualified.is_empty() {
         let white = if base_white {
             "the residuals are white, and".to_string()
@@ -1597,7 +1627,7 @@ pub fn decide(
             "none".into(),
             None,
             format!(
-                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, {white} no candidate is decisively better (ΔBIC < {DBIC_STRONG} and held out {RHO_SMALL_STEP} times the base's, or ΔBIC < {DBIC_MIN} and {RHO_STEP} times{between}, or an accelerometer gain or a delay of the gap reading the kinematics confirm with ΔBIC < {DBIC_MIN} and a held-out ρ at most {RHO_NOT_WORSE} times)"
+                "the base model predicts the record within its noise: normalized RMS {base_rho_fit:.3} (fit) and {base_rho_hold:.3} (held out), at most {RHO_NONE}, {white} no candidate is decisively better (ΔBIC < {DBIC_STRONG} and held out {RHO_SMALL_STEP} times the base's, or ΔBIC < {DBIC_MIN} and {RHO_STEP} times{between}, or an accelerometer gain or a delay of the gap reading the kinematics confirm with ΔBIC < {DBIC_MIN} and a held-out ρ at most {RHO_NOT_WORSE} times){worse_note}"
             ),
             None,
         );
@@ -1608,7 +1638,7 @@ pub fn decide(
         } else {
             String::new()
         };
-        return ("unexplained".into(), None, format!("the base model misses the record (normalized RMS {base_rho_fit:.3} fit, {base_rho_hold:.3} held out) and no candidate improves the fit decisively (ΔBIC < {DBIC_MIN}) and the held-out part (by {:.0} %{strong})", 100.0 * (1.0 - RHO_STEP)), None);
+        return ("unexplained".into(), None, format!("the base model misses the record (normalized RMS {base_rho_fit:.3} fit, {base_rho_hold:.3} held out) and no candidate improves the fit decisively (ΔBIC < {DBIC_MIN}) and the held-out part (by {:.0} %{strong}){worse_note}", 100.0 * (1.0 - RHO_STEP)), None);
     };
     let c = &ranked[chosen];
     if c.rho_holdout > RHO_UNEXPLAINED {
