@@ -201,7 +201,7 @@ impl DelayShift {
 /// a delay is the few spans where the curvature changes fast (the set-point's steps), and the
 /// independent spans of [`kinematics`] (every `2 L`) catch each step at one place in a span —
 /// on the sweep's effect-free records a delay of 0.3 ms lowered one part's normalized RMS by
-/// up to 14 % there, and by at most 8 % with the overlapping spans.
+/// up to 14 % there, and by at most 8 % with the overlapping spans (10 % on 96 such records).
 pub const DELAY_STRIDE: usize = 8;
 
 /// [`DelayShift`] of the gap read through the model `m` (its bias and gain; its own delay
