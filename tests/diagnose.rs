@@ -1422,6 +1422,24 @@ fn an_effect_that_predicts_the_held_out_part_worse_is_not_named() {
     assert_eq!(dg.effect, "none", "{}", dg.reason);
 }
 
+/// Where the voltage between a slow logger's samples misfits every window alike (the windows
+/// between do not count), an effect that attenuates a noisy input is not added beside another
+/// one unless the kinematics confirm it (`Search::stacks_an_attenuator`): the rig FL's log at
+/// 1 kHz with 500 Hz noise and none of the track states and `F_track` (seed 968) was named an
+/// eddy current with an accelerometer gain of 0.896 beside it; it is the eddy current alone,
+/// within 10 %.
+#[test]
+fn an_attenuator_is_not_stacked_on_another_where_the_unlogged_voltage_misfits_every_window() {
+    let drop = ["z_track", "v_track", "F_track"];
+    let (s, dg) = synth_diagnosed(&rig_log("eddy_current", 968, synth::Controller::Fl, 1e3, Some(500.0), &drop));
+    assert!(!dg.between_counts(), "unlogged flux {:.1}: the windows between count", dg.unlogged_flux);
+    let named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
+    assert_eq!(named, ["eddy_current"], "{}", dg.reason);
+    let mut wrong = Vec::new();
+    params_within("eddy_current", &s.effect_params, &dg, 0.1, &mut wrong);
+    assert!(wrong.is_empty(), "{wrong:?}");
+}
+
 /// Where the base model's Hall and current residuals walk in the prediction (a slow logger's
 /// sample of a voltage that is rough at the loop's rate: the rig's FL and slow PD with white
 /// sensor noise at 1 kHz), a candidate carries the accelerometer's walk at its own gain, and

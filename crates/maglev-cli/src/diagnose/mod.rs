@@ -736,7 +736,9 @@ impl<'c> Search<'c, '_> {
             .into_iter()
             .unzip();
             pb.finish_and_clear();
-            let qualified: Vec<usize> = (0..ranked.len()).filter(|&i| qualifies(&ranked[i], round.rho, self.between)).collect();
+            let qualified: Vec<usize> = (0..ranked.len())
+                .filter(|&i| qualifies(&ranked[i], round.rho, self.between) && !self.stacks_an_attenuator(&ranked[i], &sel.chosen))
+                .collect();
             let Some(pick) = parsimonious(&ranked, &qualified) else {
                 sel.stopped = ranked;
                 break;
@@ -758,6 +760,22 @@ impl<'c> Search<'c, '_> {
             self.revise(&mut sel);
         }
         Some(sel)
+    }
+
+    /// Where the voltage between a slow logger's samples misfits every window alike (the windows
+    /// between do not count, [`between_counts`]), an effect that attenuates a noisy input
+    /// ([`candidates::INPUT_NOISE_ATTENUATORS`]) takes up part of that misfit in the held-out
+    /// windows too. Beside another one already chosen, what it gains there is that misfit's, and
+    /// it is not added unless the kinematics confirm it ([`Between::kinematics_confirm`]): under
+    /// the rig FL at 1 kHz without the track states an eddy current was named with an
+    /// accelerometer gain of 0.83 beside it (held-out ρ 0.95 → 0.91, ΔBIC −2705), and of 0.90 on
+    /// another record of the same firmware and logger.
+    fn stacks_an_attenuator(&self, c: &CandidateResult, chosen: &[(&Candidate, Vec<f64>)]) -> bool {
+        let attenuates = |e: &str| candidates::INPUT_NOISE_ATTENUATORS.contains(&e);
+        !self.between.counts
+            && attenuates(c.effect)
+            && chosen.iter().any(|(k, _)| attenuates(k.effect))
+            && !self.between.gain_kinematics(c).is_some_and(|g| self.between.kinematics_confirm(g))
     }
 
     /// The forward selection adds one effect at a time, and effects that stood in for a
@@ -845,7 +863,12 @@ impl<'c> Search<'c, '_> {
                 .into_iter()
                 .filter_map(|(o, r)| Some((o, None, r?)))
                 .chain(ranked.into_iter().map(|(s, r)| (swap_out[s], Some(s), r)));
-            let best = changes.filter(|(_, _, r)| accepts(r)).min_by(|a, b| nan_last(a.2.bic).total_cmp(&nan_last(b.2.bic)));
+            // A swap does not stack an attenuator on another one kept ([`Search::stacks_an_attenuator`]).
+            let stacks =
+                |o: usize, swap: Option<usize>, r: &CandidateResult| swap.is_some() && self.stacks_an_attenuator(r, &kept(&outs[o]));
+            let best = changes
+                .filter(|&(o, swap, ref r)| accepts(r) && !stacks(o, swap, r))
+                .min_by(|a, b| nan_last(a.2.bic).total_cmp(&nan_last(b.2.bic)));
             let Some((o, swap, mut r)) = best else { return };
             let out = &outs[o];
             let chain = match swap {
