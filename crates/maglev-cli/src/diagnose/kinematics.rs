@@ -150,16 +150,27 @@ pub fn kinematic_gain(rec: &Record, m: &Model, n_fit: usize) -> Option<Kinematic
     // The model's gain, with the intercept that fits the fitting part with it.
     let b0 = 1.0 / m.accel.gain;
     let c0 = kept(&fit_points, &fit_line.keep).map(|(d, w)| d - b0 * w).sum::<f64>() / fit_line.kept() as f64;
-    let held: Vec<(f64, f64)> = kept(&hold_points, &hold_line.keep).collect();
-    let mean = held.iter().map(|p| p.0).sum::<f64>() / held.len() as f64;
-    let rms = |f: &dyn Fn(f64, f64) -> f64| (held.iter().map(|&(d, w)| f(d, w).powi(2)).sum::<f64>() / held.len() as f64).sqrt();
-    let sd = rms(&|d, _| d - mean);
+    let (held, keep) = (&hold_points, &hold_line.keep);
+    let sd = kept_sd(held, keep);
     Some(KinematicGain {
         fit: fit_line.kinematics(m, rec, fit_points.len()),
         hold: hold_line.kinematics(m, rec, hold_points.len()),
-        nrmse_before: rms(&|d, w| d - c0 - b0 * w) / sd,
-        nrmse_after: rms(&|d, w| d - fit_line.c - fit_line.b * w) / sd,
+        nrmse_before: kept_rms(held, keep, (c0, b0)) / sd,
+        nrmse_after: kept_rms(held, keep, (fit_line.c, fit_line.b)) / sd,
     })
+}
+
+/// Standard deviation of the curvature over the kept points.
+fn kept_sd(p: &[(f64, f64)], keep: &[bool]) -> f64 {
+    let n = keep.iter().filter(|&&k| k).count() as f64;
+    let mean = kept(p, keep).map(|p| p.0).sum::<f64>() / n;
+    (kept(p, keep).map(|p| (p.0 - mean).powi(2)).sum::<f64>() / n).sqrt()
+}
+
+/// RMS of the kept points' curvature less the accelerometer's line `(c, b)`.
+fn kept_rms(p: &[(f64, f64)], keep: &[bool], (c, b): (f64, f64)) -> f64 {
+    let n = keep.iter().filter(|&&k| k).count() as f64;
+    (kept(p, keep).map(|(d, w)| (d - c - b * w).powi(2)).sum::<f64>() / n).sqrt()
 }
 
 /// A delay of the gap reading the kinematics confirm ([`DelayShift::confirms`]) brings the
@@ -215,25 +226,17 @@ pub fn delay_shift(rec: &Record, m: &Model, reference: f64, delay: f64, n_fit: u
     let (fit0, hold0) = (fit.points(reference), hold.points(reference));
     let keep_fit = robust_line(&fit0, KINEMATICS_MIN_POINTS)?.keep;
     let keep_hold = robust_line(&hold0, HOLD_MIN_POINTS)?.keep;
-    let sd = |p: &[(f64, f64)], keep: &[bool]| {
-        let n = keep.iter().filter(|&&k| k).count() as f64;
-        let mean = kept(p, keep).map(|p| p.0).sum::<f64>() / n;
-        (kept(p, keep).map(|p| (p.0 - mean).powi(2)).sum::<f64>() / n).sqrt()
-    };
-    let (sd_fit, sd_hold) = (sd(&fit0, &keep_fit), sd(&hold0, &keep_hold));
-    let nrmse = |at: f64| -> Option<(f64, f64)> {
-        let (fp, hp) = (fit.points(at), hold.points(at));
+    let (sd_fit, sd_hold) = (kept_sd(&fit0, &keep_fit), kept_sd(&hold0, &keep_hold));
+    // Both parts' normalized RMS about the fitting part's line, with the gap read at one delay.
+    let nrmse = |fp: &[(f64, f64)], hp: &[(f64, f64)]| -> Option<(f64, f64)> {
         if fp.len() != keep_fit.len() || hp.len() != keep_hold.len() {
             return None;
         }
-        let (c, b, _) = line(&fp, &keep_fit)?;
-        let rms = |p: &[(f64, f64)], keep: &[bool]| {
-            let n = keep.iter().filter(|&&k| k).count() as f64;
-            (kept(p, keep).map(|(d, w)| (d - c - b * w).powi(2)).sum::<f64>() / n).sqrt()
-        };
-        Some((rms(&fp, &keep_fit) / sd_fit, rms(&hp, &keep_hold) / sd_hold))
+        let (c, b, _) = line(fp, &keep_fit)?;
+        Some((kept_rms(fp, &keep_fit, (c, b)) / sd_fit, kept_rms(hp, &keep_hold, (c, b)) / sd_hold))
     };
-    let ((fit_before, hold_before), (fit_after, hold_after)) = (nrmse(reference)?, nrmse(delay)?);
+    let (fit_before, hold_before) = nrmse(&fit0, &hold0)?;
+    let (fit_after, hold_after) = nrmse(&fit.points(delay), &hold.points(delay))?;
     Some(DelayShift { reference, delay, fit_before, fit_after, hold_before, hold_after })
 }
 

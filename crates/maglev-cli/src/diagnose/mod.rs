@@ -139,6 +139,9 @@ pub struct CandidateResult {
     pub refined: bool,
     /// The screening's best starting point (the chain's values; empty where not screened).
     pub start: Vec<f64>,
+    /// The kinematics of its delay of the gap reading against the base model's, computed once
+    /// where asked ([`Between::confirms_delay`]: for the decision, the reason and the revision).
+    pub delay_shift: std::sync::OnceLock<Option<kinematics::DelayShift>>,
 }
 
 /// A candidate's name in tables and messages: the effect, and its variant when it has one.
@@ -571,11 +574,14 @@ impl Between<'_> {
     pub fn confirms_delay(&self, c: &CandidateResult) -> bool {
         let Some(rec) = self.rec else { return false };
         let reference = self.base.get("gap_sensor_delay");
-        c.fitted
-            .model()
-            .ok()
-            .filter(|m| m.sensor.delay >= reference + kinematics::DELAY_CONFIRM_MIN)
-            .and_then(|m| kinematics::delay_shift(rec, &m, reference, m.sensor.delay, self.n_fit))
+        c.delay_shift
+            .get_or_init(|| {
+                c.fitted
+                    .model()
+                    .ok()
+                    .filter(|m| m.sensor.delay >= reference + kinematics::DELAY_CONFIRM_MIN)
+                    .and_then(|m| kinematics::delay_shift(rec, &m, reference, m.sensor.delay, self.n_fit))
+            })
             .is_some_and(|k| k.confirms())
     }
 
@@ -1541,6 +1547,7 @@ fn finish_chain(
         seconds: 0.0,
         refined,
         start: Vec::new(),
+        delay_shift: std::sync::OnceLock::new(),
     };
     let unresolvable = c.params.iter().zip(&out.theta).find_map(|(p, &v)| match p.resolvable {
         Some((min, why)) if v < min => Some(format!("{} = {v:.4e} is below {min:.4e}: {why}", p.name)),
