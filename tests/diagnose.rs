@@ -561,9 +561,10 @@ fn a_logger_slower_than_a_fast_control_loop() {
 /// the logger's samples moves the flux by more than the Hall sensor resolves from one sample to
 /// the next (a correction's gain would be 1), so the Hall reading is taken as the model's flux
 /// (`Data::hold_flux`). The effects that the record can still show are named with their
-/// values; an effect between the voltage and the flux (a coil resistance) cannot be seen, is
-/// not fitted, and the report says so; the effect-free records are `none` (all were
-/// `unexplained` before, the base model at 12–38 times the noise).
+/// values; an effect between the voltage and the flux (a coil resistance) cannot be seen by the
+/// shooting, is not fitted there, and the report says so — the coil's resistance is named by
+/// the averaged coil equation instead (`coil_average`); the effect-free records are `none`
+/// (all were `unexplained` before, the base model at 12–38 times the noise).
 #[test]
 fn a_flux_loop_faster_than_the_logger_holds_the_flux() {
     let cases: [(&str, u64, f64); 12] = [
@@ -609,14 +610,22 @@ fn a_flux_loop_faster_than_the_logger_holds_the_flux() {
             Some(k) if k.z().abs() < 4.0 && (k.gain - 1.0).abs() < 0.03 => {}
             k => wrong.push(format!("{what}: kinematics {k:?}")),
         }
-        // Not fitted where the flux is held: the record cannot show it.
+        // Not fitted where the flux is held: the shooting cannot show it. The coil's resistance
+        // is named by the averaged coil equation instead (eq 3 over 100 ms spans).
         let hidden = diagnose::candidates::VOLTAGE_TO_FLUX.contains(&effect);
         if hidden {
             if dg.candidates.iter().any(|c| c.effect == effect) {
                 wrong.push(format!("{what}: {effect} was fitted"));
             }
-            if dg.effect != "none" {
-                wrong.push(format!("{what}: {} named for an effect the record cannot show", dg.effect));
+            let expected = if effect == "coil_resistance" { effect } else { "none" };
+            if dg.effect != expected {
+                wrong.push(format!("{what}: {} named, {expected} expected", dg.effect));
+            }
+            if effect == "coil_resistance" {
+                if !dg.coil_average_named() {
+                    wrong.push(format!("{what}: not named by the averaged coil equation"));
+                }
+                params_within(&what, &s.effect_params, dg, 0.03, &mut wrong);
             }
             continue;
         }
@@ -1649,4 +1658,68 @@ fn an_accelerometer_gain_the_kinematics_confirm_is_named_where_the_fit_alone_is_
     let (_, none) = synth_diagnosed(&rig_log("none", 41, Fl, 1e3, Some(500.0), &[]));
     assert_eq!(none.effect, "none", "{}", none.reason);
     assert!(none.kinematics_point_to_accel_gain().is_none(), "{:?}", none.kinematics_updated);
+}
+
+/// The averaged coil equation (`diagnose::coil_average`: eq 3 over 100 ms spans, the mean
+/// voltage less the flux's change through the coil against the mean current). Under the shipped
+/// FL logged below 10 kHz the flux loop runs between the logger's samples: at 5 kHz with
+/// coloured noise the flux is corrected towards the Hall reading and the shooting's evidence of a
+/// coil resistance is weak (ΔBIC −110 and −625 on these records, `none` before), at 2.5 kHz it
+/// is held to the reading and the shooting does not fit the resistance at all. The averaged
+/// equation names it on both parts of each record (16–30 standard errors from the base's at 5 kHz)
+/// and the value is within 2 %; the effect-free records stay `none`, the equation within 3
+/// standard errors of the base's resistance on both parts.
+#[test]
+fn the_averaged_coil_equation_names_a_coil_resistance_the_shooting_cannot() {
+    use synth::Controller::FlShipped;
+    let rig = ["z_track", "v_track", "F_track"];
+    // (effect, seed, rate, noise corner, the rig's log: without the track states and F_track)
+    let cases: [(&str, u64, f64, Option<f64>, bool); 5] = [
+        ("coil_resistance", 1221, 5e3, Some(300.0), false),
+        ("coil_resistance", 1223, 5e3, Some(500.0), false),
+        ("coil_resistance", 1216, 2.5e3, Some(300.0), true),
+        ("none", 1243, 5e3, None, true),
+        // An accelerometer gain fitted at its bound of 0.5 (the flux corrected at gain 0.67) is
+        // not named (`CandidateResult::at_bound`): it was, at ΔBIC −1273.
+        ("none", 1246, 5e3, Some(500.0), true),
+    ];
+    let out: Vec<_> = cases
+        .par_iter()
+        .map(|&(e, seed, rate, corner, log)| synth_diagnosed(&rig_log(e, seed, FlShipped, rate, corner, if log { &rig[..] } else { &[] })))
+        .collect();
+    let mut wrong = Vec::new();
+    for (&(effect, seed, rate, corner, _), (s, dg)) in cases.iter().zip(&out) {
+        let what = format!("{effect} seed {seed} {rate} Hz, noise corner {corner:?}");
+        let c = dg.coil_average.unwrap_or_else(|| panic!("{what}: no averaged coil equation"));
+        println!("{what}: {} ({}); truth {:?}; held {}; coil {c:?}", dg.effect, dg.reason, s.effect_params, dg.flux_held);
+        if dg.effect != effect {
+            wrong.push(format!("{what}: {} named", dg.effect));
+        }
+        if effect == "none" {
+            if c.fit.z().abs() > 3.0 || c.hold.z().abs() > 3.0 {
+                wrong.push(format!("{what}: the averaged coil equation {c:?}"));
+            }
+            if seed == 1246 && !dg.candidates.iter().any(|c| c.effect == "accel_gain" && c.at_bound.is_some()) {
+                wrong.push(format!("{what}: the accelerometer gain is not at its bound"));
+            }
+            continue;
+        }
+        if !dg.coil_average_named() || dg.effects.len() != 1 {
+            wrong.push(format!("{what}: {} named, not the coil's resistance from the averaged equation alone", dg.effects_label()));
+        }
+        if c.nrmse_after >= c.nrmse_before {
+            wrong.push(format!("{what}: the held-out balance is not predicted better ({c:?})"));
+        }
+        params_within(&what, &s.effect_params, dg, 0.02, &mut wrong);
+        // The record's resistance is written to the updated model (and so to the FMU).
+        let r = dg.updated.get("R");
+        values_within(
+            &what,
+            &s.effect_params,
+            [diagnose::candidates::Value { name: "R".into(), value: r, se: 0.0, unit: "Ohm".into() }].iter(),
+            0.02,
+            &mut wrong,
+        );
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }

@@ -123,6 +123,26 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             }
         );
     }
+    if let Some(c) = &diag.coil_average {
+        println!(
+            "coil voltage averaged over {:.0} ms spans against the mean current, fitting / held-out part: R = {:.4} ± {:.4} / {:.4} ± {:.4} Ohm (model {:.4}); held-out balance NRMSE {:.4} -> {:.4}: {}",
+            crate::diagnose::coil_average::COIL_SPAN * 1e3,
+            c.fit.r,
+            c.fit.se,
+            c.hold.r,
+            c.hold.se,
+            c.fit.model,
+            c.nrmse_before,
+            c.nrmse_after,
+            if diag.coil_average_named() {
+                "names the coil's resistance"
+            } else if c.names() {
+                "decisive, not named (the answer is unexplained)"
+            } else {
+                "not decisive"
+            }
+        );
+    }
     println!(
         "{:<32} {:>9} {:>10} {:>10} {:>8} {:>10} {:>10} {:>7}  (screened: rho and dBIC on every third window; between: whitened squares between the fitting windows)",
         "candidate", "rho hold", "dBIC", "between", "rho fit", "NRMSE", "mean NRMSE", "time"

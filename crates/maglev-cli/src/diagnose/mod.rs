@@ -21,6 +21,7 @@
 //! 4. **Update**: the base parameters with the effect switched on and its fitted values.
 
 pub mod candidates;
+pub mod coil_average;
 pub mod error;
 pub mod kinematics;
 pub mod lm;
@@ -142,6 +143,9 @@ pub struct CandidateResult {
     /// The kinematics of its delay of the gap reading against the base model's, computed once
     /// where asked ([`Between::confirms_delay`]: for the decision, the reason and the revision).
     pub delay_shift: std::sync::OnceLock<Option<kinematics::DelayShift>>,
+    /// An attenuator of a noisy input ([`candidates::INPUT_NOISE_ATTENUATORS`]) fitted at a
+    /// bound of its range: which parameter, in words (it is not named: [`qualifies`]).
+    pub at_bound: Option<String>,
 }
 
 /// A candidate's name in tables and messages: the effect, and its variant when it has one.
@@ -165,6 +169,9 @@ impl CandidateResult {
 /// The variant of an accelerometer gain named by the kinematics
 /// ([`kinematics::KinematicGain::names`]) rather than by the shooting.
 pub const KINEMATICS_VARIANT: &str = "kinematics";
+/// The variant of a coil resistance named by the averaged coil equation
+/// ([`coil_average::CoilAverage::names`]) rather than by the shooting.
+pub const COIL_AVERAGE_VARIANT: &str = "averaged coil equation";
 
 /// The result of a diagnosis.
 pub struct Diagnosis {
@@ -252,6 +259,13 @@ pub struct Diagnosis {
     /// beyond the base model's): the kinematics at that delay against the base's
     /// ([`kinematics::delay_shift`]; [`Between::delay_confirm`] names a delay they confirm).
     pub delay_shift: Option<kinematics::DelayShift>,
+    /// The averaged coil equation with the model chosen ([`coil_average::coil_average`]; `None`
+    /// with too few spans); where it names the resistance
+    /// ([`coil_average::CoilAverage::names`]) and the answer does not, so does the answer
+    /// ([`coil_average_named`], [`COIL_AVERAGE_VARIANT`]): where the flux is held to the Hall
+    /// reading the shooting does not fit the resistance, and where it is corrected towards it
+    /// (the shipped FL at 5 kHz with coloured noise) its evidence is weak.
+    pub coil_average: Option<coil_average::CoilAverage>,
     pub seconds: Vec<(&'static str, f64)>,
     /// Window predictions run (every pass), each `setup.len` samples: the work done.
     pub predictions: usize,
@@ -299,6 +313,11 @@ impl Diagnosis {
     /// ([`kinematics::KinematicGain::nrmse_after`]), not the shooting's.
     pub fn only_kinematics_named(&self) -> bool {
         self.kinematics_named() && self.effects.len() == 1
+    }
+    /// Whether the averaged coil equation named the coil's resistance
+    /// ([`Diagnosis::coil_average`]).
+    pub fn coil_average_named(&self) -> bool {
+        self.effects.iter().any(|e| e.variant == COIL_AVERAGE_VARIANT)
     }
     /// The channels that carried the decision: those whose held-out NRMSE the updated model
     /// lowers by more than 10 %, with the factor (before / after), largest first; empty when
@@ -927,6 +946,13 @@ impl<'c> Search<'c, '_> {
 /// sensor delay shows only while the gap moves, and the held-out part's set-point steps are
 /// small. The same rule for the first effect and for every further one of the forward
 /// selection.
+///
+/// An attenuator of a noisy input fitted at a bound of its range ([`CandidateResult::at_bound`])
+/// is not named: the fit takes up the input's noise (errors in variables) as far as the range
+/// lets it (an accelerometer gain of 0.5 under the shipped FL at 5 kHz with 500 Hz noise
+/// without the track states, the flux corrected at gain 0.67–0.69, on an effect-free record at
+/// ΔBIC −1273 and beside a coil resistance; every accelerometer gain the sweeps named rightly
+/// was 0.74–1.16).
 fn qualifies(c: &CandidateResult, ref_rho: f64, between: Between) -> bool {
     let above = c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_STEP * ref_rho;
     let strong = c.delta_bic < DBIC_STRONG && c.rho_holdout < RHO_SMALL_STEP * ref_rho;
@@ -942,6 +968,7 @@ fn qualifies(c: &CandidateResult, ref_rho: f64, between: Between) -> bool {
     c.refined
         && c.error.is_none()
         && c.rho_holdout.is_finite()
+        && c.at_bound.is_none()
         && if within_noise { above || strong || between_path || kinematic() } else { above || kinematic() }
         && !kin().is_some_and(|g| between.kinematics_contradict(g))
 }
@@ -1548,7 +1575,14 @@ fn finish_chain(
         refined,
         start: Vec::new(),
         delay_shift: std::sync::OnceLock::new(),
+        at_bound: None,
     };
+    if candidates::INPUT_NOISE_ATTENUATORS.contains(&c.effect) {
+        out.at_bound = c.params.iter().zip(&out.theta).find_map(|(p, &v)| {
+            let tol = BOUND_TOL * (p.hi - p.lo);
+            (v <= p.lo + tol || v >= p.hi - tol).then(|| format!("{} = {v:.4} at the bound of its range [{}, {}]", p.name, p.lo, p.hi))
+        });
+    }
     let unresolvable = c.params.iter().zip(&out.theta).find_map(|(p, &v)| match p.resolvable {
         Some((min, why)) if v < min => Some(format!("{} = {v:.4e} is below {min:.4e}: {why}", p.name)),
         _ => None,
@@ -1606,6 +1640,11 @@ pub const NRMSE_WORSE: f64 = 1.05;
 
 /// Whether a candidate predicts the held-out part worse than a model whose NRMSE in the
 /// headline channel is `before` ([`NRMSE_WORSE`]); not judged where either is not computed.
+/// A parameter within this fraction of its range from a bound is at the bound
+/// ([`CandidateResult::at_bound`]; the fit holds a parameter the gradient pushes outwards at
+/// the bound itself).
+pub const BOUND_TOL: f64 = 1e-6;
+
 fn predicts_worse(c: &CandidateResult, before: f64) -> bool {
     c.nrmse_holdout > NRMSE_WORSE * before
 }
@@ -1645,6 +1684,14 @@ pub fn decide(
             base_nrmse
         )
     });
+    // ... and where the best candidate by the held-out part is an attenuator at its bound.
+    let bound_note = ranked.iter().find(|c| usable(c)).and_then(|c| Some((c, c.at_bound.as_ref()?))).map_or(String::new(), |(c, why)| {
+        format!(
+            "; {} fitted {why} is not named (an attenuator of a noisy input at its bound: the fit takes up the input's noise)",
+            c.label()
+        )
+    });
+    let worse_note = worse_note + &bound_note;
     if within && qualified.is_empty() {
         let white = if base_white {
             "the residuals are white, and".to_string()
@@ -1943,7 +1990,41 @@ fn unlogged_walk(m: &Model, d: &Data) -> f64 {
 pub fn diagnose(rec: &Record, base: &PlantParams, opts: &Options) -> Result<Diagnosis, DiagnoseError> {
     fits_in_memory(rec, available_memory())?;
     let first = diagnose_with(rec, base, opts, false)?;
-    Ok(kinematics_first(rec, base, opts, first))
+    Ok(coil_average_named(kinematics_first(rec, base, opts, first)))
+}
+
+/// Where the averaged coil equation names the coil's resistance
+/// ([`coil_average::CoilAverage::names`]) and the answer does not, the updated model takes the
+/// fitting part's value and the effects end with it ([`COIL_AVERAGE_VARIANT`]); the shooting's
+/// comparison is that of the answer before it. Where the flux is held to the Hall reading the
+/// resistance enters none of the shooting's predictions (it is not fitted there); where the
+/// flux is corrected towards the reading it does, weakly (the shipped FL at 5 kHz with 300 or
+/// 500 Hz noise: a resistance 10–20 % off at ΔBIC −110 to −625, the held-out ρ within 2 %,
+/// while the averaged equation read it 16–30 standard errors from the base's on both parts).
+/// Not where the answer is `unexplained`: what the shooting misses is not the resistance.
+fn coil_average_named(mut dg: Diagnosis) -> Diagnosis {
+    let Some(c) = dg.coil_average.filter(|c| c.names()) else { return dg };
+    if dg.effect == "unexplained" || dg.effects.iter().any(|e| e.effect == "coil_resistance") || dg.updated.set("R", c.fit.r).is_err() {
+        return dg;
+    }
+    let why = format!(
+        "the coil's voltage averaged over {:.0} ms spans against the mean current (eq 3) reads {}: the coil's resistance, named from the averaged coil equation ({})",
+        coil_average::COIL_SPAN * 1e3,
+        c.reading(),
+        if dg.flux_held { "the flux is held to the Hall reading, and the shooting does not fit it" } else { "the shooting's evidence did not name it" }
+    );
+    dg.reason = if dg.effects.is_empty() {
+        dg.effect = "coil_resistance".into();
+        format!("{why}; besides it, {}", dg.reason)
+    } else {
+        format!("{}; and {why}", dg.reason)
+    };
+    dg.effects.push(Selected::of(
+        "coil_resistance",
+        COIL_AVERAGE_VARIANT,
+        &[Value { name: "R".into(), value: c.fit.r, se: c.fit.se, unit: "Ohm".into() }],
+    ));
+    dg
 }
 
 /// [`diagnose`] against `base` without [`kinematics_first`] (`gain_measured`: the base model's
@@ -2398,6 +2479,7 @@ fn diagnose_excluding(
         .ok()
         .filter(|m| m.sensor.delay >= reference + kinematics::DELAY_CONFIRM_MIN)
         .and_then(|m| kinematics::delay_shift(rec, &m, reference, m.sensor.delay, n_fit));
+    let coil_average = model_of(&updated).ok().and_then(|m| coil_average::coil_average(rec, &m, n_fit));
     let names = effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ");
 
     // 4. Update and show the gap shrink.
@@ -2466,6 +2548,7 @@ fn diagnose_excluding(
         kinematics_updated,
         kinematic_gain,
         delay_shift,
+        coil_average,
         seconds,
         predictions: d.predictions.load(std::sync::atomic::Ordering::Relaxed),
         options: opts.clone(),

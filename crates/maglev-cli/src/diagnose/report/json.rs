@@ -83,6 +83,10 @@ pub struct Report<'a> {
     /// the base model's.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kinematic_delay: Option<KinematicDelayReport>,
+    /// Where the flux is held to the Hall reading: the averaged coil equation (eq 3 over long
+    /// spans) on the fitting and held-out parts with the model chosen.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub coil_average: Option<CoilAverageReport>,
     pub method: Method,
     pub timing_s: BTreeMap<&'static str, f64>,
     /// Window predictions run (each `method` window long): the work, whatever the machine.
@@ -326,6 +330,35 @@ pub struct KinematicDelayReport {
     /// Both at most `shrink_at_most` times the reference's.
     pub confirms: bool,
     pub shrink_at_most: f64,
+}
+
+/// The resistance the averaged coil equation reads on one part of the record.
+#[derive(Debug, Serialize)]
+pub struct ResistanceReport {
+    pub r_ohm: f64,
+    pub se_ohm: f64,
+    /// The model's resistance, and how many standard errors `r_ohm` is from it.
+    pub model_ohm: f64,
+    pub z: f64,
+    pub spans: usize,
+}
+
+#[derive(Debug, Serialize)]
+pub struct CoilAverageReport {
+    pub note: &'static str,
+    pub span_s: f64,
+    pub fit: ResistanceReport,
+    pub holdout: ResistanceReport,
+    pub nrmse_holdout_before: f64,
+    pub nrmse_holdout_after: f64,
+    pub z_at_least: f64,
+    pub agree_se: f64,
+    /// Whether the answer names the coil's resistance from it.
+    pub names_coil_resistance: bool,
+}
+
+fn resistance_report(r: crate::diagnose::coil_average::Resistance) -> ResistanceReport {
+    ResistanceReport { r_ohm: r.r, se_ohm: r.se, model_ohm: r.model, z: r.z(), spans: r.spans }
 }
 
 #[derive(Debug, Serialize)]
@@ -708,6 +741,17 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
             nrmse_holdout_after: k.hold_after,
             confirms: k.confirms(),
             shrink_at_most: crate::diagnose::kinematics::DELAY_SHRINK,
+        }),
+        coil_average: diag.coil_average.map(|c| CoilAverageReport {
+            note: "eq (3) averaged over spans of span_s, u_mean - N S (B_end - B_start) / T = R i_mean (the Hall reading through the model's Hall sensor; i the terminal current), its least squares R through the origin on the fitting part and on the held-out part, standard errors from the spans' scatter; the coil's resistance is named from it where both parts are at least z_at_least standard errors from the model's on the same side, within agree_se of each other, and the fitting part's R predicts the held-out spans' balance better (normalized RMS over its standard deviation: the resistance's gap shrink); computed only where the flux is held to the Hall reading, where the shooting does not fit the resistance",
+            span_s: crate::diagnose::coil_average::COIL_SPAN,
+            fit: resistance_report(c.fit),
+            holdout: resistance_report(c.hold),
+            nrmse_holdout_before: c.nrmse_before,
+            nrmse_holdout_after: c.nrmse_after,
+            z_at_least: crate::diagnose::coil_average::COIL_Z,
+            agree_se: crate::diagnose::coil_average::COIL_AGREE_SE,
+            names_coil_resistance: diag.coil_average_named(),
         }),
         method: method(diag),
         timing_s: diag.seconds.iter().copied().collect(),

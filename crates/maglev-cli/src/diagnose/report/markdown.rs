@@ -68,6 +68,11 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             "{part} the base model's NRMSE of `{ch}`, the channel where it disagrees most, is **{:.4}**; averaged over all channels {:.4}; the residuals are {:.2} times the noise. No effect is named, so the updated model is the base model.\n\n",
             diag.nrmse_before, diag.nrmse_mean_before, diag.base_rho_holdout,
         ));
+    } else if diag.coil_average_named() && diag.effects.len() == 1 {
+        s.push_str(&format!(
+            "{part} the base model's NRMSE of `{ch}`, the channel where it disagrees most, is **{:.4}**; averaged over all channels {:.4}; the residuals are {:.2} times the noise. The coil's resistance named below is named from the averaged coil equation, not from these predictions; its gap shrink is that equation's (below).\n\n",
+            diag.nrmse_before, diag.nrmse_mean_before, diag.base_rho_holdout,
+        ));
     } else if diag.only_kinematics_named() {
         s.push_str(&format!(
             "{part} the base model with the accelerometer's gain below has an NRMSE of `{ch}`, the channel where it disagrees most, of **{:.4}**; averaged over all channels {:.4}; the residuals are {:.2} times the noise. No other effect is named, so the updated model is that model.\n\n",
@@ -92,6 +97,20 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
                 format!("both at most {} times the base's, which confirms the delay (a delay of the reading moves the curvature against the accelerometer in time; no effect of the plant does)", crate::diagnose::kinematics::DELAY_SHRINK)
             } else {
                 "the kinematics do not confirm it".to_string()
+            }
+        ));
+    }
+    if let Some(c) = diag.coil_average.filter(|c| c.names()) {
+        s.push_str(&format!(
+            "**The coil's resistance, from the averaged coil equation:** eq (3) averaged over {:.0} ms spans (the mean voltage less the flux's change through the coil, against the mean current; no force law, gap or track in it) reads {}. {}\n\n",
+            crate::diagnose::coil_average::COIL_SPAN * 1e3,
+            c.reading(),
+            if diag.coil_average_named() && diag.flux_held {
+                "That is this effect's gap shrink. The shooting does not show it: the flux loop runs between the logger's samples, the model's flux is held to the Hall reading, and the resistance enters no prediction."
+            } else if diag.coil_average_named() {
+                "That is this effect's gap shrink; the shooting's evidence alone did not name it (the comparison above is the model's before it)."
+            } else {
+                "It is not named: the answer is `unexplained`, and what the shooting misses is not the resistance."
             }
         ));
     }
@@ -181,13 +200,18 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
     }
     if diag.flux_held {
         s.push_str(&format!(
-            "The logger is slower than the control loop, and the voltage between its samples moves the flux by more than the Hall sensor resolves from one sample to the next (a correction's gain would be above {}): a flux loop running faster than the logger sets the flux. The Hall reading was therefore taken as the model's flux at every sample (linear between samples, the coil voltage the one that drives it), an input like the voltage, and the Hall channel was not compared. **What this record cannot show:** the effects between the voltage and the flux ({}), and those a noisy flux input biases ({}); they were not fitted by the shooting, and `none` means none of the others. {}\n\n",
+            "The logger is slower than the control loop, and the voltage between its samples moves the flux by more than the Hall sensor resolves from one sample to the next (a correction's gain would be above {}): a flux loop running faster than the logger sets the flux. The Hall reading was therefore taken as the model's flux at every sample (linear between samples, the coil voltage the one that drives it), an input like the voltage, and the Hall channel was not compared. **What this record cannot show:** the effects between the voltage and the flux ({}), and those a noisy flux input biases ({}); they were not fitted by the shooting, and `none` means none of the others. {}{}\n\n",
             super::super::FLUX_GAIN_MAX,
             super::super::candidates::VOLTAGE_TO_FLUX.join(", "),
             super::super::candidates::INPUT_NOISE_ATTENUATORS.join(", "),
             match diag.kinematic_gain {
                 Some(_) if diag.kinematics_named() => "The accelerometer's gain is named by the kinematics instead (above).",
                 Some(_) => "The accelerometer's gain was looked for by the kinematics instead (the accelerometer against the measured motion on the fitting and held-out parts), which did not name it.",
+                None => "",
+            },
+            match diag.coil_average {
+                Some(_) if diag.coil_average_named() => " The coil's resistance is named by the averaged coil equation instead (above).",
+                Some(_) => " The coil's resistance was looked for by the averaged coil equation instead (eq 3 over 100 ms spans on the fitting and held-out parts), which did not name it.",
                 None => "",
             }
         ));
