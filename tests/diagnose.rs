@@ -1065,7 +1065,8 @@ fn updated_fmu_carries_the_fitted_parameters() {
 /// 10 kHz, longer at a slower logger (8 s × √(10 kHz / rate): 25 s at 1 kHz). Left out of the
 /// draw are the combinations docs/diagnosis.md lists as limits: the shipped FL below 10 kHz
 /// (its flux held to the Hall reading) with an effect such a record cannot show (the
-/// accelerometer's gain only without `z_track`: the kinematics name it), a track effect without the track states below 10 kHz, an accelerometer effect without the
+/// accelerometer's gain only without `z_track`: the kinematics name it; not the coil's
+/// resistance: the averaged coil equation names it), a track effect without the track states below 10 kHz, an accelerometer effect without the
 /// accelerometer. Asserted: every condition drawn at least once, no effect-free
 /// record named, the median held-out NRMSE after / before at most 1/3, and the records with
 /// effects answered with exactly the effects hidden (both where two are) in at least
@@ -1107,10 +1108,11 @@ fn acceptance_matrix_over_random_rig_conditions() {
             let track = effect.contains("track_flexibility");
             let accel = effect.contains("accel_");
             // What a record whose flux is held to the Hall reading cannot show (the accelerometer's
-            // gain the kinematics name where the track's displacement is logged).
+            // gain the kinematics name where the track's displacement is logged, the coil's
+            // resistance the averaged coil equation names).
             let unseen_held = |drop: &[&str]| {
                 effect.split('+').any(|e| {
-                    diagnose::candidates::VOLTAGE_TO_FLUX.contains(&e)
+                    (diagnose::candidates::VOLTAGE_TO_FLUX.contains(&e) && e != "coil_resistance")
                         || (diagnose::candidates::INPUT_NOISE_ATTENUATORS.contains(&e) && (e != "accel_gain" || drop.contains(&"z_track")))
                 })
             };
@@ -1204,9 +1206,12 @@ fn acceptance_matrix_over_random_rig_conditions() {
         with += 1;
         if ok {
             right += 1;
-            // A gain only the kinematics named: its gap shrink is the held-out curvature's (report.md).
-            ratios.push(match dg.kinematic_gain {
-                Some(k) if dg.only_kinematics_named() => k.nrmse_after / k.nrmse_before,
+            // A gain only the kinematics named: its gap shrink is the held-out curvature's; a
+            // resistance only the averaged coil equation named: the held-out spans' balance's
+            // (report.md).
+            ratios.push(match (dg.kinematic_gain, dg.coil_average) {
+                (Some(k), _) if dg.only_kinematics_named() => k.nrmse_after / k.nrmse_before,
+                (_, Some(c)) if dg.coil_average_named() && dg.effects.len() == 1 => c.nrmse_after / c.nrmse_before,
                 _ => dg.nrmse_after / dg.nrmse_before,
             });
         } else {
