@@ -1037,32 +1037,6 @@ fn prior_len(e: &shoot::Eval, per_window: usize) -> usize {
     e.vector.len() / nw - per_window
 }
 
-/// Combine two predictions over adjacent ranges into one over the whole record.
-fn join(a: Prediction, b: Prediction) -> Prediction {
-    let mut y = a.y;
-    for c in 0..6 {
-        for (k, v) in b.y[c].iter().enumerate() {
-            if v.is_finite() {
-                y[c][k] = *v;
-            }
-        }
-    }
-    let mut starts = a.starts;
-    starts.extend(b.starts);
-    let mut fits = a.fits;
-    fits.extend(b.fits);
-    let mut e = a.eval;
-    e.vector.extend(b.eval.vector);
-    for c in 0..6 {
-        e.ss[c] += b.eval.ss[c];
-        e.count[c] += b.eval.count[c];
-    }
-    e.window_rho.extend(b.eval.window_rho);
-    e.n_data += b.eval.n_data;
-    e.n_states += b.eval.n_states;
-    Prediction { y, starts, fits, eval: e, accel_gain: a.accel_gain }
-}
-
 fn model_of(p: &PlantParams) -> Result<Model, ParamError> {
     p.model()
 }
@@ -2363,10 +2337,7 @@ fn diagnose_excluding(
     }
     // The base model's prediction, and the fitting and held-out windows refined with it (the
     // prediction's windows where they are the same).
-    let mut base_pred = join(
-        shoot::predict_from(&base_model, &d, 0, n_fit, &setup, &first),
-        shoot::predict_from(&base_model, &d, n_fit, n, &setup, &first),
-    );
+    let mut base_pred = shoot::predict_parts(&base_model, &d, n_fit, &setup, Some(&first));
     let frozen_fit = shoot::Frozen::from_prediction(&base_model, &d, &fit_starts, &setup, &base_pred);
     let frozen_hold = shoot::Frozen::from_prediction(&base_model, &d, &d.windows(n_fit, n, setup.len), &setup, &base_pred);
     let frozen_between = shoot::Frozen::from_prediction(&base_model, &d, &between_starts(&d, &fit_starts, n_fit), &setup, &base_pred);
@@ -2491,7 +2462,7 @@ fn diagnose_excluding(
     let rho_after = chosen_result.map(|_| (after_fit, after_hold));
     // No effect named: the updated model is the base model, and so is its prediction.
     let updated_pred = chosen_result.map(|_| {
-        let mut p = join(shoot::predict(&updated_model, &d, 0, n_fit, &setup), shoot::predict(&updated_model, &d, n_fit, n, &setup));
+        let mut p = shoot::predict_parts(&updated_model, &d, n_fit, &setup, None);
         p.shed();
         p
     });

@@ -456,11 +456,14 @@ fn columns_clean(text: &[u8], ncol: usize, at: &Location) -> Option<Vec<Vec<f64>
             (cols[0].len() == lines).then_some(cols)
         })
         .collect();
-    let mut parts = parts.into_iter().collect::<Option<Vec<_>>>()?.into_iter();
-    let mut cols = parts.next()?;
-    if cols[0].is_empty() {
+    let parts = parts.into_iter().collect::<Option<Vec<_>>>()?;
+    // Each column allocated once at its length (growing it piece by piece left it up to twice
+    // that, and copied it at each doubling), each piece freed once appended.
+    let total: usize = parts.iter().map(|p| p[0].len()).sum();
+    if parts.first()?[0].is_empty() {
         return None;
     }
+    let mut cols: Vec<Vec<f64>> = (0..ncol).map(|_| Vec::with_capacity(total)).collect();
     for part in parts {
         for (c, p) in cols.iter_mut().zip(part) {
             c.extend_from_slice(&p);

@@ -1560,8 +1560,24 @@ pub fn predict_from(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup, 
     predict_with(m, d, from, to, setup, 1, Some(earlier))
 }
 
+/// [`predict`] on `[0, cut)` and on `[cut, len)` apart (each part tiled with its own windows,
+/// none across `cut`: the fitting and the held-out part), in one prediction — the predicted
+/// channels allocated once, not twice over the record and then joined (a 60 s record at 10 kHz
+/// held 29 MB more at the peak that way); each window refined from `earlier`'s state where it
+/// has the window.
+pub fn predict_parts(m: &Model, d: &Data, cut: usize, setup: &Setup, earlier: Option<&Prediction>) -> Prediction {
+    let mut starts = d.windows(0, cut, setup.len);
+    starts.extend(d.windows(cut, d.rec.len(), setup.len));
+    predict_starts(m, d, starts, setup, earlier)
+}
+
 fn predict_with(m: &Model, d: &Data, from: usize, to: usize, setup: &Setup, step: usize, earlier: Option<&Prediction>) -> Prediction {
     let starts: Vec<usize> = d.windows(from, to, setup.len).into_iter().step_by(step.max(1)).collect();
+    predict_starts(m, d, starts, setup, earlier)
+}
+
+/// The windows at `starts` predicted (in that order).
+fn predict_starts(m: &Model, d: &Data, starts: Vec<usize>, setup: &Setup, earlier: Option<&Prediction>) -> Prediction {
     let pre = prepare(m, d, setup);
     let n = d.rec.len();
     let per: Vec<((WindowFit, Option<nalgebra::DMatrix<f64>>), Vec<[f64; 6]>)> = starts
