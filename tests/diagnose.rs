@@ -1728,3 +1728,48 @@ fn the_averaged_coil_equation_names_a_coil_resistance_the_shooting_cannot() {
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
+
+/// The coil's resistance named from the averaged coil equation, end to end through the CLI: the
+/// shipped FL's rig log at 2.5 kHz (the flux held to the Hall reading, the shooting does not fit
+/// the resistance) is answered `coil_resistance`; report.json says which relation named it and
+/// what it read; the re-packaged FMU starts with the resistance; and diagnosed again against
+/// the written parameters, the record has nothing left to explain.
+#[test]
+fn the_averaged_coil_equation_s_resistance_reaches_the_report_and_the_fmu() {
+    common::fmus();
+    let dir = tmpdir("coil");
+    let csv = dir.join("rec.csv");
+    let mut args = vec!["synth-record", "--effect", "coil_resistance", "--seed", "1216", "--controller", "fl-shipped", "--rate", "2500"];
+    args.extend(["--noise-corner", "300", "--duration", "16", "--drop", "z_track", "--drop", "v_track", "--drop", "F_track"]);
+    args.extend(["--out", csv.to_str().unwrap()]);
+    let r = maglev(&args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let out = dir.join("diag");
+    let r = maglev_diagnose(csv.to_str().unwrap(), "rig-fitted", &out);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(j["effect"], "coil_resistance", "{}", j["reason"]);
+    assert_eq!(j["effects"][0]["variant"], diagnose::COIL_AVERAGE_VARIANT);
+    let c = &j["coil_average"];
+    assert_eq!(c["names_coil_resistance"], true, "{c}");
+    let r_fit = j["parameters"]["R"]["value"].as_f64().unwrap();
+    assert_eq!(c["fit"]["r_ohm"].as_f64().unwrap(), r_fit);
+    let truth = std::fs::read_to_string(dir.join("rec.truth.toml")).unwrap();
+    let t: f64 = truth.lines().find_map(|l| l.strip_prefix("R = ")).unwrap().parse().unwrap();
+    assert!(((r_fit - t) / t).abs() < 0.02, "fitted {r_fit}, true {t}");
+    assert!(std::fs::read_to_string(out.join("report.md")).unwrap().contains("The coil's resistance, from the averaged coil equation"));
+    // The FMU starts with the record's resistance.
+    let mut sys = maglev_cli::master::System::new();
+    sys.add("plant", &out.join("MaglevPlant.fmu")).unwrap();
+    let u = sys.var("plant", "u").unwrap();
+    sys.simulate(0.0, 0.01, 1e-4, &["plant.gap"], &mut |_, s| s.set_real(&u, 4.8)).unwrap();
+    assert_eq!(sys.get(&sys.var("plant", "R").unwrap()).unwrap(), r_fit);
+    // Against the updated parameters the averaged equation is not decisive and nothing is named.
+    let again = dir.join("again");
+    let r = maglev_diagnose(csv.to_str().unwrap(), out.join("params.toml").to_str().unwrap(), &again);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let j2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(again.join("report.json")).unwrap()).unwrap();
+    assert_eq!(j2["effect"], "none", "{}", j2["reason"]);
+    assert_eq!(j2["coil_average"]["names_coil_resistance"], false);
+    let _ = std::fs::remove_dir_all(&dir);
+}
