@@ -21,6 +21,7 @@
 
 use super::record::Record;
 use super::shoot::Model;
+use super::signal::{rms_about, sd_of};
 
 /// Length of a span [s]: 100 ms, some 6 periods of the slowest closed-loop motion. Over 20 ms
 /// spans the eddy currents' records read the resistance up to 3.2 standard errors high (their
@@ -126,10 +127,8 @@ fn resistance(p: &[(f64, f64)], model: f64) -> Option<Resistance> {
 
 /// Normalized RMS of the balances about `R ī` over their standard deviation.
 fn nrmse(p: &[(f64, f64)], r: f64) -> f64 {
-    let n = p.len() as f64;
-    let mean = p.iter().map(|(_, y)| y).sum::<f64>() / n;
-    let sd = (p.iter().map(|(_, y)| (y - mean).powi(2)).sum::<f64>() / n).sqrt();
-    (p.iter().map(|(x, y)| (y - r * x).powi(2)).sum::<f64>() / n).sqrt() / sd
+    let yx = || p.iter().map(|&(x, y)| (y, x));
+    rms_about(yx(), (0.0, r)) / sd_of(yx())
 }
 
 /// [`CoilAverage`] of the model `m` (its coil and Hall sensor) on a record whose first `n_fit`

@@ -24,6 +24,7 @@
 
 use super::record::Record;
 use super::shoot::Model;
+use super::signal::{rms_about, sd_of};
 
 /// Half-span of the comparison [s]: the curvature of the position over ±40 ms (the gap
 /// sensor's noise divided by the span squared is about 1 mm/s², the set-point's steps move
@@ -151,26 +152,13 @@ pub fn kinematic_gain(rec: &Record, m: &Model, n_fit: usize) -> Option<Kinematic
     let b0 = 1.0 / m.accel.gain;
     let c0 = kept(&fit_points, &fit_line.keep).map(|(d, w)| d - b0 * w).sum::<f64>() / fit_line.kept() as f64;
     let (held, keep) = (&hold_points, &hold_line.keep);
-    let sd = kept_sd(held, keep);
+    let sd = sd_of(kept(held, keep));
     Some(KinematicGain {
         fit: fit_line.kinematics(m, rec, fit_points.len()),
         hold: hold_line.kinematics(m, rec, hold_points.len()),
-        nrmse_before: kept_rms(held, keep, (c0, b0)) / sd,
-        nrmse_after: kept_rms(held, keep, (fit_line.c, fit_line.b)) / sd,
+        nrmse_before: rms_about(kept(held, keep), (c0, b0)) / sd,
+        nrmse_after: rms_about(kept(held, keep), (fit_line.c, fit_line.b)) / sd,
     })
-}
-
-/// Standard deviation of the curvature over the kept points.
-fn kept_sd(p: &[(f64, f64)], keep: &[bool]) -> f64 {
-    let n = keep.iter().filter(|&&k| k).count() as f64;
-    let mean = kept(p, keep).map(|p| p.0).sum::<f64>() / n;
-    (kept(p, keep).map(|p| (p.0 - mean).powi(2)).sum::<f64>() / n).sqrt()
-}
-
-/// RMS of the kept points' curvature less the accelerometer's line `(c, b)`.
-fn kept_rms(p: &[(f64, f64)], keep: &[bool], (c, b): (f64, f64)) -> f64 {
-    let n = keep.iter().filter(|&&k| k).count() as f64;
-    (kept(p, keep).map(|(d, w)| (d - c - b * w).powi(2)).sum::<f64>() / n).sqrt()
 }
 
 /// A delay of the gap reading the kinematics confirm ([`DelayShift::confirms`]) brings the
@@ -208,6 +196,12 @@ impl DelayShift {
     }
 }
 
+/// [`delay_shift`] of the model `m`'s own delay against `reference`, where it is at least
+/// [`DELAY_CONFIRM_MIN`] longer (`None` otherwise): what a delay named is judged by.
+pub fn delay_kinematics(rec: &Record, m: &Model, reference: f64, n_fit: usize) -> Option<DelayShift> {
+    (m.sensor.delay >= reference + DELAY_CONFIRM_MIN).then(|| delay_shift(rec, m, reference, m.sensor.delay, n_fit)).flatten()
+}
+
 /// The spans of [`delay_shift`] overlap, one every `L / DELAY_STRIDE` samples: the evidence of
 /// a delay is the few spans where the curvature changes fast (the set-point's steps), and the
 /// independent spans of [`kinematics`] (every `2 L`) catch each step at one place in a span —
@@ -226,14 +220,14 @@ pub fn delay_shift(rec: &Record, m: &Model, reference: f64, delay: f64, n_fit: u
     let (fit0, hold0) = (fit.points(reference), hold.points(reference));
     let keep_fit = robust_line(&fit0, KINEMATICS_MIN_POINTS)?.keep;
     let keep_hold = robust_line(&hold0, HOLD_MIN_POINTS)?.keep;
-    let (sd_fit, sd_hold) = (kept_sd(&fit0, &keep_fit), kept_sd(&hold0, &keep_hold));
+    let (sd_fit, sd_hold) = (sd_of(kept(&fit0, &keep_fit)), sd_of(kept(&hold0, &keep_hold)));
     // Both parts' normalized RMS about the fitting part's line, with the gap read at one delay.
     let nrmse = |fp: &[(f64, f64)], hp: &[(f64, f64)]| -> Option<(f64, f64)> {
         if fp.len() != keep_fit.len() || hp.len() != keep_hold.len() {
             return None;
         }
         let (c, b, _) = line(fp, &keep_fit)?;
-        Some((kept_rms(fp, &keep_fit, (c, b)) / sd_fit, kept_rms(hp, &keep_hold, (c, b)) / sd_hold))
+        Some((rms_about(kept(fp, &keep_fit), (c, b)) / sd_fit, rms_about(kept(hp, &keep_hold), (c, b)) / sd_hold))
     };
     let (fit_before, hold_before) = nrmse(&fit0, &hold0)?;
     let (fit_after, hold_after) = nrmse(&fit.points(delay), &hold.points(delay))?;
@@ -357,7 +351,7 @@ fn robust_line(points: &[(f64, f64)], min: usize) -> Option<Line> {
 }
 
 /// The points kept.
-fn kept<'a>(points: &'a [(f64, f64)], keep: &'a [bool]) -> impl Iterator<Item = (f64, f64)> + 'a {
+fn kept<'a>(points: &'a [(f64, f64)], keep: &'a [bool]) -> impl Iterator<Item = (f64, f64)> + Clone + 'a {
     points.iter().zip(keep).filter(|(_, &k)| k).map(|(p, _)| *p)
 }
 

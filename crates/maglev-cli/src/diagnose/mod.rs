@@ -594,13 +594,7 @@ impl Between<'_> {
         let Some(rec) = self.rec else { return false };
         let reference = self.base.get("gap_sensor_delay");
         c.delay_shift
-            .get_or_init(|| {
-                c.fitted
-                    .model()
-                    .ok()
-                    .filter(|m| m.sensor.delay >= reference + kinematics::DELAY_CONFIRM_MIN)
-                    .and_then(|m| kinematics::delay_shift(rec, &m, reference, m.sensor.delay, self.n_fit))
-            })
+            .get_or_init(|| c.fitted.model().ok().and_then(|m| kinematics::delay_kinematics(rec, &m, reference, self.n_fit)))
             .is_some_and(|k| k.confirms())
     }
 
@@ -1612,13 +1606,13 @@ fn candidate_nrmse(c: &mut CandidateResult, d: &Data, n_fit: usize, dom: Channel
 /// its base's or below).
 pub const NRMSE_WORSE: f64 = 1.05;
 
-/// Whether a candidate predicts the held-out part worse than a model whose NRMSE in the
-/// headline channel is `before` ([`NRMSE_WORSE`]); not judged where either is not computed.
 /// A parameter within this fraction of its range from a bound is at the bound
 /// ([`CandidateResult::at_bound`]; the fit holds a parameter the gradient pushes outwards at
 /// the bound itself).
 pub const BOUND_TOL: f64 = 1e-6;
 
+/// Whether a candidate predicts the held-out part worse than a model whose NRMSE in the
+/// headline channel is `before` ([`NRMSE_WORSE`]); not judged where either is not computed.
 fn predicts_worse(c: &CandidateResult, before: f64) -> bool {
     c.nrmse_holdout > NRMSE_WORSE * before
 }
@@ -2437,26 +2431,24 @@ fn diagnose_excluding(
     let chosen_result = if effects.is_empty() { None } else { last };
     let updated = chosen_result.map_or_else(|| base.clone(), |c| c.fitted.clone());
 
+    let names = effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ");
+    let updated_model = model_of(&updated)
+        .map_err(|error| DiagnoseError::UpdatedModel { candidate: if names.is_empty() { "base".into() } else { names.clone() }, error })?;
+
     // 3c. The accelerometer against the measured motion on the fitting and held-out parts,
     // where no accelerometer gain is named ([`kinematics_first`] names it; not again in the
     // pass it makes, whose base model has the gain).
     let kinematic_gain = if !pass.gain_measured && effects.iter().all(|e| e.effect != "accel_gain") {
-        model_of(&updated).ok().and_then(|m| kinematics::kinematic_gain(rec, &m, n_fit))
+        kinematics::kinematic_gain(rec, &updated_model, n_fit)
     } else {
         None
     };
-    let reference = base.get("gap_sensor_delay");
-    let delay_shift = model_of(&updated)
-        .ok()
-        .filter(|m| m.sensor.delay >= reference + kinematics::DELAY_CONFIRM_MIN)
-        .and_then(|m| kinematics::delay_shift(rec, &m, reference, m.sensor.delay, n_fit));
-    let coil_average = model_of(&updated).ok().and_then(|m| coil_average::coil_average(rec, &m, n_fit));
-    let names = effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ");
+    // The kinematics of a delay of the gap reading named, and the averaged coil equation.
+    let delay_shift = kinematics::delay_kinematics(rec, &updated_model, base.get("gap_sensor_delay"), n_fit);
+    let coil_average = coil_average::coil_average(rec, &updated_model, n_fit);
 
     // 4. Update and show the gap shrink.
     let t = Instant::now();
-    let updated_model = model_of(&updated)
-        .map_err(|error| DiagnoseError::UpdatedModel { candidate: if names.is_empty() { "base".into() } else { names.clone() }, error })?;
     // The base model's (the localization's) where nothing is named.
     let kinematics_updated = if chosen_result.is_some() { kinematics::kinematics(rec, &updated_model) } else { localization.kinematics };
     let rho_after = chosen_result.map(|_| (after_fit, after_hold));

@@ -231,6 +231,19 @@ pub fn mean_finite(x: &[f64]) -> f64 {
     }
 }
 
+/// Standard deviation of the first coordinate of points `(y, x)` (over their count).
+pub fn sd_of(points: impl Iterator<Item = (f64, f64)> + Clone) -> f64 {
+    let n = points.clone().count() as f64;
+    let mean = points.clone().map(|p| p.0).sum::<f64>() / n;
+    (points.map(|p| (p.0 - mean).powi(2)).sum::<f64>() / n).sqrt()
+}
+
+/// RMS of points `(y, x)` about the line `y = c + b x`.
+pub fn rms_about(points: impl Iterator<Item = (f64, f64)> + Clone, (c, b): (f64, f64)) -> f64 {
+    let n = points.clone().count() as f64;
+    (points.map(|(y, x)| (y - c - b * x).powi(2)).sum::<f64>() / n).sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
