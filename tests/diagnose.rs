@@ -564,10 +564,12 @@ fn a_logger_slower_than_a_fast_control_loop() {
 /// values; an effect between the voltage and the flux (a coil resistance) cannot be seen by the
 /// shooting, is not fitted there, and the report says so — the coil's resistance is named by
 /// the averaged coil equation instead (`coil_average`); the effect-free records are `none`
-/// (all were `unexplained` before, the base model at 12–38 times the noise).
+/// (all were `unexplained` before, the base model at 12–38 times the noise). An eddy current
+/// is named with its resistance within 1 %: the current of its branch at a sample is the one
+/// the logged voltage drives there, not the held readings' slope (before, not fitted: `none`).
 #[test]
 fn a_flux_loop_faster_than_the_logger_holds_the_flux() {
-    let cases: [(&str, u64, f64); 12] = [
+    let cases: [(&str, u64, f64); 14] = [
         ("none", 3, 2e3),
         ("none", 307, 2.5e3),
         // At 1 kHz the base model's Hall residuals are white (2.7 mT) and show no walk,
@@ -585,6 +587,8 @@ fn a_flux_loop_faster_than_the_logger_holds_the_flux() {
         ("mass_offset", 207, 2e3),
         ("hall_gain", 211, 2e3),
         ("coil_resistance", 214, 2e3),
+        ("eddy_current", 1302, 1e3),
+        ("eddy_current", 1301, 2.5e3),
     ];
     let out: Vec<_> = cases
         .par_iter()
@@ -1109,11 +1113,12 @@ fn acceptance_matrix_over_random_rig_conditions() {
             let accel = effect.contains("accel_");
             // What a record whose flux is held to the Hall reading cannot show (the accelerometer's
             // gain the kinematics name where the track's displacement is logged, the coil's
-            // resistance the averaged coil equation names).
+            // resistance the averaged coil equation names, an eddy current the logged voltage
+            // drives at each sample).
             let unseen_held = |drop: &[&str]| {
                 effect.split('+').any(|e| {
                     (diagnose::candidates::VOLTAGE_TO_FLUX.contains(&e) && e != "coil_resistance")
-                        || (diagnose::candidates::INPUT_NOISE_ATTENUATORS.contains(&e) && (e != "accel_gain" || drop.contains(&"z_track")))
+                        || (e == "accel_gain" && drop.contains(&"z_track"))
                 })
             };
             for _ in 0..50 {

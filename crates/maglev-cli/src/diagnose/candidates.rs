@@ -33,9 +33,12 @@ pub const VOLTAGE_TO_FLUX: [&str; 2] = ["coil_resistance", "amplifier_lag"];
 /// ... and those fitted there towards the Hall noise instead: a held flux carries the
 /// reading's noise into every prediction (0.066 m/s² of the acceleration under the shipped FL
 /// at 2 kHz, 3 times the accelerometer's), and a parameter that scales the prediction's
-/// response to it — the accelerometer's gain, the eddy-current branch (the readings' slope) —
-/// gains by attenuating it (errors in variables: an accelerometer gain of 0.75 named on a
-/// coil-resistance record, ΔBIC −1423; −953 on an effect-free one).
+/// response to it — the accelerometer's gain, the eddy-current branch where it was driven by
+/// the readings' slope — gains by attenuating it (errors in variables: an accelerometer gain
+/// of 0.75 named on a coil-resistance record, ΔBIC −1423; −953 on an effect-free one). The
+/// eddy branch's current at a sample is now the one the logged voltage drives there
+/// (`shoot`), and it is fitted where the flux is held (`diagnose::not_fitted`); it is still
+/// refused at a bound of its range (`CandidateResult::at_bound`).
 pub const INPUT_NOISE_ATTENUATORS: [&str; 2] = ["accel_gain", "eddy_current"];
 /// The attenuators' parameters that attenuate by coming out below the base model's value: the
 /// accelerometer's gain scales the predicted acceleration and the error any noisy input puts
@@ -359,6 +362,14 @@ fn guesses(base: &PlantParams, rec: &Record, n: usize) -> Guesses {
 /// record while half the logger's period, 0.10 ms, was the floor).
 pub const SMOOTHING_LAG_MAX: f64 = 1.5e-4;
 
+/// The weakest eddy-current branch named, as a share of the coil's resistance (`R / R_e`): a
+/// branch below it slows the flux by less than 1 % (eq 6 with the branch, `1 + R / R_e`), less
+/// than the coil's own resistance moves with a few kelvin (0.4 %/K for copper). Fitted so
+/// where something else is missing (`R_e` = 20.7 kΩ, 6 300 times the coil's, beside a Hall
+/// offset under the shipped FL at 1 kHz, its flux held); the records' eddy currents are
+/// 8–30 Ω (`synth`), `R / R_e` 0.11–0.41.
+pub const EDDY_SHARE_MIN: f64 = 0.01;
+
 /// The candidates for a record and base model (`n_fit`: samples of the fitting part).
 pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate> {
     let g = guesses(base, rec, n_fit);
@@ -513,6 +524,12 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
                 "shorter than half the logger's sample period (or 0.15 ms): not resolvable from a log slower than the control loop",
             ));
         }
+    }
+    for c in v.iter_mut().filter(|c| c.effect == "eddy_current") {
+        c.params[0].resolvable = Some((
+            EDDY_SHARE_MIN / r0,
+            "an eddy-current branch below 1 % of the coil's resistance: it slows the flux by less than the coil's resistance moves with a few kelvin",
+        ));
     }
     if base.get("track_model") as i32 == 1 {
         v.push(Candidate {

@@ -804,7 +804,8 @@ impl<'c> Search<'c, '_> {
     /// every effect left out in their place (a swap: screened, the leaders fitted in full, as
     /// a round). It makes the best change by BIC where that is decisive (ΔBIC < [`DBIC_MIN`])
     /// at a held-out normalized RMS no higher, or where the change has fewer parameters and a
-    /// lower BIC and the held-out normalized RMS stays within [`RHO_TIE`] of the model before.
+    /// lower BIC and the held-out normalized RMS stays within [`RHO_TIE`] of the model before;
+    /// never into an attenuator of a noisy input fitted at its bound (as [`qualifies`]).
     /// Again until nothing changes (at most [`MAX_REVISIONS`]).
     fn revise(&self, sel: &mut Selection<'c>) {
         let base = self.base;
@@ -873,6 +874,7 @@ impl<'c> Search<'c, '_> {
                 };
                 r.refined
                     && r.error.is_none()
+                    && r.at_bound.is_none()
                     && ok
                     && !self.between.gain_kinematics(r).is_some_and(|g| self.between.kinematics_contradict(g))
                     && (!keep_delay || self.between.confirms_delay(r))
@@ -1849,14 +1851,17 @@ pub const NOISY_FLUX_GAIN: f64 = 0.69;
 
 /// The library effects a record cannot show with its flux held (`held`) or corrected at
 /// `gain`: where held, those between the voltage and the flux; where held or corrected above
-/// [`NOISY_FLUX_GAIN`], those a noisy flux input biases.
+/// [`NOISY_FLUX_GAIN`], those a noisy flux input biases — but not the eddy-current branch:
+/// its current at a sample is the one the logged voltage drives there (`shoot`), not the
+/// readings' slope (eddy currents under the shipped FL at 1–5 kHz, held or corrected at gains
+/// up to 0.81: 32 of 32 named, docs/diagnosis.md).
 fn not_fitted(held: bool, gain: f64) -> Vec<&'static str> {
     let mut v: Vec<&'static str> = Vec::new();
     if held {
         v.extend(candidates::VOLTAGE_TO_FLUX);
     }
     if held || gain > NOISY_FLUX_GAIN {
-        v.extend(candidates::INPUT_NOISE_ATTENUATORS);
+        v.extend(candidates::INPUT_NOISE_ATTENUATORS.iter().filter(|&&e| e != "eddy_current"));
     }
     v
 }

@@ -607,6 +607,10 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], uc: O
                 x[W_DOT] = v[k];
             }
         }
+        // The coil voltage at the sample, the logged command (or the amplifier's output): the
+        // eddy branch of the current at the sample is the one it drives, also where the flux
+        // is held (its slope between the readings is the Hall noise's at a slow logger).
+        let u_sample = inp.u;
         if d.flux_held && rec.b[k].is_finite() {
             // The flux held to the reading ([`Data::hold_flux`]), and the voltage that drives
             // it to the next one (the coil equation is linear in the voltage).
@@ -619,7 +623,7 @@ fn simulate(m: &Model, d: &Data, k0: usize, setup: &Setup, x0: &[f64; NX], uc: O
             }
         }
         let (current, a_magnet) = if out.every_sample || (k - k0).is_multiple_of(setup.stride) {
-            let o = kernel.outputs(&x, &inp, inp.u, Contact::Free);
+            let o = kernel.outputs(&x, &RigInputs { u: u_sample, ..inp }, u_sample, Contact::Free);
             (o.current, o.a_magnet)
         } else {
             (f64::NAN, f64::NAN)
