@@ -642,6 +642,51 @@ fn a_flux_loop_faster_than_the_logger_holds_the_flux() {
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
+/// The shipped FL at 5 kHz with sensor noise low-passed at 0.5–1.5 kHz: the flux is corrected
+/// towards the Hall reading at a gain above `NOISY_FLUX_GAIN`, mostly the reading. An eddy
+/// current is named there with its resistance (before, not fitted: an amplifier lag was named
+/// instead); an effect-free record is `none` — an amplifier lag of 0.17–0.22 ms (1 kHz noise)
+/// that only smooths the voltage between the loop's updates is below the floor
+/// (`SMOOTHING_LAG_MAX`), and one at the top of its range, 5 ms (1.5 kHz noise), is refused
+/// at its bound — while a 0.45 ms lag under the fast PD at 2 kHz, corrected at gain 0.78, is
+/// still named (within the 12 % its limit gives, docs/diagnosis.md).
+#[test]
+fn a_flux_corrected_at_a_high_gain_names_an_eddy_current_and_no_lag_it_does_not_have() {
+    use synth::Controller::{FlShipped, PdFast};
+    let rig = ["z_track", "v_track", "F_track"];
+    let cases = [
+        rig_log("eddy_current", 1302, FlShipped, 5e3, Some(500.0), &[]),
+        rig_log("none", 1331, FlShipped, 5e3, Some(1000.0), &[]),
+        rig_log("none", 1341, FlShipped, 5e3, Some(1500.0), &[]),
+        rig_log("amplifier_lag", 1331, PdFast, 2e3, None, &rig),
+    ];
+    let out: Vec<_> = cases.par_iter().map(synth_diagnosed).collect();
+    let mut wrong = Vec::new();
+    for (o, (s, dg)) in cases.iter().zip(&out) {
+        let (effect, seed) = (o.effect.as_str(), o.seed);
+        let what = format!("{effect} seed {seed} {} Hz corner {:?}", o.logger.rate, o.noise_corner);
+        println!("{what}: {} ({}); truth {:?}; flux gain {:.3}", dg.effect, dg.reason, s.effect_params, dg.flux_gain);
+        if dg.flux_held || dg.flux_gain <= diagnose::NOISY_FLUX_GAIN {
+            wrong.push(format!(
+                "{what}: the flux is not corrected above {} (gain {}, held {})",
+                diagnose::NOISY_FLUX_GAIN,
+                dg.flux_gain,
+                dg.flux_held
+            ));
+        }
+        if dg.effect != effect {
+            wrong.push(format!("{what}: {} ({})", dg.effect, dg.reason));
+            continue;
+        }
+        if seed == 1341 && !dg.candidates.iter().any(|c| c.effect == "amplifier_lag" && c.at_bound.is_some()) {
+            wrong.push(format!("{what}: no amplifier lag refused at its bound"));
+        }
+        let tolerance = if effect == "amplifier_lag" { 0.12 } else { 0.02 };
+        params_within(&what, &s.effect_params, dg, tolerance, &mut wrong);
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
 /// A logger slower than the loop, the flux not corrected: after a set-point step the loop's
 /// voltage moves within a logger sample, faster than the line between two samples follows.
 /// Where that alone leaves an effect-free record `unexplained` (the fast PD at 5 kHz: 1.11–1.19

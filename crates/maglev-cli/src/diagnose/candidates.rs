@@ -40,6 +40,13 @@ pub const VOLTAGE_TO_FLUX: [&str; 2] = ["coil_resistance", "amplifier_lag"];
 /// (`shoot`), and it is fitted where the flux is held (`diagnose::not_fitted`); it is still
 /// refused at a bound of its range (`CandidateResult::at_bound`).
 pub const INPUT_NOISE_ATTENUATORS: [&str; 2] = ["accel_gain", "eddy_current"];
+/// The effects not named where their fit ends at a bound of its range
+/// (`CandidateResult::at_bound`): the attenuators above, and the amplifier's lag — at the top
+/// of its range (5 ms, three times the longest a rig's amplifier has) it takes the voltage
+/// between a slow logger's samples out of the flux's equation, which is what a flux corrected
+/// at a high gain asks for, not a lag (the shipped FL at 5 kHz with 1–1.5 kHz sensor noise,
+/// corrected at gains 0.83–0.88: 5 ms on three effect-free records).
+pub const REFUSED_AT_BOUND: [&str; 3] = ["accel_gain", "eddy_current", "amplifier_lag"];
 /// The attenuators' parameters that attenuate by coming out below the base model's value: the
 /// accelerometer's gain scales the predicted acceleration and the error any noisy input puts
 /// in it. A value above the base's carries more of that error, not less: no noisy input
@@ -359,8 +366,11 @@ fn guesses(base: &PlantParams, rec: &Record, n: usize) -> Guesses {
 /// updates at a logger slower than the loop: fitted so on effect-free records, 0.05–0.08 ms
 /// (the fast PD at 2–5 kHz) and 0.10 ms (the shipped FL at 5 kHz with 500 Hz sensor noise, its
 /// flux corrected at gain 0.82: named beside every hidden effect and alone on an effect-free
-/// record while half the logger's period, 0.10 ms, was the floor).
-pub const SMOOTHING_LAG_MAX: f64 = 1.5e-4;
+/// record while half the logger's period, 0.10 ms, was the floor), 0.17–0.22 ms with 1 kHz
+/// sensor noise (corrected at gains 0.79–0.84, six records; 0.15 ms until the fifteenth
+/// session). The rig's lags are 0.3–1.5 ms (`synth`); at 2 kHz and slower half the
+/// logger's period is the floor as before.
+pub const SMOOTHING_LAG_MAX: f64 = 2.5e-4;
 
 /// The weakest eddy-current branch named, as a share of the coil's resistance (`R / R_e`): a
 /// branch below it slows the flux by less than 1 % (eq 6 with the branch, `1 + R / R_e`), less
@@ -521,7 +531,7 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
         for c in v.iter_mut().filter(|c| c.effect == "amplifier_lag") {
             c.params[0].resolvable = Some((
                 (0.5 * rec.dt).max(SMOOTHING_LAG_MAX),
-                "shorter than half the logger's sample period (or 0.15 ms): not resolvable from a log slower than the control loop",
+                "shorter than half the logger's sample period (or 0.25 ms): not resolvable from a log slower than the control loop",
             ));
         }
     }

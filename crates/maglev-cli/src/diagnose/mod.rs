@@ -143,8 +143,9 @@ pub struct CandidateResult {
     /// The kinematics of its delay of the gap reading against the base model's, computed once
     /// where asked ([`Between::confirms_delay`]: for the decision, the reason and the revision).
     pub delay_shift: std::sync::OnceLock<Option<kinematics::DelayShift>>,
-    /// An attenuator of a noisy input ([`candidates::INPUT_NOISE_ATTENUATORS`]) fitted at a
-    /// bound of its range: which parameter, in words (it is not named: [`qualifies`]).
+    /// An effect refused at a bound of its range ([`candidates::REFUSED_AT_BOUND`]: an
+    /// attenuator of a noisy input, an amplifier lag) fitted there: which parameter, in words
+    /// (it is not named: [`qualifies`]).
     pub at_bound: Option<String>,
 }
 
@@ -943,8 +944,9 @@ impl<'c> Search<'c, '_> {
 /// small. The same rule for the first effect and for every further one of the forward
 /// selection.
 ///
-/// An attenuator of a noisy input fitted at a bound of its range ([`CandidateResult::at_bound`])
-/// is not named: the fit takes up the input's noise (errors in variables) as far as the range
+/// An effect fitted at a bound of its range ([`CandidateResult::at_bound`],
+/// [`candidates::REFUSED_AT_BOUND`]: an amplifier lag at 5 ms as well) is not named; an
+/// attenuator of a noisy input there: the fit takes up the input's noise (errors in variables) as far as the range
 /// lets it (an accelerometer gain of 0.5 under the shipped FL at 5 kHz with 500 Hz noise
 /// without the track states, the flux corrected at gain 0.67–0.69, on an effect-free record at
 /// ΔBIC −1273 and beside a coil resistance; every accelerometer gain the sweeps named rightly
@@ -1547,7 +1549,7 @@ fn finish_chain(
         delay_shift: std::sync::OnceLock::new(),
         at_bound: None,
     };
-    if candidates::INPUT_NOISE_ATTENUATORS.contains(&c.effect) {
+    if candidates::REFUSED_AT_BOUND.contains(&c.effect) {
         out.at_bound = c.params.iter().zip(&out.theta).find_map(|(p, &v)| {
             let tol = BOUND_TOL * (p.hi - p.lo);
             (v <= p.lo + tol || v >= p.hi - tol).then(|| format!("{} = {v:.4} at the bound of its range [{}, {}]", p.name, p.lo, p.hi))
@@ -1657,7 +1659,7 @@ pub fn decide(
     // ... and where the best candidate by the held-out part is an attenuator at its bound.
     let bound_note = ranked.iter().find(|c| usable(c)).and_then(|c| Some((c, c.at_bound.as_ref()?))).map_or(String::new(), |(c, why)| {
         format!(
-            "; {} fitted {why} is not named (an attenuator of a noisy input at its bound: the fit takes up the input's noise)",
+            "; {} fitted {why} is not named (at its bound the fit takes up what the record does not carry: an input's noise, or the voltage between a slow logger's samples)",
             c.label()
         )
     });

@@ -203,7 +203,7 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             "The logger is slower than the control loop, and the voltage between its samples moves the flux by more than the Hall sensor resolves from one sample to the next (a correction's gain would be above {}): a flux loop running faster than the logger sets the flux. The Hall reading was therefore taken as the model's flux at every sample (linear between samples, the coil voltage the one that drives it), an input like the voltage, and the Hall channel was not compared. **What this record cannot show:** the effects between the voltage and the flux ({}), and those a noisy flux input biases ({}); they were not fitted by the shooting, and `none` means none of the others. {}{}\n\n",
             super::super::FLUX_GAIN_MAX,
             super::super::candidates::VOLTAGE_TO_FLUX.join(", "),
-            super::super::candidates::INPUT_NOISE_ATTENUATORS.join(", "),
+            diag.not_fitted().into_iter().filter(|e| !super::super::candidates::VOLTAGE_TO_FLUX.contains(e)).collect::<Vec<_>>().join(", "),
             match diag.kinematic_gain {
                 Some(_) if diag.kinematics_named() => "The accelerometer's gain is named by the kinematics instead (above).",
                 Some(_) => "The accelerometer's gain was looked for by the kinematics instead (the accelerometer against the measured motion on the fitting and held-out parts), which did not name it.",
