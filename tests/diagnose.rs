@@ -687,6 +687,48 @@ fn a_flux_corrected_at_a_high_gain_names_an_eddy_current_and_no_lag_it_does_not_
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
+/// The shipped FL at 1 kHz, its flux held to the Hall reading, without the track states and
+/// `F_track`, sensor noise low-passed at 2 kHz: a stiffer track passes less of the held flux's
+/// noise (through the force) into the gap predicted for a track the record does not show, and
+/// the fit ran to 3.3 times the base model's stiffness on effect-free records (named at ΔBIC
+/// −1020 and −1152). Fitted within `TRACK_STIFFNESS_RANGE` and refused at its bound, they are
+/// `none`; a track 1.2 times stiffer than the base's at 5 kHz without the track states is
+/// still named, within 6 % (docs/diagnosis.md).
+#[test]
+fn a_held_flux_without_the_track_states_names_no_track_stiffer_than_any_guideway() {
+    use synth::Controller::FlShipped;
+    let rig = ["z_track", "v_track", "F_track"];
+    let cases = [
+        rig_log("none", 1426, FlShipped, 1e3, Some(2000.0), &rig),
+        rig_log("none", 1453, FlShipped, 1e3, Some(2000.0), &rig),
+        rig_log("track_flexibility", 1461, FlShipped, 5e3, None, &["z_track", "v_track"]),
+    ];
+    let out: Vec<_> = cases.par_iter().map(synth_diagnosed).collect();
+    let mut wrong = Vec::new();
+    let (lo, hi) = diagnose::candidates::TRACK_STIFFNESS_RANGE;
+    for (o, (s, dg)) in cases.iter().zip(&out) {
+        let what = format!("{} seed {} {} Hz", o.effect, o.seed, o.logger.rate);
+        println!("{what}: {} ({}); truth {:?}; held {}", dg.effect, dg.reason, s.effect_params, dg.flux_held);
+        if !dg.flux_held {
+            wrong.push(format!("{what}: the flux is not held"));
+        }
+        if dg.effect != o.effect {
+            wrong.push(format!("{what}: {} ({})", dg.effect, dg.reason));
+            continue;
+        }
+        // The effect-free records' stiffness candidate ends at the top of its range.
+        let stiffness = dg.candidates.iter().find(|c| c.effect == "track_flexibility" && c.variant == "stiffness");
+        if o.effect == "none" && stiffness.is_none_or(|c| c.at_bound.is_none()) {
+            wrong.push(format!(
+                "{what}: the track's stiffness is not at a bound of {lo}-{hi} times the base's: {:?}",
+                stiffness.map(|c| &c.theta)
+            ));
+        }
+        params_within(&what, &s.effect_params, dg, 0.06, &mut wrong);
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
 /// A logger slower than the loop, the flux not corrected: after a set-point step the loop's
 /// voltage moves within a logger sample, faster than the line between two samples follows.
 /// Where that alone leaves an effect-free record `unexplained` (the fast PD at 5 kHz: 1.11–1.19

@@ -40,13 +40,29 @@ pub const VOLTAGE_TO_FLUX: [&str; 2] = ["coil_resistance", "amplifier_lag"];
 /// (`shoot`), and it is fitted where the flux is held (`diagnose::not_fitted`); it is still
 /// refused at a bound of its range (`CandidateResult::at_bound`).
 pub const INPUT_NOISE_ATTENUATORS: [&str; 2] = ["accel_gain", "eddy_current"];
-/// The effects not named where their fit ends at a bound of its range
-/// (`CandidateResult::at_bound`): the attenuators above, and the amplifier's lag — at the top
-/// of its range (5 ms, three times the longest a rig's amplifier has) it takes the voltage
+/// Whether a candidate is not named where its parameter `param` ends at a bound of its range
+/// (`CandidateResult::at_bound`): the attenuators above; the amplifier's lag — at the top of
+/// its range (5 ms, three times the longest a rig's amplifier has) it takes the voltage
 /// between a slow logger's samples out of the flux's equation, which is what a flux corrected
 /// at a high gain asks for, not a lag (the shipped FL at 5 kHz with 1–1.5 kHz sensor noise,
-/// corrected at gains 0.83–0.88: 5 ms on three effect-free records).
-pub const REFUSED_AT_BOUND: [&str; 3] = ["accel_gain", "eddy_current", "amplifier_lag"];
+/// corrected at gains 0.83–0.88: 5 ms on three effect-free records); and a track stiffness
+/// ([`TRACK_STIFFNESS_RANGE`]) at either end of its range.
+pub fn refused_at_bound(c: &Candidate, param: &str) -> bool {
+    match c.effect {
+        "accel_gain" | "eddy_current" | "amplifier_lag" => true,
+        "track_flexibility" => c.variant == "stiffness" && param == "k_t",
+        _ => false,
+    }
+}
+
+/// The range of the track's stiffness fitted (`track_flexibility`, stiffness), as factors of
+/// the base model's: a guideway's stiffness is known from a static deflection test to tens of
+/// percent (the records' are 0.65–0.85 and 1.2–1.5 times the base's, `synth`). Under a flux
+/// held to the Hall reading without the track states the fit ran to 3.1–3.6 times on
+/// effect-free records (a stiffer track passes less of the held flux's noise, through the
+/// force, into the predicted gap) and on track records at 1 kHz whatever their truth; there
+/// it now ends at the bound and is refused.
+pub const TRACK_STIFFNESS_RANGE: (f64, f64) = (0.4, 2.5);
 /// The attenuators' parameters that attenuate by coming out below the base model's value: the
 /// accelerometer's gain scales the predicted acceleration and the error any noisy input puts
 /// in it. A value above the base's carries more of that error, not less: no noisy input
@@ -546,7 +562,7 @@ pub fn library(base: &PlantParams, rec: &Record, n_fit: usize) -> Vec<Candidate>
             effect: "track_flexibility",
             variant: "stiffness",
             kind: Kind::Direct(&["N/m", "1"]),
-            params: vec![p("k_t", 0.2 * kt, 5.0 * kt, 1e-5 * kt), p("zeta_t", 0.0, 0.5, 1e-5)],
+            params: vec![p("k_t", TRACK_STIFFNESS_RANGE.0 * kt, TRACK_STIFFNESS_RANGE.1 * kt, 1e-5 * kt), p("zeta_t", 0.0, 0.5, 1e-5)],
             starts: vec![vec![kt, base.get("zeta_t")], vec![0.8 * kt, 0.05], vec![1.25 * kt, 0.05]],
             lm_runs: 1,
             refits: "replaces k_t and zeta_t",

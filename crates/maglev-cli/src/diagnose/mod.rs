@@ -143,7 +143,7 @@ pub struct CandidateResult {
     /// The kinematics of its delay of the gap reading against the base model's, computed once
     /// where asked ([`Between::confirms_delay`]: for the decision, the reason and the revision).
     pub delay_shift: std::sync::OnceLock<Option<kinematics::DelayShift>>,
-    /// An effect refused at a bound of its range ([`candidates::REFUSED_AT_BOUND`]: an
+    /// An effect refused at a bound of its range ([`candidates::refused_at_bound`]: an
     /// attenuator of a noisy input, an amplifier lag) fitted there: which parameter, in words
     /// (it is not named: [`qualifies`]).
     pub at_bound: Option<String>,
@@ -945,7 +945,8 @@ impl<'c> Search<'c, '_> {
 /// selection.
 ///
 /// An effect fitted at a bound of its range ([`CandidateResult::at_bound`],
-/// [`candidates::REFUSED_AT_BOUND`]: an amplifier lag at 5 ms as well) is not named; an
+/// [`candidates::refused_at_bound`]: an amplifier lag at 5 ms and a track's stiffness at
+/// either end of its range as well) is not named; an
 /// attenuator of a noisy input there: the fit takes up the input's noise (errors in variables) as far as the range
 /// lets it (an accelerometer gain of 0.5 under the shipped FL at 5 kHz with 500 Hz noise
 /// without the track states, the flux corrected at gain 0.67–0.69, on an effect-free record at
@@ -1549,12 +1550,10 @@ fn finish_chain(
         delay_shift: std::sync::OnceLock::new(),
         at_bound: None,
     };
-    if candidates::REFUSED_AT_BOUND.contains(&c.effect) {
-        out.at_bound = c.params.iter().zip(&out.theta).find_map(|(p, &v)| {
-            let tol = BOUND_TOL * (p.hi - p.lo);
-            (v <= p.lo + tol || v >= p.hi - tol).then(|| format!("{} = {v:.4} at the bound of its range [{}, {}]", p.name, p.lo, p.hi))
-        });
-    }
+    out.at_bound = c.params.iter().zip(&out.theta).filter(|(p, _)| candidates::refused_at_bound(c, p.name)).find_map(|(p, &v)| {
+        let tol = BOUND_TOL * (p.hi - p.lo);
+        (v <= p.lo + tol || v >= p.hi - tol).then(|| format!("{} = {v:.4} at the bound of its range [{}, {}]", p.name, p.lo, p.hi))
+    });
     let unresolvable = c.params.iter().zip(&out.theta).find_map(|(p, &v)| match p.resolvable {
         Some((min, why)) if v < min => Some(format!("{} = {v:.4e} is below {min:.4e}: {why}", p.name)),
         _ => None,
@@ -1659,7 +1658,7 @@ pub fn decide(
     // ... and where the best candidate by the held-out part is an attenuator at its bound.
     let bound_note = ranked.iter().find(|c| usable(c)).and_then(|c| Some((c, c.at_bound.as_ref()?))).map_or(String::new(), |(c, why)| {
         format!(
-            "; {} fitted {why} is not named (at its bound the fit takes up what the record does not carry: an input's noise, or the voltage between a slow logger's samples)",
+            "; {} fitted {why} is not named (at its bound the fit takes up what the record does not carry: an input's noise, the voltage between a slow logger's samples, or a held flux's noise in the track it does not log)",
             c.label()
         )
     });
