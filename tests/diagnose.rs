@@ -1205,7 +1205,7 @@ fn acceptance_matrix_over_random_rig_conditions() {
             let unseen_held = |drop: &[&str]| {
                 effect.split('+').any(|e| {
                     (diagnose::candidates::VOLTAGE_TO_FLUX.contains(&e) && e != "coil_resistance")
-                        || (e == "accel_gain" && drop.contains(&"z_track"))
+                        || (diagnose::candidates::FLUX_NOISE_ATTENUATORS.contains(&e) && drop.contains(&"z_track"))
                 })
             };
             for _ in 0..50 {

@@ -37,9 +37,14 @@ pub const VOLTAGE_TO_FLUX: [&str; 2] = ["coil_resistance", "amplifier_lag"];
 /// the readings' slope — gains by attenuating it (errors in variables: an accelerometer gain
 /// of 0.75 named on a coil-resistance record, ΔBIC −1423; −953 on an effect-free one). The
 /// eddy branch's current at a sample is now the one the logged voltage drives there
-/// (`shoot`), and it is fitted where the flux is held (`diagnose::not_fitted`); it is still
-/// refused at a bound of its range (`CandidateResult::at_bound`).
+/// (`shoot`), and it is fitted where the flux is held ([`FLUX_NOISE_ATTENUATORS`]); both are
+/// still attenuators of the voltage between a slow logger's samples, and refused at a bound of
+/// their range ([`refused_at_bound`]).
 pub const INPUT_NOISE_ATTENUATORS: [&str; 2] = ["accel_gain", "eddy_current"];
+/// Those of them that a noisy flux input biases, not fitted where the flux is held or
+/// corrected at a high gain (`diagnose::not_fitted`): the accelerometer's gain (the eddy
+/// branch's current at a sample is the logged voltage's, not the flux's).
+pub const FLUX_NOISE_ATTENUATORS: [&str; 1] = ["accel_gain"];
 /// Whether a candidate is not named where its parameter `param` ends at a bound of its range
 /// (`CandidateResult::at_bound`): the attenuators above; the amplifier's lag — at the top of
 /// its range (5 ms, three times the longest a rig's amplifier has) it takes the voltage
@@ -49,9 +54,9 @@ pub const INPUT_NOISE_ATTENUATORS: [&str; 2] = ["accel_gain", "eddy_current"];
 /// ([`TRACK_STIFFNESS_RANGE`]) at either end of its range.
 pub fn refused_at_bound(c: &Candidate, param: &str) -> bool {
     match c.effect {
-        "accel_gain" | "eddy_current" | "amplifier_lag" => true,
+        "amplifier_lag" => true,
         "track_flexibility" => c.variant == "stiffness" && param == "k_t",
-        _ => false,
+        e => INPUT_NOISE_ATTENUATORS.contains(&e),
     }
 }
 

@@ -1655,7 +1655,7 @@ pub fn decide(
             base_nrmse
         )
     });
-    // ... and where the best candidate by the held-out part is an attenuator at its bound.
+    // ... and where the best candidate by the held-out part is at a bound it is refused at.
     let bound_note = ranked.iter().find(|c| usable(c)).and_then(|c| Some((c, c.at_bound.as_ref()?))).map_or(String::new(), |(c, why)| {
         format!(
             "; {} fitted {why} is not named (at its bound the fit takes up what the record does not carry: an input's noise, the voltage between a slow logger's samples, or a held flux's noise in the track it does not log)",
@@ -1852,7 +1852,7 @@ pub const NOISY_FLUX_GAIN: f64 = 0.69;
 
 /// The library effects a record cannot show with its flux held (`held`) or corrected at
 /// `gain`: where held, those between the voltage and the flux; where held or corrected above
-/// [`NOISY_FLUX_GAIN`], those a noisy flux input biases — but not the eddy-current branch:
+/// [`NOISY_FLUX_GAIN`], those a noisy flux input biases ([`candidates::FLUX_NOISE_ATTENUATORS`]) — not the eddy-current branch:
 /// its current at a sample is the one the logged voltage drives there (`shoot`), not the
 /// readings' slope (eddy currents under the shipped FL at 1–5 kHz, held or corrected at gains
 /// up to 0.81: 32 of 32 named, docs/diagnosis.md).
@@ -1862,7 +1862,7 @@ fn not_fitted(held: bool, gain: f64) -> Vec<&'static str> {
         v.extend(candidates::VOLTAGE_TO_FLUX);
     }
     if held || gain > NOISY_FLUX_GAIN {
-        v.extend(candidates::INPUT_NOISE_ATTENUATORS.iter().filter(|&&e| e != "eddy_current"));
+        v.extend(candidates::FLUX_NOISE_ATTENUATORS);
     }
     v
 }
