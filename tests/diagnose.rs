@@ -1324,6 +1324,44 @@ fn acceptance_matrix_over_random_rig_conditions() {
     assert!(median <= 1.0 / 3.0, "median held-out NRMSE after/before {median:.3}");
 }
 
+/// A saturation + payload pair without the track states, where the greedy selection's first
+/// effect is a gap-sensor gain that stands in for both and the further effects do not bring
+/// the held-out part within the noise (matrix draw 4026 seed 2132: the gap-sensor gain alone at
+/// 1.18; draw 3026 seed 1132: with a Hall offset and a flux leakage at 1.12): the selection
+/// run again from the next first effects names the saturation, and beside it the payload (or
+/// the force law weaker by the same factor the record does not tell from it: the
+/// identifiability note), each at its hidden value; the report says where the greedy one went.
+#[test]
+fn a_pair_the_first_effect_stands_in_for_is_found_from_another_first_effect() {
+    use synth::Controller::{Fl, FlShipped};
+    let notrack: &[&str] = &["z_track", "v_track"];
+    for (seed, controller, rate, corner) in [(2132, Fl, 2e3, Some(500.0)), (1132, FlShipped, 1e3, None)] {
+        let (s, dg) = synth_diagnosed(&rig_log("magnetic_saturation+mass_offset", seed, controller, rate, corner, notrack));
+        let what = format!("seed {seed}");
+        let named: Vec<&str> = dg.effects.iter().map(|e| e.effect).collect();
+        println!("{what}: {named:?} at {:.3}: {}", dg.rho_holdout_after(), dg.reason);
+        let r = dg.restart.as_ref().unwrap_or_else(|| panic!("{what}: no restart: {}", dg.reason));
+        assert_eq!(r.greedy_first, "gap_sensor_gain", "{what}");
+        assert!(r.greedy_rho_holdout > diagnose::RHO_NONE, "{what}: {}", r.greedy_rho_holdout);
+        assert!(dg.rho_holdout_after() <= diagnose::RHO_NONE, "{what}: held out at {:.3}", dg.rho_holdout_after());
+        assert_eq!(named.len(), 2, "{what}: {named:?}");
+        let sat = dg.effects.iter().find(|e| e.effect == "magnetic_saturation").unwrap_or_else(|| panic!("{what}: {named:?}"));
+        let other = dg.effects.iter().find(|e| e.effect != "magnetic_saturation").unwrap();
+        let mut wrong = Vec::new();
+        let b_sat = s.effect_params.iter().filter(|(k, _)| *k == "B_sat");
+        values_within(&what, b_sat, sat.params.iter(), 0.01, &mut wrong);
+        match other.effect {
+            "mass_offset" => {
+                values_within(&what, s.effect_params.iter().filter(|(k, _)| *k == "m_payload"), other.params.iter(), 0.02, &mut wrong)
+            }
+            e => {
+                assert!(diagnose::why_alike(e, "mass_offset").is_some(), "{what}: {e} beside the saturation, not the payload nor its alike")
+            }
+        }
+        assert!(wrong.is_empty(), "{wrong:?}");
+    }
+}
+
 /// Without the track states a payload and a force law weaker by the same factor give the
 /// magnet the same equation of motion (the docs' identifiability note): whichever is named,
 /// the other is reported beside it as explaining the record as well, with what would tell them

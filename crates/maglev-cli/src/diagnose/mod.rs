@@ -192,6 +192,9 @@ pub struct Diagnosis {
     pub stopped: Vec<CandidateResult>,
     /// The changes made after the forward selection stopped ([`Search::revise`]).
     pub revisions: Vec<Revision>,
+    /// Where the selection from the first round's pick stayed above the noise and one from
+    /// another first effect was taken instead ([`Search::restart`]).
+    pub restart: Option<Restart>,
     /// Time ranges [s] left out of the comparison: windows that stand out where the record
     /// does not log the track force (an unlogged disturbance, not an effect of the plant).
     pub excluded: Vec<(f64, f64)>,
@@ -445,6 +448,27 @@ impl Revision {
     }
 }
 
+/// The forward selection run again from another first effect ([`Search::restart`]).
+#[derive(Debug, Clone)]
+pub struct Restart {
+    /// The first round's pick, where the greedy selection started.
+    pub greedy_first: String,
+    /// The effects it named (joined by ` + `) and the held-out ρ they left.
+    pub greedy_effects: String,
+    pub greedy_rho_holdout: f64,
+    /// The first effect the selection taken instead started from.
+    pub from: String,
+}
+
+impl Restart {
+    pub fn describe(&self) -> String {
+        format!(
+            "the selection from {} left the held-out part at {:.2} times the noise ({}), the one from {} within it",
+            self.greedy_first, self.greedy_rho_holdout, self.greedy_effects, self.from
+        )
+    }
+}
+
 /// What the forward selection (and its revision) found after the first round's pick.
 pub struct Selection<'c> {
     pub steps: Vec<Step>,
@@ -619,6 +643,10 @@ pub const BETWEEN_READING_DELAY_AND_ABOVE_THE_BASE: &str = "for a delay of the g
 pub fn between_rule() -> String {
     format!("ΔBIC < {DBIC_BETWEEN}, Δ between (whitened squares on the windows between the fitting windows) < {DSS_BETWEEN} and a held-out ρ at most {RHO_NOT_WORSE} times")
 }
+/// The forward selection runs again from at most this many other first effects where it
+/// leaves the held-out part above the noise ([`Search::restart`]).
+pub const RESTARTS: usize = 2;
+
 /// At most this many revisions ([`Search::revise`]).
 pub const MAX_REVISIONS: usize = 3;
 
@@ -780,6 +808,56 @@ impl<'c> Search<'c, '_> {
             self.revise(&mut sel);
         }
         Some(sel)
+    }
+
+    /// The forward selection is greedy: its first effect is the one that alone explains the
+    /// record best, and where two effects are hidden that can be a stand-in for both, which the
+    /// further ones then patch without reaching the noise (a saturation + payload pair without
+    /// the track states: a gap-sensor gain alone at 1.18 times the noise, or with a Hall offset
+    /// and a flux leakage at 1.12). Where the selection from the first round's pick (`greedy`)
+    /// names effects that leave the held-out part above [`RHO_NONE`] — and not above
+    /// [`RHO_UNEXPLAINED`] unless the noise models are already those of a better model's
+    /// residuals (`renoised`): where the answer is `unexplained` they are estimated again from
+    /// the best candidate's first ([`renoise`]), and that pass restarts —, it runs again from each of the [`RESTARTS`]
+    /// next candidates of the first round's `results` (ranked by held-out ρ) that improve on the
+    /// base model's held-out `base_rho` as a first effect must ([`DBIC_MIN`], [`RHO_STEP`]),
+    /// screened or fitted in full (only the round's leaders are fitted in full, and the stand-in
+    /// leads). A selection of two effects or more that brings the held-out part within the noise
+    /// and [`RHO_STEP`] below the greedy one's (once more for each effect beyond the greedy
+    /// one's, as in the forward selection: a restart that named an accelerometer gain, a second
+    /// track mode and a sensor bias at 1.049 beside a greedy answer at 1.108 is not taken),
+    /// fitted at no bound, is taken instead: the fewest effects, then the fewest parameters
+    /// (each of them within the noise), then the lowest held-out ρ. Returns the first round's
+    /// index of its first effect and the selection.
+    fn restart(
+        &self,
+        results: &[CandidateResult],
+        base_rho: f64,
+        pick: usize,
+        greedy: &Selection<'c>,
+        renoised: bool,
+    ) -> Option<(usize, Selection<'c>)> {
+        if greedy.last.rho_holdout <= RHO_NONE || (greedy.last.rho_holdout > RHO_UNEXPLAINED && !renoised) {
+            return None;
+        }
+        let first = |c: &CandidateResult| {
+            c.error.is_none() && c.at_bound.is_none() && c.delta_bic < DBIC_MIN && c.rho_holdout < RHO_STEP * base_rho
+        };
+        let others: Vec<usize> = (0..results.len()).filter(|&i| i != pick && first(&results[i])).take(RESTARTS).collect();
+        // Each effect beyond the greedy selection's pays its step, as in the forward selection.
+        let step = |s: &Selection| RHO_STEP.powi(1 + s.effects.len().saturating_sub(greedy.effects.len()) as i32);
+        let better = |s: &Selection| {
+            s.effects.len() >= 2
+                && s.last.rho_holdout <= RHO_NONE
+                && s.last.rho_holdout < step(s) * greedy.last.rho_holdout
+                && s.last.at_bound.is_none()
+                && s.last.error.is_none()
+        };
+        others.into_iter().filter_map(|i| Some((i, self.select_more(&results[i])?))).filter(|(_, s)| better(s)).min_by(|(_, a), (_, b)| {
+            (a.effects.len(), a.last.n_params)
+                .cmp(&(b.effects.len(), b.last.n_params))
+                .then(a.last.rho_holdout.total_cmp(&b.last.rho_holdout))
+        })
     }
 
     /// Where the voltage between a slow logger's samples misfits every window alike (the windows
@@ -2385,13 +2463,28 @@ fn diagnose_excluding(
     predict_nrmse(&mut results, &qualified, &d, n_fit, dom);
     seconds.push(("fit candidates", t.elapsed().as_secs_f64()));
     let base_nrmse_hold = base_pred.nrmse_channel(&d, dom, n_fit, n);
-    let (mut effect, chosen, mut reason, pick) =
+    let (mut effect, chosen, mut reason, mut pick) =
         decide(base_fit.rho(), base_hold_eval.rho(), base_white, base_nrmse_hold, between, &results);
 
     // 3b. Forward selection: more effects while the model chosen so far misses the record.
     let t = Instant::now();
     let search = Search { lib: &lib, base, d: &d, fit_starts: &fit_starts, n_fit, dom, between, progress: opts.progress };
-    let sel = pick.and_then(|i| search.select_more(&results[i]));
+    let mut sel = pick.and_then(|i| search.select_more(&results[i]));
+    // Again from another first effect where the greedy path stays above the noise.
+    let mut restart = None;
+    if let (Some(p), Some(greedy)) = (pick, sel.as_ref()) {
+        if let Some((i, alt)) = search.restart(&results, base_hold_eval.rho(), p, greedy, pass.noise_by.is_some()) {
+            restart = Some(Restart {
+                greedy_first: results[p].label(),
+                greedy_effects: greedy.effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + "),
+                greedy_rho_holdout: greedy.last.rho_holdout,
+                from: results[i].label(),
+            });
+            (effect, reason) = (results[i].effect.to_string(), String::new());
+            pick = Some(i);
+            sel = Some(alt);
+        }
+    }
     seconds.push(("forward selection", t.elapsed().as_secs_f64()));
     let (steps, stopped, revisions, mut effects, last) = match sel {
         Some(s) => (s.steps, s.stopped, s.revisions, s.effects, Some(s.last)),
@@ -2428,7 +2521,7 @@ fn diagnose_excluding(
                 if effects.len() > 1 { "together predict" } else { "predicts" },
                 base_hold_eval.rho(),
                 added.chain(revised).collect::<Vec<_>>().join("; ")
-            );
+            ) + &restart.as_ref().map_or(String::new(), |r| format!("; {}", r.describe()));
         }
     } else if chosen.is_none() {
         // The first round's best leaves the record unexplained and nothing adds to it.
@@ -2481,6 +2574,7 @@ fn diagnose_excluding(
         steps,
         stopped,
         revisions,
+        restart,
         excluded: excluded.iter().map(|&(a, b)| (a as f64 * rec.dt, b as f64 * rec.dt)).collect(),
         transients: d.transients.iter().map(|&(a, b)| (a as f64 * rec.dt, b as f64 * rec.dt)).collect(),
         rho_after,

@@ -2,7 +2,7 @@
 //! without having run anything.
 
 use crate::diagnose::shoot::Data;
-use crate::diagnose::{Diagnosis, DBIC_MIN, RHO_NONE, RHO_TIE, RHO_UNEXPLAINED, WHITE_MAX_LAG1};
+use crate::diagnose::{Diagnosis, DBIC_MIN, RESTARTS, RHO_NONE, RHO_TIE, RHO_UNEXPLAINED, WHITE_MAX_LAG1};
 
 fn fmt_val(v: f64, unit: &str) -> String {
     match unit {
@@ -317,6 +317,12 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
         for r in &diag.revisions {
             s.push_str(&format!("| {} | {:.0} | {:.3} | {:.3} |\n", r.describe(), r.delta_bic, r.rho_before, r.rho_after));
         }
+    }
+    if let Some(r) = &diag.restart {
+        s.push_str(&format!(
+            "\nSelection started again from another first effect: {} (held-out ρ above {RHO_NONE} there, and at most {RHO_UNEXPLAINED} unless the noise models are a better model's; the first round's next candidates by held-out ρ each tried, up to {RESTARTS}).\n",
+            r.describe()
+        ));
     }
     if !diag.stopped.is_empty() {
         s.push_str(&format!(
