@@ -1330,7 +1330,8 @@ fn acceptance_matrix_over_random_rig_conditions() {
 /// 1.18; draw 3026 seed 1132: with a Hall offset and a flux leakage at 1.12): the selection
 /// run again from the next first effects names the saturation, and beside it the payload (or
 /// the force law weaker by the same factor the record does not tell from it: the
-/// identifiability note), each at its hidden value; the report says where the greedy one went.
+/// identifiability note, which the report gives beside it), each at its hidden value; the
+/// report says where the greedy one went.
 #[test]
 fn a_pair_the_first_effect_stands_in_for_is_found_from_another_first_effect() {
     use synth::Controller::{Fl, FlShipped};
@@ -1355,7 +1356,13 @@ fn a_pair_the_first_effect_stands_in_for_is_found_from_another_first_effect() {
                 values_within(&what, s.effect_params.iter().filter(|(k, _)| *k == "m_payload"), other.params.iter(), 0.02, &mut wrong)
             }
             e => {
-                assert!(diagnose::why_alike(e, "mass_offset").is_some(), "{what}: {e} beside the saturation, not the payload nor its alike")
+                assert!(
+                    diagnose::why_alike(e, "mass_offset").is_some(),
+                    "{what}: {e} beside the saturation, not the payload nor its alike"
+                );
+                // ... and the report says so.
+                let alike = dg.alike_beside();
+                assert!(alike.iter().any(|&(n, o, _)| n == e && o == "mass_offset"), "{what}: {alike:?}");
             }
         }
         assert!(wrong.is_empty(), "{wrong:?}");

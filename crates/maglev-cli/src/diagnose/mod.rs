@@ -364,6 +364,28 @@ impl Diagnosis {
         v.sort_by(|a, b| a.1.total_cmp(&b.1));
         v
     }
+    /// The effects named after the first that one not named explains alike where the track
+    /// states are not logged ([`ALIKE`]: a flux leakage beside a saturation, where the payload
+    /// was hidden): (the effect named, the other, what tells them apart). The first effect's
+    /// are its [`Diagnosis::alternatives`], fitted.
+    pub fn alike_beside(&self) -> Vec<(&'static str, &'static str, &'static str)> {
+        if self.noise.iter().any(|(c, _)| *c == Channel::Z) {
+            return Vec::new();
+        }
+        let named = |e: &str| self.effects.iter().any(|s| s.effect == e);
+        self.effects
+            .iter()
+            .skip(1)
+            .flat_map(|e| {
+                ALIKE.iter().filter_map(move |&(a, b, why)| match e.effect {
+                    x if x == a => Some((e.effect, b, why)),
+                    x if x == b => Some((e.effect, a, why)),
+                    _ => None,
+                })
+            })
+            .filter(|(_, other, _)| !named(other))
+            .collect()
+    }
     /// The record prepared as the diagnosis compared it: its noise models and excluded ranges
     /// (for the report's plots and tables).
     pub fn data<'a>(&self, rec: &'a Record) -> Data<'a> {

@@ -52,6 +52,8 @@ pub struct Report<'a> {
     /// Where the selection from the first round's pick stayed above the noise and one from
     /// another first effect was taken instead (null: not).
     pub restart: Option<RestartReport<'a>>,
+    /// Effects named after the first that another explains alike without the track states.
+    pub alike_beside: Vec<AlikeReport>,
     pub candidates: Vec<CandidateReport<'a>>,
     pub nrmse_before: f64,
     pub nrmse_after: f64,
@@ -174,6 +176,16 @@ pub struct RevisionReport<'a> {
     pub delta_bic: f64,
     pub rho_holdout_before: f64,
     pub rho_holdout_after: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct AlikeReport {
+    /// The effect named.
+    pub named: &'static str,
+    /// The effect not named that would explain the record alike.
+    pub alike: &'static str,
+    /// What would tell them apart.
+    pub why: &'static str,
 }
 
 #[derive(Debug, Serialize)]
@@ -694,6 +706,7 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
             greedy_rho_holdout: r.greedy_rho_holdout,
             restarted_from: &r.from,
         }),
+        alike_beside: diag.alike_beside().into_iter().map(|(named, alike, why)| AlikeReport { named, alike, why }).collect(),
         rho_after: diag.rho_after.map(|(fit, holdout)| Rho { fit, holdout }),
         base_lag1_autocorrelation: by_channel(&diag.base_lag1),
         noise_sigma,

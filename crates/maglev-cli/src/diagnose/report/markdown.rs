@@ -59,6 +59,9 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             ));
         }
     }
+    for (named, other, why) in diag.alike_beside() {
+        s.push_str(&format!("Without the track states, **{other}** in place of **{named}** would explain the record alike: {why}.\n\n"));
+    }
     let (ch, part) = (
         diag.nrmse_channel.name(),
         format!("On the held-out part ({:.2}-{:.2} s, never used for fitting)", diag.n_fit as f64 * dt, diag.n as f64 * dt),
