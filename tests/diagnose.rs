@@ -1362,7 +1362,7 @@ fn a_pair_the_first_effect_stands_in_for_is_found_from_another_first_effect() {
                 );
                 // ... and the report says so.
                 let alike = dg.alike_beside();
-                assert!(alike.iter().any(|&(n, o, _)| n == e && o == "mass_offset"), "{what}: {alike:?}");
+                assert!(alike.iter().any(|a| a.named == e && a.alike == "mass_offset"), "{what}: {alike:?}");
             }
         }
         assert!(wrong.is_empty(), "{wrong:?}");

@@ -158,6 +158,11 @@ fn label(effect: &str, variant: &str) -> String {
     }
 }
 
+/// The effects' labels joined by ` + ` (empty when there are none).
+fn labels(effects: &[Selected]) -> String {
+    effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ")
+}
+
 impl CandidateResult {
     pub fn label(&self) -> String {
         label(self.effect, self.variant)
@@ -366,24 +371,19 @@ impl Diagnosis {
     }
     /// The effects named after the first that one not named explains alike where the track
     /// states are not logged ([`ALIKE`]: a flux leakage beside a saturation, where the payload
-    /// was hidden): (the effect named, the other, what tells them apart). The first effect's
-    /// are its [`Diagnosis::alternatives`], fitted.
-    pub fn alike_beside(&self) -> Vec<(&'static str, &'static str, &'static str)> {
+    /// was hidden). The first effect's are its [`Diagnosis::alternatives`], fitted.
+    pub fn alike_beside(&self) -> Vec<Alike> {
         if self.noise.iter().any(|(c, _)| *c == Channel::Z) {
             return Vec::new();
         }
         let named = |e: &str| self.effects.iter().any(|s| s.effect == e);
+        let pairs = ALIKE.iter().flat_map(|&(a, b, why)| [(a, b, why), (b, a, why)]);
         self.effects
             .iter()
             .skip(1)
-            .flat_map(|e| {
-                ALIKE.iter().filter_map(move |&(a, b, why)| match e.effect {
-                    x if x == a => Some((e.effect, b, why)),
-                    x if x == b => Some((e.effect, a, why)),
-                    _ => None,
-                })
-            })
-            .filter(|(_, other, _)| !named(other))
+            .flat_map(|e| pairs.clone().filter(move |&(x, _, _)| x == e.effect))
+            .filter(|&(_, other, _)| !named(other))
+            .map(|(named, alike, why)| Alike { named, alike, why })
             .collect()
     }
     /// The record prepared as the diagnosis compared it: its noise models and excluded ranges
@@ -413,7 +413,7 @@ impl Diagnosis {
     }
     /// The effects' labels joined by ` + ` (empty when none was named).
     pub fn effects_label(&self) -> String {
-        self.effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ")
+        labels(&self.effects)
     }
 }
 
@@ -470,8 +470,9 @@ impl Revision {
     }
 }
 
-/// The forward selection run again from another first effect ([`Search::restart`]).
-#[derive(Debug, Clone)]
+/// The forward selection run again from another first effect ([`Search::restart`]; as
+/// report.json has it).
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct Restart {
     /// The first round's pick, where the greedy selection started.
     pub greedy_first: String,
@@ -479,7 +480,20 @@ pub struct Restart {
     pub greedy_effects: String,
     pub greedy_rho_holdout: f64,
     /// The first effect the selection taken instead started from.
+    #[serde(rename = "restarted_from")]
     pub from: String,
+}
+
+/// An effect named after the first that another, not named, explains alike where the track
+/// states are not logged ([`Diagnosis::alike_beside`]; as report.json has it).
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct Alike {
+    /// The effect named.
+    pub named: &'static str,
+    /// The effect not named that would explain the record alike.
+    pub alike: &'static str,
+    /// What would tell them apart ([`ALIKE`]).
+    pub why: &'static str,
 }
 
 impl Restart {
@@ -821,7 +835,7 @@ impl<'c> Search<'c, '_> {
             let chain = &chains[index[pick]];
             let r = ranked[pick].clone();
             sel.chosen = values_of(chain, &r.theta).into_iter().rev().collect();
-            let to = sel.effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ");
+            let to = labels(&sel.effects);
             sel.effects = selected_of(&sel.chosen, chain, &r);
             sel.last = r.clone();
             sel.steps.push(Step { to, rho_before: round.rho, chosen: r, ranked });
@@ -837,20 +851,20 @@ impl<'c> Search<'c, '_> {
     /// further ones then patch without reaching the noise (a saturation + payload pair without
     /// the track states: a gap-sensor gain alone at 1.18 times the noise, or with a Hall offset
     /// and a flux leakage at 1.12). Where the selection from the first round's pick (`greedy`)
-    /// names effects that leave the held-out part above [`RHO_NONE`] — and not above
+    /// names effects that leave the held-out part above [`RHO_NONE`] (and not above
     /// [`RHO_UNEXPLAINED`] unless the noise models are already those of a better model's
-    /// residuals (`renoised`): where the answer is `unexplained` they are estimated again from
-    /// the best candidate's first ([`renoise`]), and that pass restarts —, it runs again from each of the [`RESTARTS`]
-    /// next candidates of the first round's `results` (ranked by held-out ρ) that improve on the
-    /// base model's held-out `base_rho` as a first effect must ([`DBIC_MIN`], [`RHO_STEP`]),
-    /// screened or fitted in full (only the round's leaders are fitted in full, and the stand-in
-    /// leads). A selection of two effects or more that brings the held-out part within the noise
-    /// and [`RHO_STEP`] below the greedy one's (once more for each effect beyond the greedy
-    /// one's, as in the forward selection: a restart that named an accelerometer gain, a second
-    /// track mode and a sensor bias at 1.049 beside a greedy answer at 1.108 is not taken),
-    /// fitted at no bound, is taken instead: the fewest effects, then the fewest parameters
-    /// (each of them within the noise), then the lowest held-out ρ. Returns the first round's
-    /// index of its first effect and the selection.
+    /// residuals, `renoised`: an `unexplained` answer has them estimated again from the best
+    /// candidate's first, [`renoise`], and that pass restarts), it runs again from each of the
+    /// [`RESTARTS`] next candidates of the first round's `results` (ranked by held-out ρ) that
+    /// improve on the base model's held-out `base_rho` as a first effect must ([`DBIC_MIN`],
+    /// [`RHO_STEP`]), screened or fitted in full (only the round's leaders are fitted in full,
+    /// and the stand-in leads). A selection of two effects or more that brings the held-out part
+    /// within the noise and [`RHO_STEP`] below the greedy one's (once more for each effect
+    /// beyond the greedy one's, as in the forward selection: a restart that named an
+    /// accelerometer gain, a second track mode and a sensor bias at 1.049 beside a greedy answer
+    /// at 1.108 is not taken), fitted at no bound, is taken instead: the fewest effects, then
+    /// the fewest parameters (each of them within the noise), then the lowest held-out ρ.
+    /// Returns the first round's index of its first effect and the selection.
     fn restart(
         &self,
         results: &[CandidateResult],
@@ -1046,9 +1060,8 @@ impl<'c> Search<'c, '_> {
 ///
 /// An effect fitted at a bound of its range ([`CandidateResult::at_bound`],
 /// [`candidates::refused_at_bound`]: an amplifier lag at 5 ms and a track's stiffness at
-/// either end of its range as well) is not named; an
-/// attenuator of a noisy input there: the fit takes up the input's noise (errors in variables) as far as the range
-/// lets it (an accelerometer gain of 0.5 under the shipped FL at 5 kHz with 500 Hz noise
+/// either end of its range as well) is not named; an attenuator of a noisy input there: the
+/// fit takes up the input's noise (errors in variables) as far as the range lets it (an accelerometer gain of 0.5 under the shipped FL at 5 kHz with 500 Hz noise
 /// without the track states, the flux corrected at gain 0.67–0.69, on an effect-free record at
 /// ΔBIC −1273 and beside a coil resistance; every accelerometer gain the sweeps named rightly
 /// was 0.74–1.16).
@@ -1952,8 +1965,8 @@ pub const NOISY_FLUX_GAIN: f64 = 0.69;
 
 /// The library effects a record cannot show with its flux held (`held`) or corrected at
 /// `gain`: where held, those between the voltage and the flux; where held or corrected above
-/// [`NOISY_FLUX_GAIN`], those a noisy flux input biases ([`candidates::FLUX_NOISE_ATTENUATORS`]) — not the eddy-current branch:
-/// its current at a sample is the one the logged voltage drives there (`shoot`), not the
+/// [`NOISY_FLUX_GAIN`], those a noisy flux input biases ([`candidates::FLUX_NOISE_ATTENUATORS`])
+/// — not the eddy-current branch: its current at a sample is the one the logged voltage drives there (`shoot`), not the
 /// readings' slope (eddy currents under the shipped FL at 1–5 kHz, held or corrected at gains
 /// up to 0.81: 32 of 32 named, docs/diagnosis.md).
 fn not_fitted(held: bool, gain: f64) -> Vec<&'static str> {
@@ -2498,11 +2511,10 @@ fn diagnose_excluding(
         if let Some((i, alt)) = search.restart(&results, base_hold_eval.rho(), p, greedy, pass.noise_by.is_some()) {
             restart = Some(Restart {
                 greedy_first: results[p].label(),
-                greedy_effects: greedy.effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + "),
+                greedy_effects: labels(&greedy.effects),
                 greedy_rho_holdout: greedy.last.rho_holdout,
                 from: results[i].label(),
             });
-            (effect, reason) = (results[i].effect.to_string(), String::new());
             pick = Some(i);
             sel = Some(alt);
         }
@@ -2515,7 +2527,7 @@ fn diagnose_excluding(
     let last = last.as_ref();
     let (after_fit, after_hold) = last.map_or((base_fit.rho(), base_hold_eval.rho()), |c| (c.rho_fit, c.rho_holdout));
     if !steps.is_empty() || !revisions.is_empty() {
-        let names = effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ");
+        let names = labels(&effects);
         if after_hold > RHO_UNEXPLAINED {
             effect = "unexplained".into();
             reason = format!(
@@ -2552,7 +2564,7 @@ fn diagnose_excluding(
     let chosen_result = if effects.is_empty() { None } else { last };
     let updated = chosen_result.map_or_else(|| base.clone(), |c| c.fitted.clone());
 
-    let names = effects.iter().map(|e| e.label()).collect::<Vec<_>>().join(" + ");
+    let names = labels(&effects);
     let updated_model = model_of(&updated)
         .map_err(|error| DiagnoseError::UpdatedModel { candidate: if names.is_empty() { "base".into() } else { names.clone() }, error })?;
 

@@ -51,9 +51,9 @@ pub struct Report<'a> {
     pub revisions: Vec<RevisionReport<'a>>,
     /// Where the selection from the first round's pick stayed above the noise and one from
     /// another first effect was taken instead (null: not).
-    pub restart: Option<RestartReport<'a>>,
+    pub restart: Option<&'a crate::diagnose::Restart>,
     /// Effects named after the first that another explains alike without the track states.
-    pub alike_beside: Vec<AlikeReport>,
+    pub alike_beside: Vec<crate::diagnose::Alike>,
     pub candidates: Vec<CandidateReport<'a>>,
     pub nrmse_before: f64,
     pub nrmse_after: f64,
@@ -176,27 +176,6 @@ pub struct RevisionReport<'a> {
     pub delta_bic: f64,
     pub rho_holdout_before: f64,
     pub rho_holdout_after: f64,
-}
-
-#[derive(Debug, Serialize)]
-pub struct AlikeReport {
-    /// The effect named.
-    pub named: &'static str,
-    /// The effect not named that would explain the record alike.
-    pub alike: &'static str,
-    /// What would tell them apart.
-    pub why: &'static str,
-}
-
-#[derive(Debug, Serialize)]
-pub struct RestartReport<'a> {
-    /// The first round's pick, where the greedy selection started.
-    pub greedy_first: &'a str,
-    /// The effects it named (joined by ` + `) and the held-out ρ they left.
-    pub greedy_effects: &'a str,
-    pub greedy_rho_holdout: f64,
-    /// The first effect of the selection taken instead.
-    pub restarted_from: &'a str,
 }
 
 #[derive(Debug, Serialize)]
@@ -700,13 +679,8 @@ pub fn report<'a>(diag: &'a Diagnosis, d: &Data, base_label: &'a str) -> Report<
                 rho_holdout_after: r.rho_after,
             })
             .collect(),
-        restart: diag.restart.as_ref().map(|r| RestartReport {
-            greedy_first: &r.greedy_first,
-            greedy_effects: &r.greedy_effects,
-            greedy_rho_holdout: r.greedy_rho_holdout,
-            restarted_from: &r.from,
-        }),
-        alike_beside: diag.alike_beside().into_iter().map(|(named, alike, why)| AlikeReport { named, alike, why }).collect(),
+        restart: diag.restart.as_ref(),
+        alike_beside: diag.alike_beside(),
         rho_after: diag.rho_after.map(|(fit, holdout)| Rho { fit, holdout }),
         base_lag1_autocorrelation: by_channel(&diag.base_lag1),
         noise_sigma,

@@ -59,8 +59,11 @@ pub fn markdown(diag: &Diagnosis, d: &Data, base_label: &str, fmu_written: bool)
             ));
         }
     }
-    for (named, other, why) in diag.alike_beside() {
-        s.push_str(&format!("Without the track states, **{other}** in place of **{named}** would explain the record alike: {why}.\n\n"));
+    for a in diag.alike_beside() {
+        s.push_str(&format!(
+            "Without the track states, **{}** in place of **{}** would explain the record alike: {}.\n\n",
+            a.alike, a.named, a.why
+        ));
     }
     let (ch, part) = (
         diag.nrmse_channel.name(),
